@@ -1,0 +1,68 @@
+//! Threshold-versus-intensity: the smallest visible luminance difference
+//! `ΔLt(La)` for an observer adapted to `La` (Ferwerda, Pattanaik, Shirley &
+//! Greenberg 1996, rods and cones combined; the table of SCIENCE.md §3), and
+//! Blackwell's JND used by Ward 1994 (SCIENCE.md §1).
+
+/// `ΔLt(La)` in cd/m² (Ferwerda et al. 1996). Each power is evaluated only
+/// inside its own branch, where its base is positive.
+pub fn tvi_cd_m2(la_cd_m2: f64) -> f64 {
+    let x = la_cd_m2.max(1e-12).log10();
+    let log_dl = if x < -3.94 {
+        -2.86
+    } else if x < -1.44 {
+        (0.405 * x + 1.6).powf(2.18) - 2.86
+    } else if x < -0.0184 {
+        x - 0.395
+    } else if x < 1.9 {
+        (0.249 * x + 0.65).powf(2.7) - 0.72
+    } else {
+        x - 1.255
+    };
+    10f64.powf(log_dl)
+}
+
+/// Blackwell's just-noticeable difference (Ward 1994):
+/// `ΔL(La) = 0.0594 (1.219 + La^0.4)^2.5` cd/m².
+pub fn blackwell_jnd_cd_m2(la_cd_m2: f64) -> f64 {
+    0.0594 * (1.219 + la_cd_m2.max(0.0).powf(0.4)).powf(2.5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log_tvi(x: f64) -> f64 {
+        tvi_cd_m2(10f64.powf(x)).log10()
+    }
+
+    #[test]
+    fn tvi_at_its_break_points() {
+        // Values of the formula on each side of each break point.
+        assert!((log_tvi(-5.0) + 2.86).abs() < 1e-12);
+        assert!((log_tvi(-3.94 + 1e-12) - ((0.405f64 * -3.94 + 1.6).powf(2.18) - 2.86)).abs() < 1e-9);
+        assert!((log_tvi(-1.44 + 1e-12) - (-1.44 - 0.395)).abs() < 1e-9);
+        assert!((log_tvi(-0.0184 + 1e-12) - ((0.249f64 * -0.0184 + 0.65).powf(2.7) - 0.72)).abs() < 1e-9);
+        assert!((log_tvi(1.9 + 1e-12) - (1.9 - 1.255)).abs() < 1e-9);
+        assert!((log_tvi(3.0) - 1.745).abs() < 1e-12);
+        // The table is nearly continuous at its break points (within 0.02 log units).
+        for b in [-3.94, -1.44, -0.0184, 1.9] {
+            let d = (log_tvi(b - 1e-9) - log_tvi(b)).abs();
+            assert!(d < 0.02, "jump {d} at {b}");
+        }
+        // Monotone over the whole range, finite for zero and huge inputs.
+        let mut prev = 0.0;
+        for i in -80..=80 {
+            let v = tvi_cd_m2(10f64.powf(i as f64 / 10.0));
+            assert!(v.is_finite() && v >= prev);
+            prev = v;
+        }
+        assert!(tvi_cd_m2(0.0).is_finite());
+    }
+
+    #[test]
+    fn blackwell_at_zero_and_100() {
+        assert!((blackwell_jnd_cd_m2(0.0) - 0.0594 * 1.219f64.powf(2.5)).abs() < 1e-12);
+        let l = 100f64;
+        assert!((blackwell_jnd_cd_m2(l) - 0.0594 * (1.219 + l.powf(0.4)).powf(2.5)).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,120 @@
+//! Veiling glare (Moon & Spencer 1945, as used by Ward Larson et al. 1997
+//! §5.1): light scattered in the eye adds a veil
+//! `Lv(j) = k Σ_{i≠j} Lf(i) w(θij) / Σ_{i≠j} w(θij)` to each foveal cell.
+//!
+//! Constants: eyetone uses pcond's `k = 0.08`, adapted image `0.92 Lf + Lv`
+//! and weight `w = cos θ / (2 (1 − cos θ))` (the paper's `cos θ / θ²` for
+//! small θ), skipping θ ≥ 90°. The paper's 0.087/0.913 differ by under 1 %
+//! of the veil; pcond's are the ones the reference data were made with.
+//! The weights depend only on the view, so they are computed once per
+//! sequence and a frame costs one F × F matrix–vector product (F ≈ 1000).
+
+use crate::stats::fovea::View;
+
+/// Fraction of a cell's light scattered into the veil (pcond).
+pub const VEIL_K: f32 = 0.08;
+/// Fraction of a cell's own light kept (pcond; `1 − VEIL_K`).
+pub const VEIL_KEEP: f32 = 0.92;
+
+/// Normalised glare weights for every pair of foveal cells.
+#[derive(Debug, Clone)]
+pub struct VeilWeights {
+    cells: usize,
+    /// Row-major `cells × cells`: `w[j][i] = k · w(θij) / Σ_i w(θij)`.
+    w: Vec<f32>,
+}
+
+impl VeilWeights {
+    /// Precomputes the weights of a view.
+    pub fn new(view: &View) -> VeilWeights {
+        let n = view.cells();
+        let dirs: Vec<[f64; 3]> = (0..view.cells_y)
+            .flat_map(|cy| (0..view.cells_x).map(move |cx| (cx, cy)))
+            .map(|(cx, cy)| view.cell_direction(cx, cy))
+            .collect();
+        let mut w = vec![0.0f32; n * n];
+        for j in 0..n {
+            let row = &mut w[j * n..(j + 1) * n];
+            let mut sum = 0.0f64;
+            let mut tmp = vec![0.0f64; n];
+            for i in 0..n {
+                if i == j {
+                    continue;
+                }
+                let c = dirs[i][0] * dirs[j][0] + dirs[i][1] * dirs[j][1] + dirs[i][2] * dirs[j][2];
+                if c <= 0.0 || c >= 1.0 {
+                    continue; // θ ≥ 90°, or the same direction
+                }
+                let wt = c / (2.0 * (1.0 - c));
+                tmp[i] = wt;
+                sum += wt;
+            }
+            if sum > 0.0 {
+                for (r, t) in row.iter_mut().zip(&tmp) {
+                    *r = (VEIL_K as f64 * t / sum) as f32;
+                }
+            }
+        }
+        VeilWeights { cells: n, w }
+    }
+
+    /// The veil (cd/m²) on each foveal cell of `fovea_cd_m2`.
+    pub fn veil(&self, fovea_cd_m2: &[f32]) -> Vec<f32> {
+        let n = self.cells;
+        (0..n)
+            .map(|j| {
+                let row = &self.w[j * n..(j + 1) * n];
+                row.iter().zip(fovea_cd_m2).map(|(&w, &l)| w as f64 * l as f64).sum::<f64>() as f32
+            })
+            .collect()
+    }
+}
+
+/// Bilinear interpolation of a cell-grid image at pixel `(x, y)` of a
+/// `width × height` image, sampling cell centres at `(x + 0.5)/W · nx − 0.5`
+/// and extrapolating linearly in the outer half cell (as pcond does).
+#[inline]
+pub fn bilinear_cells(grid: &[f32], nx: usize, ny: usize, fx: f32, fy: f32) -> f32 {
+    let (x0, tx) = cell_coord(fx, nx);
+    let (y0, ty) = cell_coord(fy, ny);
+    let x1 = (x0 + 1).min(nx - 1);
+    let y1 = (y0 + 1).min(ny - 1);
+    let at = |x: usize, y: usize| grid[y * nx + x];
+    let top = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
+    let bot = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
+    top + (bot - top) * ty
+}
+
+/// Cell index and fraction of a continuous cell coordinate, extrapolating at the borders.
+#[inline]
+fn cell_coord(f: f32, n: usize) -> (usize, f32) {
+    if n < 2 {
+        return (0, 0.0);
+    }
+    let i = (f.floor().max(0.0) as usize).min(n - 2);
+    (i, f - i as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn veil_falls_off_with_angle_and_vanishes_without_a_source() {
+        let view = View::new(320, 180, 40.0);
+        let vw = VeilWeights::new(&view);
+        let mut f = vec![0.0f32; view.cells()];
+        let src = 11 * view.cells_x + 21;
+        f[src] = 1e5;
+        let v = vw.veil(&f);
+        let near = v[src + 1];
+        let far = v[src + 10];
+        assert!(near > far && far > 0.0, "{near} {far}");
+        assert_eq!(v[src], 0.0, "a cell does not veil itself");
+        let none = vw.veil(&vec![0.0; view.cells()]);
+        assert!(none.iter().all(|&x| x == 0.0));
+        // A uniform field gets a veil of k times itself.
+        let u = vw.veil(&vec![10.0; view.cells()]);
+        assert!(u.iter().all(|&x| (x - 0.8).abs() < 1e-4));
+    }
+}

@@ -1,0 +1,192 @@
+//! Radiance picture (RGBE, `.hdr`/`.pic`) decoding, hand-written because the
+//! format is small and the `image` crate would bring a whole codec stack:
+//! flat, new-style run-length and old-style run-length scanlines, the
+//! `EXPOSURE` and `PRIMARIES` header lines, and standard `-Y H +X W` or
+//! flipped resolution strings. Luminance is `179 · Y` unless
+//! `--nits-per-unit` says otherwise (SCIENCE.md §0).
+
+use super::{Frame, ReadOptions, MAX_PIXELS};
+use crate::colour::Chromaticities;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let err = |reason: String| Error::decode(path, number, reason);
+    let mut pos = 0usize;
+    let mut line = || -> Option<String> {
+        let start = pos;
+        let end = bytes[start..].iter().position(|&b| b == b'\n')? + start;
+        pos = end + 1;
+        Some(String::from_utf8_lossy(&bytes[start..end]).trim_end_matches('\r').to_string())
+    };
+    let first = line().ok_or_else(|| err("truncated Radiance header".into()))?;
+    if !first.starts_with("#?") {
+        return Err(err("not a Radiance picture".into()));
+    }
+    let mut exposure = 1.0f64;
+    let mut primaries = Chromaticities::RADIANCE;
+    let mut xyze = false;
+    loop {
+        let l = line().ok_or_else(|| err("truncated Radiance header".into()))?;
+        if l.is_empty() {
+            break;
+        }
+        if let Some(v) = l.strip_prefix("FORMAT=") {
+            match v.trim() {
+                "32-bit_rle_rgbe" => {}
+                "32-bit_rle_xyze" => xyze = true,
+                other => return Err(err(format!("unsupported Radiance FORMAT {other}"))),
+            }
+        } else if let Some(v) = l.strip_prefix("EXPOSURE=") {
+            let e: f64 = v.trim().parse().map_err(|_| err(format!("bad EXPOSURE line {l:?}")))?;
+            if !(e.is_finite() && e > 0.0) {
+                return Err(err(format!("bad EXPOSURE value {e}")));
+            }
+            exposure *= e;
+        } else if let Some(v) = l.strip_prefix("PRIMARIES=") {
+            let p: Vec<f64> = v.split_whitespace().filter_map(|s| s.parse().ok()).collect();
+            if p.len() == 8 {
+                let c = Chromaticities {
+                    red: [p[0], p[1]],
+                    green: [p[2], p[3]],
+                    blue: [p[4], p[5]],
+                    white: [p[6], p[7]],
+                };
+                if c.is_valid() {
+                    primaries = c;
+                }
+            }
+        }
+    }
+    let res = line().ok_or_else(|| err("missing resolution line".into()))?;
+    let parts: Vec<&str> = res.split_whitespace().collect();
+    if parts.len() != 4 {
+        return Err(err(format!("bad resolution line {res:?}")));
+    }
+    let parse = |s: &str| -> Result<usize> {
+        s.parse::<usize>().map_err(|_| err(format!("bad resolution line {res:?}")))
+    };
+    // Only Y-major layouts (the standard); X-major pictures are rare.
+    let (flip_y, h, flip_x, w) = match (parts[0], parts[2]) {
+        ("-Y", "+X") => (false, parse(parts[1])?, false, parse(parts[3])?),
+        ("+Y", "+X") => (true, parse(parts[1])?, false, parse(parts[3])?),
+        ("-Y", "-X") => (false, parse(parts[1])?, true, parse(parts[3])?),
+        ("+Y", "-X") => (true, parse(parts[1])?, true, parse(parts[3])?),
+        _ => return Err(err(format!("unsupported resolution layout {res:?}"))),
+    };
+    if w == 0 || h == 0 || w.checked_mul(h).is_none_or(|n| n > MAX_PIXELS) {
+        return Err(err(format!("picture of {w} x {h} pixels is empty or too large")));
+    }
+    let data = &bytes[pos..];
+    let mut scan = vec![[0u8; 4]; w];
+    let mut rgb = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
+    let mut p = 0usize;
+    for row in 0..h {
+        p = read_scanline(data, p, &mut scan)
+            .ok_or_else(|| err(format!("truncated or corrupt pixel data at scanline {row}")))?;
+        let y = if flip_y { h - 1 - row } else { row };
+        for (x, px) in scan.iter().enumerate() {
+            let xx = if flip_x { w - 1 - x } else { x };
+            let i = y * w + xx;
+            if px[3] == 0 {
+                continue;
+            }
+            // Radiance's colr_color: (m + 0.5) · 2^(e − 136).
+            let f = (px[3] as i32 - 136) as f64;
+            let scale = 2f64.powf(f) / exposure;
+            for c in 0..3 {
+                rgb[c][i] = ((px[c] as f64 + 0.5) * scale) as f32;
+            }
+        }
+    }
+    if xyze {
+        // XYZE pictures: convert XYZ to Radiance RGB first.
+        let m = crate::colour::invert3(&primaries.rgb_to_xyz()).unwrap_or([
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ]);
+        let [r, g, b] = &mut rgb;
+        for ((r, g), b) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()) {
+            let v = crate::colour::mul3v(&m, &[*r as f64, *g as f64, *b as f64]);
+            (*r, *g, *b) = (v[0] as f32, v[1] as f32, v[2] as f32);
+        }
+    }
+    let nits = opts.nits_per_unit.unwrap_or(179.0);
+    Ok(Frame::from_rgb(number, path.to_path_buf(), w, h, rgb, &primaries, nits))
+}
+
+/// Decodes one scanline starting at `p`; returns the position after it.
+fn read_scanline(data: &[u8], mut p: usize, scan: &mut [[u8; 4]]) -> Option<usize> {
+    let w = scan.len();
+    let head = data.get(p..p + 4)?;
+    if (8..0x8000).contains(&w) && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0 {
+        // New-style RLE: four planes, each run-length coded.
+        if ((head[2] as usize) << 8 | head[3] as usize) != w {
+            return None;
+        }
+        p += 4;
+        for c in 0..4 {
+            let mut x = 0;
+            while x < w {
+                let code = *data.get(p)? as usize;
+                p += 1;
+                if code > 128 {
+                    let n = code - 128;
+                    let v = *data.get(p)?;
+                    p += 1;
+                    if x + n > w {
+                        return None;
+                    }
+                    for px in &mut scan[x..x + n] {
+                        px[c] = v;
+                    }
+                    x += n;
+                } else {
+                    let n = code;
+                    if n == 0 || x + n > w {
+                        return None;
+                    }
+                    let src = data.get(p..p + n)?;
+                    for (px, &v) in scan[x..x + n].iter_mut().zip(src) {
+                        px[c] = v;
+                    }
+                    p += n;
+                    x += n;
+                }
+            }
+        }
+        return Some(p);
+    }
+    // Flat pixels, possibly with old-style runs (1,1,1,count).
+    let mut x = 0;
+    let mut shift = 0u32;
+    while x < w {
+        let px = data.get(p..p + 4)?;
+        p += 4;
+        if px[0] == 1 && px[1] == 1 && px[2] == 1 {
+            if x == 0 {
+                return None;
+            }
+            let n = (px[3] as usize).checked_shl(shift)?;
+            if x + n > w {
+                return None;
+            }
+            let prev = scan[x - 1];
+            for q in &mut scan[x..x + n] {
+                *q = prev;
+            }
+            x += n;
+            shift += 8;
+            if shift > 24 {
+                return None;
+            }
+        } else {
+            scan[x] = [px[0], px[1], px[2], px[3]];
+            x += 1;
+            shift = 0;
+        }
+    }
+    Some(p)
+}

@@ -1,0 +1,170 @@
+//! Input: frame sequences (patterns, folders, ranges) and the EXR and Radiance
+//! HDR decoders that turn one file into a [`Frame`] in absolute cd/m².
+//!
+//! Every frame leaves this module in the same form: planar scene-linear
+//! Rec.709 RGB scaled to cd/m², its photopic luminance, and counts of the
+//! pixels that had to be sanitised (NaN, ±Inf and negatives become 0, as
+//! SCIENCE.md §0 asks, before any statistic sees them).
+
+mod exr_file;
+mod hdr;
+pub mod sequence;
+
+pub use sequence::{FrameRange, Sequence, SequenceFrame};
+
+use crate::colour::{self, Chromaticities};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Largest frame eyetone accepts, in pixels (a header claiming more is
+/// rejected before anything is allocated): 2^28 ≈ 16k × 16k.
+pub const MAX_PIXELS: usize = 1 << 28;
+
+/// How to read input files.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReadOptions {
+    /// cd/m² per unit of input; `None` means 1 for EXR and 179 for Radiance
+    /// pictures (Radiance's luminous efficacy, lm/W).
+    pub nits_per_unit: Option<f64>,
+    /// Layer (EXR part name, view or channel prefix) to read; `None` = the first RGB or Y layer.
+    pub layer: Option<String>,
+}
+
+/// Pixels that were not finite or negative and were set to 0.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BadPixels {
+    /// Pixels with a NaN channel.
+    pub nan: u64,
+    /// Pixels with an infinite channel.
+    pub inf: u64,
+    /// Pixels with a negative channel.
+    pub negative: u64,
+}
+
+/// One decoded frame, scene-linear Rec.709 in cd/m², row 0 at the top.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Frame number (from the file name), if any.
+    pub number: Option<i64>,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Width in pixels (the display window).
+    pub width: usize,
+    /// Height in pixels (the display window).
+    pub height: usize,
+    /// Red, green and blue planes: scene-linear Rec.709, cd/m², finite and ≥ 0.
+    pub rgb: [Vec<f32>; 3],
+    /// Photopic luminance, cd/m², finite and ≥ 0 (from the file's own primaries).
+    pub lum_cd_m2: Vec<f32>,
+    /// Weights giving normalised scotopic luminance from the Rec.709 planes.
+    pub scotopic_weights: [f32; 3],
+    /// The file's `framesPerSecond` attribute, if it has one.
+    pub fps: Option<f64>,
+    /// Pixels that were sanitised to 0.
+    pub bad: BadPixels,
+}
+
+impl Frame {
+    /// Builds a frame from linear RGB in the given primaries, in units of the
+    /// input (scaled by `nits_per_unit`), sanitising every channel.
+    pub fn from_rgb(
+        number: Option<i64>,
+        path: PathBuf,
+        width: usize,
+        height: usize,
+        mut rgb: [Vec<f32>; 3],
+        primaries: &Chromaticities,
+        nits_per_unit: f64,
+    ) -> Frame {
+        let n = width * height;
+        debug_assert!(rgb.iter().all(|p| p.len() == n));
+        let mut bad = BadPixels::default();
+        let to_xyz = primaries.rgb_to_xyz();
+        let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
+        let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
+        let scale = nits_per_unit as f32;
+        let mut lum = vec![0.0f32; n];
+        let [r, g, b] = &mut rgb;
+        for i in 0..n {
+            let mut px = [r[i], g[i], b[i]];
+            let (mut nan, mut inf, mut neg) = (false, false, false);
+            for c in px.iter_mut() {
+                if c.is_nan() {
+                    nan = true;
+                    *c = 0.0;
+                } else if c.is_infinite() {
+                    inf = true;
+                    *c = 0.0;
+                } else if *c < 0.0 {
+                    neg = true;
+                    *c = 0.0;
+                }
+                *c *= scale;
+                if !c.is_finite() {
+                    // A huge finite value times the calibration overflowed.
+                    inf = true;
+                    *c = 0.0;
+                }
+            }
+            bad.nan += nan as u64;
+            bad.inf += inf as u64;
+            bad.negative += neg as u64;
+            lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+            if let Some(m) = &to709 {
+                let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
+                px = [v[0] as f32, v[1] as f32, v[2] as f32];
+            }
+            r[i] = px[0];
+            g[i] = px[1];
+            b[i] = px[2];
+        }
+        Frame {
+            number,
+            path,
+            width,
+            height,
+            rgb,
+            lum_cd_m2: lum,
+            scotopic_weights: colour::scotopic_weights_rec709(primaries),
+            fps: None,
+            bad,
+        }
+    }
+}
+
+/// Reads one frame file (EXR or Radiance HDR, chosen by its first bytes).
+///
+/// Never panics on a damaged file: decoder panics are caught and reported as
+/// errors naming the file and frame.
+pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+    let mut magic = [0u8; 4];
+    {
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let n = f.read(&mut magic).map_err(|e| Error::io(path, e))?;
+        if n < 4 {
+            return Err(Error::decode(path, number, "file is too short to be an image"));
+        }
+    }
+    let result = std::panic::catch_unwind(|| {
+        if magic == [0x76, 0x2f, 0x31, 0x01] {
+            exr_file::read(path, number, opts)
+        } else if magic.starts_with(b"#?") {
+            hdr::read(path, number, opts)
+        } else {
+            Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
+        }
+    });
+    match result {
+        Ok(r) => r,
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(Error::decode(path, number, format!("decoder failed: {msg}")))
+        }
+    }
+}

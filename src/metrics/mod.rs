@@ -1,0 +1,1 @@
+//! Flicker metrics (SCIENCE.md §6).

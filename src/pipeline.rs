@@ -1,0 +1,356 @@
+//! The pipeline: the only module with threads (docs/ARCHITECTURE.md).
+//!
+//! ```text
+//! decode + analyse (D workers) ──▶ plan (1, in order) ──▶ render + encode (R workers) ──▶ write (1, in order)
+//! ```
+//! Stages are joined by bounded crossbeam channels, and a fixed pool of
+//! permits (one per frame in flight, returned when a frame is written)
+//! bounds memory however long the sequence: a 10,000-frame shot holds no
+//! more frames than a 10-frame one. Decoded frames travel with their
+//! statistics, so each file is read once. Work is tagged with the frame's
+//! index and put back in order with small `BTreeMap`s.
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::input::sequence::OutputPattern;
+use crate::input::{read_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::output::{encode_png, write_atomic, EncodeOptions};
+use crate::plan::{frame_time_s, FramePlan, Planner};
+use crate::render::render;
+use crate::report::{FrameReport, Report, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
+use crate::stats::histogram::grid_ln_min;
+use crate::stats::{Analyser, FrameStats};
+use crossbeam_channel::{bounded, RecvTimeoutError};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Told about a run's progress (the binary draws a progress bar with it).
+pub trait Progress: Sync {
+    /// The run will write `frames` frames.
+    fn begin(&self, _frames: usize) {}
+    /// Frame `number` was written to `path`.
+    fn frame_written(&self, _number: Option<i64>, _path: &Path) {}
+}
+
+/// A [`Progress`] that ignores everything.
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+/// One `eyetone map` job.
+#[derive(Debug, Clone)]
+pub struct MapJob {
+    /// Input pattern, folder or file.
+    pub input: String,
+    /// Output pattern, folder or file.
+    pub output: String,
+    /// Frames to map.
+    pub range: Option<FrameRange>,
+    /// Treat missing frames as elapsed time instead of an error.
+    pub allow_gaps: bool,
+    /// What to compute.
+    pub config: Config,
+    /// How to encode.
+    pub encode: EncodeOptions,
+    /// Worker threads per stage (`None` = rayon's thread count).
+    pub threads: Option<usize>,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+struct Decoded {
+    index: usize,
+    frame: Frame,
+    stats: FrameStats,
+    times: StageTimes,
+}
+
+struct Planned {
+    index: usize,
+    frame: Frame,
+    stats: FrameStats,
+    plan: FramePlan,
+    times: StageTimes,
+}
+
+struct Encoded {
+    index: usize,
+    bytes: Vec<u8>,
+    report: FrameReport,
+}
+
+/// Decodes a frame and checks it has the sequence's size.
+fn decode(f: &SequenceFrame, config: &Config, size: Option<(usize, usize)>) -> Result<Frame> {
+    let frame = read_frame(&f.path, f.number, &config.read)?;
+    if let Some((w, h)) = size {
+        if (frame.width, frame.height) != (w, h) {
+            return Err(Error::decode(
+                &f.path,
+                f.number,
+                format!("frame is {} x {} but the sequence is {w} x {h}", frame.width, frame.height),
+            ));
+        }
+    }
+    Ok(frame)
+}
+
+/// Keeps the error of the earliest frame and tells every stage to stop.
+struct Failure {
+    cancel: AtomicBool,
+    first: Mutex<Option<(usize, Error)>>,
+}
+
+impl Failure {
+    fn set(&self, index: usize, e: Error) {
+        self.cancel.store(true, Ordering::SeqCst);
+        let mut g = self.first.lock().unwrap_or_else(|p| p.into_inner());
+        if g.as_ref().is_none_or(|(i, _)| index < *i) {
+            *g = Some((index, e));
+        }
+    }
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::SeqCst)
+    }
+}
+
+/// Seconds between consecutive frames (gaps count as elapsed time).
+fn frame_dts(frames: &[SequenceFrame], dt_s: f64) -> Vec<f64> {
+    let mut out = vec![dt_s; frames.len()];
+    for (i, w) in frames.windows(2).enumerate() {
+        if let (Some(a), Some(b)) = (w[0].number, w[1].number) {
+            out[i + 1] = (b - a).max(1) as f64 * dt_s;
+        }
+    }
+    out
+}
+
+/// Statistics of `frames` (decoded in parallel and dropped).
+pub fn analyse_frames(
+    frames: &[SequenceFrame],
+    config: &Config,
+    analyser: &Analyser,
+) -> Result<Vec<FrameStats>> {
+    use rayon::prelude::*;
+    let size = Some((analyser.view.width, analyser.view.height));
+    frames.par_iter().map(|f| decode(f, config, size).map(|fr| analyser.analyse(&fr))).collect()
+}
+
+/// Tone maps a sequence and writes numbered PNGs; returns the report.
+pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
+    let config = &job.config;
+    config.validate()?;
+    let seq = Sequence::discover(&job.input, job.range, job.allow_gaps)?;
+    let out = OutputPattern::parse(&job.output, seq.frames.len())?;
+    out.check_against(&seq)?;
+    let n = seq.frames.len();
+    let first = decode(&seq.frames[0], config, None)?;
+    let dt_s = frame_time_s(config.fps, first.fps);
+    let analyser = Analyser::new(
+        first.width,
+        first.height,
+        config.fov_deg,
+        config.effects.glare != crate::config::EffectMode::Off,
+    );
+    let size = (first.width, first.height);
+    drop(first);
+    let mut planner = Planner::new(config, analyser.view.clone());
+    if config.adaptation.model == crate::adapt::Model::Shot {
+        planner.prime(&analyse_frames(&seq.frames, config, &analyser)?);
+    } else if config.preroll_frames > 1 {
+        let k = config.preroll_frames.min(n);
+        planner.prime(&analyse_frames(&seq.frames[..k], config, &analyser)?);
+    }
+    let dts = frame_dts(&seq.frames, dt_s);
+    let threads = job.threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let in_flight = 2 * threads + 2;
+    progress.begin(n);
+
+    let failure = Failure { cancel: AtomicBool::new(false), first: Mutex::new(None) };
+    let next = AtomicUsize::new(0);
+    let (permit_tx, permit_rx) = bounded::<()>(in_flight);
+    for _ in 0..in_flight {
+        let _ = permit_tx.send(());
+    }
+    let (dec_tx, dec_rx) = bounded::<Decoded>(in_flight);
+    let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
+    let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
+    let mut reports: Vec<FrameReport> = Vec::with_capacity(n);
+
+    std::thread::scope(|scope| {
+        // Decode + analyse.
+        for _ in 0..threads {
+            let (dec_tx, permit_rx) = (dec_tx.clone(), permit_rx.clone());
+            let (failure, next, seq, analyser) = (&failure, &next, &seq, &analyser);
+            scope.spawn(move || loop {
+                match permit_rx.recv_timeout(Duration::from_millis(50)) {
+                    Ok(()) => {}
+                    Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
+                    Err(_) => break,
+                }
+                if failure.cancelled() {
+                    break;
+                }
+                let index = next.fetch_add(1, Ordering::SeqCst);
+                if index >= n {
+                    break;
+                }
+                let t = Instant::now();
+                match decode(&seq.frames[index], config, Some(size)) {
+                    Ok(frame) => {
+                        let decode_ms = ms(t);
+                        let t = Instant::now();
+                        let stats = analyser.analyse(&frame);
+                        let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
+                        if dec_tx.send(Decoded { index, frame, stats, times }).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => {
+                        failure.set(index, e);
+                        break;
+                    }
+                }
+            });
+        }
+        drop(dec_tx);
+
+        // Render + encode.
+        for _ in 0..threads {
+            let (plan_rx, enc_tx) = (plan_rx.clone(), enc_tx.clone());
+            let (failure, analyser, seq, out) = (&failure, &analyser, &seq, &out);
+            let encode = job.encode;
+            scope.spawn(move || {
+                for p in plan_rx.iter() {
+                    if failure.cancelled() {
+                        break;
+                    }
+                    let mut times = p.times;
+                    let t = Instant::now();
+                    let img = render(&p.frame, &p.stats, &p.plan, analyser);
+                    times.render_ms = ms(t);
+                    drop(p.frame);
+                    let t = Instant::now();
+                    let sf = &seq.frames[p.index];
+                    let path = out.path(sf.number);
+                    match encode_png(&img, &encode) {
+                        Ok(bytes) => {
+                            times.encode_ms = ms(t);
+                            let report = FrameReport::new(
+                                &p.stats,
+                                &p.plan,
+                                &sf.path.to_string_lossy(),
+                                &path.to_string_lossy(),
+                                times,
+                            );
+                            if enc_tx.send(Encoded { index: p.index, bytes, report }).is_err() {
+                                break;
+                            }
+                        }
+                        Err(reason) => {
+                            failure.set(
+                                p.index,
+                                Error::Png { path, frame: crate::error::FrameLabel(sf.number), reason },
+                            );
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+        drop(plan_rx);
+        drop(enc_tx);
+
+        // Write, in order.
+        let writer = {
+            let (failure, seq, out) = (&failure, &seq, &out);
+            scope.spawn(move || {
+                let mut pending: BTreeMap<usize, Encoded> = BTreeMap::new();
+                let mut next_write = 0usize;
+                let mut done = Vec::with_capacity(n);
+                for e in enc_rx.iter() {
+                    pending.insert(e.index, e);
+                    while let Some(mut e) = pending.remove(&next_write) {
+                        let sf = &seq.frames[e.index];
+                        let path = out.path(sf.number);
+                        let t = Instant::now();
+                        if let Err(err) = write_atomic(&path, &e.bytes, sf.number) {
+                            failure.set(e.index, err);
+                            return done;
+                        }
+                        e.report.times.write_ms = ms(t);
+                        progress.frame_written(sf.number, &path);
+                        done.push(e.report);
+                        next_write += 1;
+                        let _ = permit_tx.send(());
+                    }
+                    if failure.cancelled() {
+                        break;
+                    }
+                }
+                done
+            })
+        };
+
+        // Plan, in order, on this thread.
+        let mut pending: BTreeMap<usize, Decoded> = BTreeMap::new();
+        let mut next_plan = 0usize;
+        for d in dec_rx.iter() {
+            pending.insert(d.index, d);
+            while let Some(d) = pending.remove(&next_plan) {
+                let t = Instant::now();
+                let plan = planner.plan(&d.stats, dts[d.index]);
+                let mut times = d.times;
+                times.plan_ms = ms(t);
+                if plan_tx
+                    .send(Planned { index: d.index, frame: d.frame, stats: d.stats, plan, times })
+                    .is_err()
+                {
+                    break;
+                }
+                next_plan += 1;
+            }
+            if failure.cancelled() {
+                break;
+            }
+        }
+        drop(plan_tx);
+        drop(dec_rx);
+        reports = writer.join().unwrap_or_default();
+    });
+
+    if let Some((_, e)) = failure.first.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    if reports.len() != n {
+        return Err(Error::Sequence(format!("only {} of {n} frames were written", reports.len())));
+    }
+    let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
+    Ok(Report {
+        version: REPORT_VERSION,
+        eyetone: env!("CARGO_PKG_VERSION").into(),
+        config: config.clone(),
+        fps: 1.0 / dt_s,
+        curve_ln_start: grid_ln_min(),
+        curve_ln_step: CURVE_STEP_LN,
+        cuts,
+        frames: reports,
+    })
+}
+
+/// Writes a JSON file atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let bytes = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::StateFile { path: path.to_path_buf(), reason: e.to_string() })?;
+    write_atomic(path, &bytes, None)
+}
+
+/// Reads a JSON file.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&bytes)
+        .map_err(|e| Error::StateFile { path: PathBuf::from(path), reason: e.to_string() })
+}

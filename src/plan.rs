@@ -1,0 +1,588 @@
+//! The plan: the one sequential step. It folds the adaptation state over
+//! the frames' statistics and emits, per frame, everything rendering needs
+//! (docs/ARCHITECTURE.md): the tone curve, the effects' strengths and the
+//! ratio of the eye's adaptation to the frame's own.
+//!
+//! Temporal Ward 97: each frame's histogram lives on the global grid; the
+//! eye keeps a smoothed histogram `H ← (1 − α) H + α h` (a convex blend, so
+//! the curve stays monotone) whose speed `α` is the fraction of the log
+//! distance to the target that the adaptation model covered this frame — so
+//! light adaptation moves it fast and dark adaptation slowly, and the old
+//! fraction `Π(1 − α)` telescopes to the remaining log distance, which keeps
+//! it frame-rate invariant. The human ceiling uses the threshold of the
+//! currently adapted observer (Irawan, Ferwerda & Marschner 2005): see
+//! [`maladapted_penalty`].
+
+use crate::adapt::{self, EyeReport, Model, State};
+use crate::config::{Config, EffectMode, OnCut, Operator};
+use crate::curve::{self, tvi::tvi_cd_m2, ward97, ToneCurve};
+use crate::effects::acuity::resolvable_cpd;
+use crate::effects::scotopic::PHOTOPIC_MIN_CD_M2;
+use crate::stats::fovea::View;
+use crate::stats::histogram::{bin_lower_ln, LogHistogram, BINS_PER_LN, LUM_MIN_CD_M2};
+use crate::stats::{FrameStats, HistPart};
+use serde::{Deserialize, Serialize};
+
+/// Seconds an effect takes to fade fully in or out.
+pub const EFFECT_FADE_S: f64 = 0.5;
+/// pcond's glare rule: veil off when the world range is under 4.5 ln units.
+pub const GLARE_MIN_RANGE_LN: f64 = 4.5;
+/// Hysteresis half-band of the glare rule, ln units.
+pub const GLARE_BAND_LN: f64 = 0.25;
+/// Hysteresis half-band of the colour-loss rule, ln units of L5.
+pub const SCOTOPIC_BAND_LN: f64 = 0.2;
+/// Hysteresis half-band of the acuity rule, relative.
+pub const ACUITY_BAND: f64 = 0.05;
+/// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
+const RESPONSE_N: f64 = 0.73;
+/// Cut detection: structural change above which a frame is a cut outright.
+pub const CUT_HIGH: f64 = 0.5;
+/// Cut detection: structural change above which a log-mean jump of
+/// [`CUT_JUMP_EV`] makes a cut.
+pub const CUT_LOW: f64 = 0.2;
+/// See [`CUT_LOW`].
+pub const CUT_JUMP_EV: f64 = 1.0;
+
+/// Why an effect ran or not on a frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EffectDecision {
+    /// Strength applied, 0 (skipped) … 1.
+    pub strength: f64,
+    /// Whether the stage runs on this frame.
+    pub ran: bool,
+    /// Why, in words.
+    pub reason: String,
+}
+
+/// Everything rendering needs for one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramePlan {
+    /// Frame number.
+    pub number: Option<i64>,
+    /// The tone curve.
+    pub curve: ToneCurve,
+    /// How the curve came about (`histogram`, `linear_fits`, …, or the operator).
+    pub mode: String,
+    /// Veiling glare.
+    pub glare: EffectDecision,
+    /// Scotopic colour loss.
+    pub scotopic: EffectDecision,
+    /// Acuity loss.
+    pub acuity: EffectDecision,
+    /// Eye adaptation over the frame's own steady state (`A / G`): > 1 while
+    /// the eye is still light-adapted after a darkening.
+    pub adaptation_ratio: f64,
+    /// The frame's adaptation target `G` (histogram log-mean), cd/m².
+    pub target_cd_m2: f64,
+    /// The eye.
+    pub eye: EyeReport,
+    /// This frame starts a new shot.
+    pub cut: bool,
+    /// Structural change from the previous frame (0 … 2), for cut detection.
+    pub cut_score: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+struct Track {
+    on: bool,
+    strength: f64,
+}
+
+/// The smoothed histogram with its exact range and log sums.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Smoothed {
+    hist: LogHistogram,
+    ln_min: f64,
+    ln_max: f64,
+    sum_w_ln: f64,
+    sum_w: f64,
+}
+
+/// The sequential state: adaptation, smoothed histogram, effect hysteresis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanState {
+    eye: Option<State>,
+    hist: Option<Smoothed>,
+    tracks: [Track; 3],
+    prev_fovea_ln: Vec<f32>,
+    prev_log_mean_cd_m2: f64,
+    frames: u64,
+}
+
+/// Folds [`FrameStats`] into [`FramePlan`]s.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    config: Config,
+    view: View,
+    state: PlanState,
+    /// For `shot`: pooled histogram per shot, keyed by the shot's first frame index.
+    pooled: Option<Vec<(usize, Smoothed)>>,
+    index: usize,
+}
+
+fn frame_hist(stats: &FrameStats, glare: f64) -> Smoothed {
+    let mut parts: Vec<(&HistPart, f64)> = vec![(&stats.samples, 1.0)];
+    match (&stats.fovea_veiled, glare > 0.0) {
+        (Some(v), true) => {
+            parts.push((v, glare));
+            if glare < 1.0 {
+                parts.push((&stats.fovea, 1.0 - glare));
+            }
+        }
+        _ => parts.push((&stats.fovea, 1.0)),
+    }
+    let mut s = Smoothed {
+        hist: LogHistogram::default(),
+        ln_min: f64::INFINITY,
+        ln_max: f64::NEG_INFINITY,
+        sum_w_ln: 0.0,
+        sum_w: 0.0,
+    };
+    for (p, w) in parts {
+        s.hist.add_scaled(&p.hist, w);
+        if let (Some(a), Some(b)) = (p.ln_min, p.ln_max) {
+            s.ln_min = s.ln_min.min(a);
+            s.ln_max = s.ln_max.max(b);
+        }
+        s.sum_w_ln += w * p.sum_w_ln;
+        s.sum_w += w * p.sum_w;
+    }
+    s
+}
+
+impl Smoothed {
+    fn log_mean_cd_m2(&self) -> f64 {
+        if self.sum_w > 0.0 {
+            (self.sum_w_ln / self.sum_w).exp()
+        } else {
+            LUM_MIN_CD_M2
+        }
+    }
+
+    fn blend(&mut self, h: &Smoothed, alpha: f64) {
+        if alpha >= 1.0 {
+            *self = h.clone();
+            return;
+        }
+        let keep = 1.0 - alpha;
+        for (a, b) in self.hist.bins.iter_mut().zip(&h.hist.bins) {
+            *a = *a * keep + *b * alpha;
+        }
+        self.sum_w_ln = self.sum_w_ln * keep + h.sum_w_ln * alpha;
+        self.sum_w = self.sum_w * keep + h.sum_w * alpha;
+        // Old weight decays geometrically; drop it once negligible.
+        let total = self.hist.total();
+        for a in self.hist.bins.iter_mut() {
+            if *a < 1e-9 * total {
+                *a = 0.0;
+            }
+        }
+        match self.hist.occupied() {
+            Some((lo, hi)) => {
+                self.ln_min = bin_lower_ln(lo).max(self.ln_min.min(h.ln_min));
+                self.ln_max = (bin_lower_ln(hi) + 1.0 / BINS_PER_LN).min(self.ln_max.max(h.ln_max));
+            }
+            None => {
+                self.ln_min = f64::INFINITY;
+                self.ln_max = f64::NEG_INFINITY;
+            }
+        }
+    }
+}
+
+/// Irawan et al. 2005: how much worse than the steadily adapted observer a
+/// mal-adapted eye (adaptation `a`, steady state `g`) sees contrast at `lw`.
+///
+/// The threshold of an eye adapted to `X` viewing `L` is taken as
+/// `ΔLt(X) · R'(X; X) / R'(L; X)` with the Naka–Rushton response
+/// `R = Lⁿ/(Lⁿ + Xⁿ)`, `n = 0.73` (Pattanaik 2000). The penalty is that
+/// threshold at `a` over the one at `g`, never below 1: in the steady state
+/// it is exactly 1 and Ward 97's ceiling is unchanged.
+pub fn maladapted_penalty(lw: f64, a: f64, g: f64) -> f64 {
+    if (a / g - 1.0).abs() < 1e-12 {
+        return 1.0;
+    }
+    let n = RESPONSE_N;
+    let ln_thr = |x: f64| {
+        // ln[ ΔLt(X)/X · (Lⁿ + Xⁿ)² / (L^(n−1) Xⁿ) ]  (constant factors cancel)
+        let ln_l = lw.max(LUM_MIN_CD_M2).ln();
+        let ln_x = x.max(LUM_MIN_CD_M2).ln();
+        let ln_sum = {
+            let (p, q) = (n * ln_l, n * ln_x);
+            let m = p.max(q);
+            m + ((p - m).exp() + (q - m).exp()).ln()
+        };
+        tvi_cd_m2(x).ln() - ln_x + 2.0 * ln_sum - (n - 1.0) * ln_l - n * ln_x
+    };
+    (ln_thr(a) - ln_thr(g)).exp().max(1.0)
+}
+
+fn structure_change(prev: &[f32], cur: &[f32]) -> f64 {
+    if prev.len() != cur.len() || prev.is_empty() {
+        return 0.0;
+    }
+    let n = cur.len() as f64;
+    let ma = prev.iter().map(|&v| v as f64).sum::<f64>() / n;
+    let mb = cur.iter().map(|&v| v as f64).sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (&a, &b) in prev.iter().zip(cur) {
+        let (da, db) = (a as f64 - ma, b as f64 - mb);
+        sab += da * db;
+        saa += da * da;
+        sbb += db * db;
+    }
+    // Flat frames have no structure to compare.
+    let eps = 1e-6 * n;
+    match (saa > eps, sbb > eps) {
+        (false, false) => 0.0,
+        (true, true) => 1.0 - sab / (saa * sbb).sqrt(),
+        _ => 1.0,
+    }
+}
+
+fn ln_fovea(stats: &FrameStats) -> Vec<f32> {
+    stats.fovea_cd_m2.iter().map(|&v| v.max(LUM_MIN_CD_M2 as f32).ln()).collect()
+}
+
+impl Planner {
+    /// A planner for a sequence of frames of `view`.
+    pub fn new(config: &Config, view: View) -> Planner {
+        Planner {
+            config: config.clone(),
+            view,
+            state: PlanState {
+                eye: None,
+                hist: None,
+                tracks: [Track::default(); 3],
+                prev_fovea_ln: Vec::new(),
+                prev_log_mean_cd_m2: 0.0,
+                frames: 0,
+            },
+            pooled: None,
+            index: 0,
+        }
+    }
+
+    /// The state after the frames planned so far (serialisable, for resume).
+    pub fn state(&self) -> &PlanState {
+        &self.state
+    }
+
+    /// For `--adaptation shot` (all frames known in advance) and pre-roll:
+    /// gives the planner the statistics of the whole sequence, or of its first
+    /// frames. `shot` pools per shot; pre-roll pools the first N frames into
+    /// the starting steady state.
+    pub fn prime(&mut self, all: &[FrameStats]) {
+        if self.config.adaptation.model == Model::Shot {
+            let mut pooled: Vec<(usize, Smoothed)> = Vec::new();
+            let mut probe = Planner::new(&self.config, self.view.clone());
+            for (i, s) in all.iter().enumerate() {
+                let cut = probe.is_cut(s);
+                probe.remember(s);
+                let h = frame_hist(s, self.glare_hint());
+                if i == 0 || cut {
+                    pooled.push((i, h));
+                } else if let Some((_, acc)) = pooled.last_mut() {
+                    add_into(acc, &h);
+                }
+            }
+            self.pooled = Some(pooled);
+        } else if self.config.preroll_frames > 1 && !all.is_empty() {
+            let n = self.config.preroll_frames.min(all.len());
+            let mut acc = frame_hist(&all[0], self.glare_hint());
+            for s in &all[1..n] {
+                add_into(&mut acc, &frame_hist(s, self.glare_hint()));
+            }
+            let g = acc.log_mean_cd_m2();
+            self.state.eye = Some(State::steady(self.config.adaptation.model, g));
+            self.state.hist = Some(acc);
+            self.state.frames = 1; // the pre-roll stands in for a first frame
+        }
+    }
+
+    fn glare_hint(&self) -> f64 {
+        if self.config.effects.glare == EffectMode::On {
+            1.0
+        } else {
+            0.0
+        }
+    }
+
+    fn is_cut(&self, stats: &FrameStats) -> bool {
+        if self.state.frames == 0 && self.state.prev_fovea_ln.is_empty() {
+            return false;
+        }
+        if let Some(n) = stats.number {
+            if self.config.cuts.frames.contains(&n) {
+                return true;
+            }
+        }
+        if !self.config.cuts.detect {
+            return false;
+        }
+        let score = structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats));
+        let jump_ev =
+            (stats.fovea_log_mean_cd_m2 / self.state.prev_log_mean_cd_m2.max(LUM_MIN_CD_M2)).log2().abs();
+        score > CUT_HIGH || (score > CUT_LOW && jump_ev > CUT_JUMP_EV)
+    }
+
+    fn remember(&mut self, stats: &FrameStats) {
+        self.state.prev_fovea_ln = ln_fovea(stats);
+        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
+        self.state.frames += 1;
+    }
+
+    /// Plans the next frame, `dt_s` seconds after the previous one.
+    pub fn plan(&mut self, stats: &FrameStats, dt_s: f64) -> FramePlan {
+        let cfg = &self.config;
+        let first = self.state.eye.is_none();
+        let cut_score =
+            if first { 0.0 } else { structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats)) };
+        let cut = !first && self.is_cut(stats);
+        let reset = first || (cut && cfg.cuts.on_cut == OnCut::Reset);
+        let dt = dt_s * cfg.adaptation.time_scale;
+
+        // Skip-rule metrics on the unveiled frame histogram (as pcond does).
+        let plain = frame_hist(stats, 0.0);
+        let range_ln = if plain.ln_max >= plain.ln_min {
+            let (lo, hi, _) = ward97::histogram_range(plain.ln_min, plain.ln_max);
+            hi - lo
+        } else {
+            0.0
+        };
+        let l5 = plain.hist.quantile_cd_m2(0.05).unwrap_or(LUM_MIN_CD_M2);
+
+        // The eye's state before this frame tells how the effects look (ratio A/G).
+        let g_plain = plain.log_mean_cd_m2();
+        let prior_ratio = match (&self.state.eye, reset) {
+            (Some(e), false) => e.adaptation_cd_m2() / g_plain,
+            _ => 1.0,
+        };
+        let glare_track = decide(
+            &mut self.state.tracks[0],
+            cfg.effects.glare,
+            stats.fovea_veiled.is_some(),
+            |on| {
+                if on {
+                    range_ln >= GLARE_MIN_RANGE_LN - GLARE_BAND_LN
+                } else {
+                    range_ln >= GLARE_MIN_RANGE_LN + if reset { 0.0 } else { GLARE_BAND_LN }
+                }
+            },
+            reset,
+            dt_s,
+            format!("world range {range_ln:.2} ln units (veil needs ≥ {GLARE_MIN_RANGE_LN})"),
+        );
+        let glare_s = glare_track.strength;
+
+        // The frame's histogram, with the veil at its strength.
+        let h = frame_hist(stats, glare_s);
+        let g = h.log_mean_cd_m2();
+
+        // Advance the eye.
+        let model = cfg.adaptation.model;
+        let (eye, alpha) = match (&mut self.state.eye, reset) {
+            (Some(e), false) if !matches!(model, Model::None | Model::Shot) => {
+                let a_old = e.adaptation_cd_m2();
+                let probe = e.clone();
+                e.step(&cfg.adaptation, g, dt);
+                let a_new = e.adaptation_cd_m2();
+                let dist = g.ln() - a_old.ln();
+                let alpha = if dist.abs() > 1e-3 {
+                    ((a_new.ln() - a_old.ln()) / dist).clamp(0.0, 1.0)
+                } else {
+                    // Small-signal speed of the model at its current state.
+                    let mut p = probe;
+                    p.step(&cfg.adaptation, a_old * 0.01f64.exp(), dt);
+                    ((p.adaptation_cd_m2().ln() - a_old.ln()) / 0.01).clamp(0.0, 1.0)
+                };
+                (e.clone(), alpha)
+            }
+            _ => {
+                let s = State::steady(model, g);
+                self.state.eye = Some(s.clone());
+                (s, 1.0)
+            }
+        };
+        let a = eye.adaptation_cd_m2();
+
+        // The histogram the curve is built from.
+        let smoothed = match (&self.pooled, model) {
+            (Some(p), Model::Shot) => {
+                let k = p.iter().rposition(|(i, _)| *i <= self.index).unwrap_or(0);
+                p[k].1.clone()
+            }
+            _ => {
+                match (&mut self.state.hist, reset || model == Model::None) {
+                    (Some(hs), false) => hs.blend(&h, alpha),
+                    _ => self.state.hist = Some(h.clone()),
+                }
+                self.state.hist.clone().unwrap_or(h.clone())
+            }
+        };
+        let (a, g) = if model == Model::Shot {
+            let pooled_g = smoothed.log_mean_cd_m2();
+            (pooled_g, g)
+        } else {
+            (a, g)
+        };
+
+        // Effects that follow the eye: colour loss and blur see the frame as
+        // the currently adapted eye does (L · A/G).
+        let ratio = (a / g).clamp(1e-6, 1e6);
+        let _ = prior_ratio;
+        let l5_eye = l5 * ratio;
+        let scot = decide(
+            &mut self.state.tracks[1],
+            cfg.effects.scotopic,
+            true,
+            |on| {
+                let band = if reset { 0.0 } else { SCOTOPIC_BAND_LN };
+                let lim = (PHOTOPIC_MIN_CD_M2 as f64).ln() + if on { band } else { -band };
+                l5_eye.ln() < lim
+            },
+            reset,
+            dt_s,
+            format!("5th-percentile luminance {l5_eye:.3e} cd/m² as adapted (colour loss below 5.62)"),
+        );
+        let display_cpd = self.view.display_cycles_per_degree();
+        let acuity_cpd = resolvable_cpd(l5_eye);
+        let acu = decide(
+            &mut self.state.tracks[2],
+            cfg.effects.acuity,
+            true,
+            |on| {
+                let band = if reset { 0.0 } else { ACUITY_BAND };
+                acuity_cpd < display_cpd * if on { 1.0 + band } else { 1.0 - band }
+            },
+            reset,
+            dt_s,
+            format!("eye resolves {acuity_cpd:.1} cycles/degree, display shows {display_cpd:.1}"),
+        );
+
+        // The curve.
+        let ceiling = cfg.ceiling;
+        let (curve, mode) = match cfg.operator {
+            Operator::Ward97 => {
+                let thr = |lw: f64| tvi_cd_m2(lw) * maladapted_penalty(lw, a, g);
+                let w = ward97::build(&ward97::Ward97Input {
+                    global: &smoothed.hist.bins,
+                    ln_min: smoothed.ln_min,
+                    ln_max: smoothed.ln_max,
+                    lwa_cd_m2: a,
+                    ceiling,
+                    display: cfg.display,
+                    world_threshold: &thr,
+                });
+                let mode = serde_json::to_value(w.mode)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default();
+                (w.curve, mode)
+            }
+            Operator::Ward94 => (curve::ward94(a, &cfg.display), "ward94".into()),
+            Operator::Tumblin99 => (curve::tumblin99(a, &cfg.display), "tumblin99".into()),
+            Operator::Linear => (curve::log_mean_linear(a, &cfg.display), "linear".into()),
+        };
+
+        self.remember(stats);
+        self.index += 1;
+        FramePlan {
+            number: stats.number,
+            curve,
+            mode,
+            glare: glare_track,
+            scotopic: scot,
+            acuity: acu,
+            adaptation_ratio: ratio,
+            target_cd_m2: g,
+            eye: eye.report(),
+            cut,
+            cut_score,
+        }
+    }
+}
+
+fn add_into(acc: &mut Smoothed, h: &Smoothed) {
+    acc.hist.add_scaled(&h.hist, 1.0);
+    acc.ln_min = acc.ln_min.min(h.ln_min);
+    acc.ln_max = acc.ln_max.max(h.ln_max);
+    acc.sum_w_ln += h.sum_w_ln;
+    acc.sum_w += h.sum_w;
+}
+
+/// One effect's decision with hysteresis and a linear fade of its strength.
+fn decide(
+    track: &mut Track,
+    mode: EffectMode,
+    available: bool,
+    wants: impl Fn(bool) -> bool,
+    reset: bool,
+    dt_s: f64,
+    why: String,
+) -> EffectDecision {
+    let (target_on, reason) = match mode {
+        EffectMode::Off => (false, "off by option".to_string()),
+        EffectMode::On if available => (true, "on by option".to_string()),
+        EffectMode::On => (false, "not analysed".to_string()),
+        EffectMode::Auto => {
+            let on = available && wants(track.on && !reset);
+            (on, if on { format!("needed: {why}") } else { format!("not needed: {why}") })
+        }
+    };
+    track.on = target_on;
+    let target = if target_on { 1.0 } else { 0.0 };
+    if reset || mode != EffectMode::Auto {
+        track.strength = target;
+    } else {
+        let step = dt_s.max(0.0) / EFFECT_FADE_S;
+        track.strength = if track.strength < target {
+            (track.strength + step).min(target)
+        } else {
+            (track.strength - step).max(target)
+        };
+    }
+    let ran = track.strength > 0.0;
+    let reason = if ran && !target_on {
+        format!("fading out; {reason}")
+    } else if ran && track.strength < 1.0 {
+        format!("fading in; {reason}")
+    } else {
+        reason
+    };
+    EffectDecision { strength: track.strength, ran, reason }
+}
+
+/// The frame time of a run: `--fps`, else the first frame's `framesPerSecond`, else 24.
+pub fn frame_time_s(fps_option: Option<f64>, file_fps: Option<f64>) -> f64 {
+    1.0 / fps_option.or(file_fps).filter(|f| *f > 0.0).unwrap_or(24.0)
+}
+
+#[allow(dead_code)]
+fn _assert_send(p: Planner) -> impl Send {
+    let _ = adapt::Params::default();
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn penalty_is_one_in_steady_state_and_grows_with_maladaptation() {
+        assert_eq!(maladapted_penalty(1.0, 5.0, 5.0), 1.0);
+        // Light-adapted eye (A = 100) looking at a dark scene (G = 0.1): dark contrasts vanish.
+        let p_dark = maladapted_penalty(0.05, 100.0, 0.1);
+        let p_near = maladapted_penalty(0.05, 0.2, 0.1);
+        assert!(p_dark > 5.0 && p_near < p_dark && p_near >= 1.0, "{p_dark} {p_near}");
+    }
+
+    #[test]
+    fn structure_change_ignores_uniform_scaling() {
+        let a: Vec<f32> = (0..100).map(|i| (i as f32 * 0.37).sin()).collect();
+        let b: Vec<f32> = a.iter().map(|v| v - 6.9).collect(); // ×1/1000 in ln
+        assert!(structure_change(&a, &b).abs() < 1e-9);
+        let c: Vec<f32> = (0..100).map(|i| (i as f32 * 1.91).cos()).collect();
+        assert!(structure_change(&a, &c) > CUT_LOW);
+    }
+}

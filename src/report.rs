@@ -1,0 +1,142 @@
+//! The `--report` file: what ran, per frame — statistics, the eye's state,
+//! the tone curve sampled on the global grid, which effects ran and why,
+//! and the time each stage took.
+
+use crate::config::Config;
+use crate::input::BadPixels;
+use crate::plan::{EffectDecision, FramePlan};
+use crate::stats::histogram::{grid_ln_max, grid_ln_min};
+use crate::stats::FrameStats;
+use serde::{Deserialize, Serialize};
+
+/// Report format version.
+pub const REPORT_VERSION: u32 = 1;
+/// The tone curve is sampled every this many ln units on the global grid.
+pub const CURVE_STEP_LN: f64 = 0.25;
+
+/// Milliseconds spent per stage on one frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Decoding the input file.
+    pub decode_ms: f64,
+    /// Statistics.
+    pub analyse_ms: f64,
+    /// The plan step.
+    pub plan_ms: f64,
+    /// Effects and tone mapping.
+    pub render_ms: f64,
+    /// PNG encoding.
+    pub encode_ms: f64,
+    /// Writing the file.
+    pub write_ms: f64,
+}
+
+/// One frame of the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameReport {
+    /// Frame number.
+    pub frame: Option<i64>,
+    /// Input file.
+    pub input: String,
+    /// Output file.
+    pub output: String,
+    /// Geometric mean of the foveal image, cd/m².
+    pub log_mean_cd_m2: f64,
+    /// The adaptation target (histogram log-mean), cd/m².
+    pub target_cd_m2: f64,
+    /// Smallest pixel luminance, cd/m².
+    pub lum_min_cd_m2: f32,
+    /// Largest pixel luminance, cd/m².
+    pub lum_max_cd_m2: f32,
+    /// Pixels sanitised on input.
+    pub bad_pixels: BadPixels,
+    /// Curve mode (`histogram`, `linear_fits`, `linear_gave_up`, …).
+    pub mode: String,
+    /// Whether a linear fallback was used.
+    pub fallback: bool,
+    /// Combined adaptation luminance, cd/m².
+    pub adaptation_cd_m2: f64,
+    /// Cone adaptation, cd/m².
+    pub cone_cd_m2: f64,
+    /// Rod adaptation, cd/m².
+    pub rod_cd_m2: f64,
+    /// Unbleached cone fraction.
+    pub cone_bleach: f64,
+    /// Unbleached rod fraction.
+    pub rod_bleach: f64,
+    /// A cut starts here.
+    pub cut: bool,
+    /// Structural change score used by cut detection.
+    pub cut_score: f64,
+    /// Veiling glare decision.
+    pub glare: EffectDecision,
+    /// Colour-loss decision.
+    pub scotopic: EffectDecision,
+    /// Acuity decision.
+    pub acuity: EffectDecision,
+    /// Display value (1 = Ldmax) at `ln L = curve_ln_start + k · CURVE_STEP_LN`.
+    pub curve: Vec<f32>,
+    /// Stage times.
+    pub times: StageTimes,
+}
+
+impl FrameReport {
+    /// Builds the report entry of a frame.
+    pub fn new(
+        stats: &FrameStats,
+        plan: &FramePlan,
+        input: &str,
+        output: &str,
+        times: StageTimes,
+    ) -> FrameReport {
+        let n = ((grid_ln_max() - grid_ln_min()) / CURVE_STEP_LN).floor() as usize + 1;
+        let curve = (0..n)
+            .map(|k| plan.curve.display_value((grid_ln_min() + k as f64 * CURVE_STEP_LN).exp()) as f32)
+            .collect();
+        FrameReport {
+            frame: stats.number,
+            input: input.into(),
+            output: output.into(),
+            log_mean_cd_m2: stats.fovea_log_mean_cd_m2,
+            target_cd_m2: plan.target_cd_m2,
+            lum_min_cd_m2: stats.lum_min_cd_m2,
+            lum_max_cd_m2: stats.lum_max_cd_m2,
+            bad_pixels: stats.bad,
+            fallback: !plan.curve.is_histogram(),
+            mode: plan.mode.clone(),
+            adaptation_cd_m2: plan.eye.adaptation_cd_m2,
+            cone_cd_m2: plan.eye.cone_cd_m2,
+            rod_cd_m2: plan.eye.rod_cd_m2,
+            cone_bleach: plan.eye.cone_bleach,
+            rod_bleach: plan.eye.rod_bleach,
+            cut: plan.cut,
+            cut_score: plan.cut_score,
+            glare: plan.glare.clone(),
+            scotopic: plan.scotopic.clone(),
+            acuity: plan.acuity.clone(),
+            curve,
+            times,
+        }
+    }
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Format version.
+    pub version: u32,
+    /// eyetone's version.
+    pub eyetone: String,
+    /// The configuration that ran.
+    pub config: Config,
+    /// Frames per second used.
+    pub fps: f64,
+    /// `ln L` of the first curve sample.
+    pub curve_ln_start: f64,
+    /// ln units between curve samples.
+    pub curve_ln_step: f64,
+    /// Frame numbers where a shot starts.
+    pub cuts: Vec<i64>,
+    /// Per frame, in order.
+    pub frames: Vec<FrameReport>,
+}

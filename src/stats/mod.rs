@@ -1,0 +1,139 @@
+//! Per-frame statistics: the foveal adaptation image, the log-luminance
+//! histogram on the global grid (foveal cells plus fixed full-resolution
+//! samples, 50 % / 50 % as in pcond), log-means and sanitisation counts.
+//!
+//! A [`FrameStats`] is all the temporal stage ever sees of a frame
+//! (docs/ARCHITECTURE.md), so it is deterministic for a given frame and
+//! options and serialisable (`eyetone analyze`).
+
+pub mod fovea;
+pub mod histogram;
+
+use crate::effects::glare::{VeilWeights, VEIL_KEEP};
+use crate::input::{BadPixels, Frame};
+use fovea::{SamplePattern, View};
+use histogram::{LogHistogram, LUM_MAX_CD_M2, LUM_MIN_CD_M2};
+use serde::{Deserialize, Serialize};
+
+/// One part of a frame's histogram with its exact range and log sum.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct HistPart {
+    /// Weights on the global grid.
+    pub hist: LogHistogram,
+    /// Smallest `ln L` of the samples that entered (≥ ln 1e-7), `None` if empty.
+    pub ln_min: Option<f64>,
+    /// Largest `ln L` (≤ ln 1e7).
+    pub ln_max: Option<f64>,
+    /// `Σ w ln L`.
+    pub sum_w_ln: f64,
+    /// `Σ w`.
+    pub sum_w: f64,
+}
+
+impl HistPart {
+    fn add(&mut self, lum_cd_m2: f64, w: f64) {
+        // Below the visible range a sample is black and is left out (pcond).
+        if !(lum_cd_m2 >= LUM_MIN_CD_M2) {
+            return;
+        }
+        let l = lum_cd_m2.min(LUM_MAX_CD_M2).ln();
+        self.hist.add(l, w);
+        self.ln_min = Some(self.ln_min.map_or(l, |m| m.min(l)));
+        self.ln_max = Some(self.ln_max.map_or(l, |m| m.max(l)));
+        self.sum_w_ln += w * l;
+        self.sum_w += w;
+    }
+}
+
+/// What the temporal stage knows of one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameStats {
+    /// Frame number.
+    pub number: Option<i64>,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Foveal image: mean luminance per 1° cell, cd/m², row-major.
+    pub fovea_cd_m2: Vec<f32>,
+    /// Histogram part of the foveal cells, unveiled.
+    pub fovea: HistPart,
+    /// Histogram part of the veiled foveal cells (`0.92 Lf + Lv`), when glare may run.
+    pub fovea_veiled: Option<HistPart>,
+    /// Histogram part of the full-resolution samples (never veiled, as in pcond).
+    pub samples: HistPart,
+    /// Geometric mean of the foveal cells (floored at 1e-7), cd/m².
+    pub fovea_log_mean_cd_m2: f64,
+    /// Smallest pixel luminance, cd/m².
+    pub lum_min_cd_m2: f32,
+    /// Largest pixel luminance, cd/m².
+    pub lum_max_cd_m2: f32,
+    /// Pixels sanitised to 0 on input.
+    pub bad: BadPixels,
+}
+
+/// Precomputed, per-view state for analysing the frames of one sequence.
+#[derive(Debug, Clone)]
+pub struct Analyser {
+    /// The view.
+    pub view: View,
+    samples: SamplePattern,
+    veil: Option<VeilWeights>,
+}
+
+impl Analyser {
+    /// An analyser for `width × height` frames with horizontal field
+    /// `fov_x_deg`; `glare` precomputes the veil weights.
+    pub fn new(width: usize, height: usize, fov_x_deg: f64, glare: bool) -> Analyser {
+        let view = View::new(width, height, fov_x_deg);
+        Analyser { samples: SamplePattern::new(&view), veil: glare.then(|| VeilWeights::new(&view)), view }
+    }
+
+    /// Whether this analyser computes the veiled histogram.
+    pub fn has_glare(&self) -> bool {
+        self.veil.is_some()
+    }
+
+    /// The veil (cd/m²) of a foveal image, if glare is enabled.
+    pub fn veil(&self, fovea_cd_m2: &[f32]) -> Option<Vec<f32>> {
+        self.veil.as_ref().map(|v| v.veil(fovea_cd_m2))
+    }
+
+    /// Statistics of one frame (which must match the analyser's size).
+    pub fn analyse(&self, frame: &Frame) -> FrameStats {
+        let fov = fovea::foveal_image(&frame.lum_cd_m2, &self.view);
+        let mut fovea = HistPart::default();
+        let mut sum_ln = 0.0f64;
+        for &l in &fov {
+            fovea.add(l as f64, 1.0);
+            sum_ln += (l as f64).max(LUM_MIN_CD_M2).ln();
+        }
+        let fovea_veiled = self.veil.as_ref().map(|vw| {
+            let v = vw.veil(&fov);
+            let mut part = HistPart::default();
+            for (&l, &lv) in fov.iter().zip(&v) {
+                part.add((VEIL_KEEP * l + lv) as f64, 1.0);
+            }
+            part
+        });
+        let mut samples = HistPart::default();
+        for (&i, &w) in self.samples.index.iter().zip(&self.samples.weight) {
+            samples.add(frame.lum_cd_m2[i as usize] as f64, w);
+        }
+        let (lum_min, lum_max) =
+            frame.lum_cd_m2.iter().fold((f32::INFINITY, 0.0f32), |(a, b), &v| (a.min(v), b.max(v)));
+        FrameStats {
+            number: frame.number,
+            width: frame.width,
+            height: frame.height,
+            fovea_log_mean_cd_m2: (sum_ln / fov.len().max(1) as f64).exp(),
+            fovea_cd_m2: fov,
+            fovea,
+            fovea_veiled,
+            samples,
+            lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
+            lum_max_cd_m2: lum_max,
+            bad: frame.bad,
+        }
+    }
+}

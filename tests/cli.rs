@@ -1,0 +1,190 @@
+//! End-to-end tests of the `eyetone` binary on the shipped sequences.
+
+mod util;
+use util::*;
+
+#[test]
+fn maps_a_shipped_sequence_to_numbered_pngs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frame.%04d.png");
+    let report = dir.path().join("run.json");
+    eyetone_ok(&[
+        "map",
+        &seq("lights-off"),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let files = pngs(dir.path());
+    assert_eq!(files.len(), 72);
+    assert!(files[0].ends_with("frame.0001.png") && files[71].ends_with("frame.0072.png"));
+    let p = read_png(&files[0]);
+    assert_eq!((p.width, p.height, p.channels), (160, 90, 3));
+    // No temporary files left behind.
+    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["frames"].as_array().unwrap().len(), 72);
+    assert_eq!(r["frames"][0]["frame"], 1);
+    assert!(r["frames"][0]["times"]["decode_ms"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn frame_ranges_hash_patterns_and_16_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let hash_in = seq("flash").replace("%04d", "####");
+    let out = dir.path().join("f.####.png");
+    eyetone_ok(&[
+        "map",
+        &hash_in,
+        "-o",
+        out.to_str().unwrap(),
+        "--frames",
+        "10-14",
+        "--bit-depth",
+        "16",
+        "-q",
+    ]);
+    let files = pngs(dir.path());
+    let names: Vec<String> =
+        files.iter().map(|p| p.file_name().unwrap().to_string_lossy().to_string()).collect();
+    assert_eq!(names, ["f.0010.png", "f.0011.png", "f.0012.png", "f.0013.png", "f.0014.png"]);
+    let p = read_png(&files[0]);
+    // 16-bit samples are not all multiples of 257 (i.e. not widened 8-bit).
+    assert!(p.data.iter().any(|v| ((v * 65535.0).round() as u32) % 257 != 0));
+}
+
+#[test]
+fn a_scene_that_fits_the_display_is_the_exact_linear_fallback() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("fits.exr");
+    // 2 … 50 cd/m²: 25:1 fits the 100:1 display.
+    write_exr(&input, 64, 32, |x, _| {
+        let v = 2.0 * 25f32.powf(x as f32 / 63.0);
+        (v, v, v)
+    });
+    let out = dir.path().join("fits.png");
+    let report = dir.path().join("r.json");
+    eyetone_ok(&[
+        "map",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--ceiling",
+        "linear",
+        "--adaptation",
+        "none",
+        "--glare",
+        "off",
+        "--scotopic",
+        "off",
+        "--acuity",
+        "off",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["frames"][0]["mode"], "linear_fits");
+    assert_eq!(r["frames"][0]["fallback"], true);
+    let lwa = r["frames"][0]["target_cd_m2"].as_f64().unwrap();
+    let p = read_png(&out);
+    for x in [0usize, 20, 40, 63] {
+        let lw = (2.0 * 25f32.powf(x as f32 / 63.0)) as f64;
+        // Ld = Lw · Lmid / Lwa, display value Ld / Ldmax, then sRGB.
+        let want = (eyetone::colour::srgb_oetf(lw * 10.0 / lwa / 100.0) * 255.0).round() / 255.0;
+        assert!((p.data[x * 3] - want).abs() < 1e-9, "x {x}: {} vs {want}", p.data[x * 3]);
+    }
+}
+
+#[test]
+fn the_histogram_operator_is_monotone_in_world_luminance() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    let report = dir.path().join("r.json");
+    eyetone_ok(&[
+        "map",
+        &seq("night-street"),
+        "-o",
+        out.to_str().unwrap(),
+        "--frames",
+        "1-2",
+        "--adaptation",
+        "none",
+        "--glare",
+        "off",
+        "--acuity",
+        "off",
+        "--scotopic",
+        "off",
+        "--ceiling",
+        "linear",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["frames"][0]["mode"], "histogram");
+    let curve: Vec<f64> =
+        r["frames"][0]["curve"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!(curve.windows(2).all(|w| w[1] >= w[0]), "curve not monotone");
+    // Pixel level: sort by input luminance; output luminance never falls by more than one code.
+    let frame = eyetone::input::read_frame(
+        &root().join("sequences/night-street/frame.0001.exr"),
+        Some(1),
+        &eyetone::input::ReadOptions::default(),
+    )
+    .unwrap();
+    let png = read_png(&dir.path().join("f.0001.png"));
+    let lum = png_luminance(&png);
+    // Saturated pixels whose brightest channel clipped at white lose luminance
+    // by design (chromaticity kept, then clipped): leave them out.
+    let mut idx: Vec<usize> =
+        (0..lum.len()).filter(|&i| png.data[i * 3..i * 3 + 3].iter().all(|&v| v < 0.999)).collect();
+    assert!(idx.len() > lum.len() / 2);
+    idx.sort_by(|&a, &b| frame.lum_cd_m2[a].partial_cmp(&frame.lum_cd_m2[b]).unwrap());
+    let mut max_seen = 0.0f64;
+    for &i in &idx {
+        assert!(
+            lum[i] >= max_seen * 0.97 - 2e-3,
+            "brighter world pixel mapped darker: {} < {}",
+            lum[i],
+            max_seen
+        );
+        max_seen = max_seen.max(lum[i]);
+    }
+}
+
+#[test]
+fn exit_codes_and_messages() {
+    // Usage error: 2.
+    let out = eyetone(&["map"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = eyetone(&["map", &seq("flash"), "-o", "/tmp/x.png", "--fov", "200"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--fov must be in (0, 180)"));
+    // Bad input: 1, naming the file and frame.
+    let dir = tempfile::tempdir().unwrap();
+    for n in 1..=3 {
+        write_exr(&dir.path().join(format!("s.{n:04}.exr")), 8, 8, |_, _| (1.0, 1.0, 1.0));
+    }
+    std::fs::write(dir.path().join("s.0002.exr"), b"v/1\x01 not really an exr").unwrap();
+    let pat = dir.path().join("s.%04d.exr");
+    let o = dir.path().join("o.%04d.png");
+    let out = eyetone(&["map", pat.to_str().unwrap(), "-o", o.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("s.0002.exr") && err.contains("frame 2"), "{err}");
+    // Several frames into one file without a number: refused.
+    let out = eyetone(&["map", pat.to_str().unwrap(), "-o", dir.path().join("one.png").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    // Output over the input: refused.
+    let out = eyetone(&["map", pat.to_str().unwrap(), "-o", pat.to_str().unwrap()]);
+    assert_ne!(out.status.code(), Some(0));
+    // --help teaches.
+    let out = eyetone(&["map", "--help"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("--nits-per-unit"));
+}

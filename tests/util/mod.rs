@@ -1,0 +1,87 @@
+//! Helpers shared by the integration tests (ripgrep's tests/util.rs style).
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A shipped sequence's input pattern.
+pub fn seq(name: &str) -> String {
+    root().join("sequences").join(name).join("frame.%04d.exr").to_string_lossy().to_string()
+}
+
+/// Runs the `eyetone` binary with `args`.
+pub fn eyetone(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_eyetone")).args(args).output().expect("run eyetone")
+}
+
+/// Runs `eyetone` and panics with its stderr unless it succeeds.
+pub fn eyetone_ok(args: &[&str]) -> Output {
+    let out = eyetone(args);
+    assert!(out.status.success(), "eyetone {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+/// A decoded PNG: width, height, channels, samples scaled to [0, 1].
+pub struct Png {
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    pub data: Vec<f64>,
+}
+
+pub fn read_png(path: &Path) -> Png {
+    let dec =
+        png::Decoder::new(std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let data = match info.bit_depth {
+        png::BitDepth::Eight => buf[..info.buffer_size()].iter().map(|&v| v as f64 / 255.0).collect(),
+        png::BitDepth::Sixteen => buf[..info.buffer_size()]
+            .chunks(2)
+            .map(|c| u16::from_be_bytes([c[0], c[1]]) as f64 / 65535.0)
+            .collect(),
+        d => panic!("unexpected depth {d:?}"),
+    };
+    Png { width: info.width as usize, height: info.height as usize, channels, data }
+}
+
+/// Display luminance (relative, 1 = Ldmax) of each pixel of a PNG.
+pub fn png_luminance(p: &Png) -> Vec<f64> {
+    p.data
+        .chunks(p.channels)
+        .map(|c| {
+            let lin = |v: f64| eyetone::colour::srgb_eotf(v);
+            0.2126 * lin(c[0]) + 0.7152 * lin(c[1]) + 0.0722 * lin(c[2])
+        })
+        .collect()
+}
+
+/// Writes a float RGB EXR frame of `w × h` with pixels from `f`.
+pub fn write_exr(path: &Path, w: usize, h: usize, f: impl Fn(usize, usize) -> (f32, f32, f32) + Sync) {
+    use exr::prelude::*;
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named(""),
+        Encoding::SMALL_LOSSLESS,
+        SpecificChannels::rgb(|p: Vec2<usize>| f(p.x(), p.y())),
+    );
+    Image::from_layer(layer).write().non_parallel().to_file(path).unwrap();
+}
+
+/// The numbered PNGs in a folder, sorted.
+pub fn pngs(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    v.sort();
+    v
+}
