@@ -40,28 +40,29 @@ pub fn copy_perimeter(rate: &mut [f32], nx: usize, ny: usize) {
     }
 }
 
+/// One pyramid level, interleaved RGB so a bilinear tap touches one cache line.
 struct Level {
     w: usize,
     h: usize,
-    rgb: [Vec<f32>; 3],
+    px: Vec<[f32; 3]>,
 }
 
 fn downsample(l: &Level) -> Level {
     let (w, h) = ((l.w / 2).max(1), (l.h / 2).max(1));
-    let mut rgb = [vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]];
-    for (dst, src) in rgb.iter_mut().zip(&l.rgb) {
-        dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            let y0 = (2 * y).min(l.h - 1);
-            let y1 = (2 * y + 1).min(l.h - 1);
-            for (x, v) in row.iter_mut().enumerate() {
-                let x0 = (2 * x).min(l.w - 1);
-                let x1 = (2 * x + 1).min(l.w - 1);
-                *v = 0.25
-                    * (src[y0 * l.w + x0] + src[y0 * l.w + x1] + src[y1 * l.w + x0] + src[y1 * l.w + x1]);
+    let mut px = vec![[0.0f32; 3]; w * h];
+    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let y0 = (2 * y).min(l.h - 1) * l.w;
+        let y1 = (2 * y + 1).min(l.h - 1) * l.w;
+        for (x, v) in row.iter_mut().enumerate() {
+            let x0 = (2 * x).min(l.w - 1);
+            let x1 = (2 * x + 1).min(l.w - 1);
+            let (a, b, c, d) = (l.px[y0 + x0], l.px[y0 + x1], l.px[y1 + x0], l.px[y1 + x1]);
+            for k in 0..3 {
+                v[k] = 0.25 * (a[k] + b[k] + c[k] + d[k]);
             }
-        });
-    }
-    Level { w, h, rgb }
+        }
+    });
+    Level { w, h, px }
 }
 
 /// Blurs `rgb` (`width × height`, planar) in place according to the per-cell
@@ -71,7 +72,8 @@ pub fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], 
     if !(max_rate >= 1.0) {
         return;
     }
-    let mut levels = vec![Level { w: width, h: height, rgb: rgb.clone() }];
+    let base: Vec<[f32; 3]> = (0..width * height).map(|i| [rgb[0][i], rgb[1][i], rgb[2][i]]).collect();
+    let mut levels = vec![Level { w: width, h: height, px: base }];
     while (1usize << (levels.len() - 1)) as f32 <= max_rate {
         let last = levels.last().expect("level 0");
         if last.w < 2 && last.h < 2 {
@@ -82,32 +84,55 @@ pub fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], 
     }
     let top = levels.len() - 1;
     let (sx, sy) = (nx as f32 / width as f32, ny as f32 / height as f32);
-    for (c, plane) in rgb.iter_mut().enumerate() {
-        plane.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
-            for (x, out) in row.iter_mut().enumerate() {
-                let r =
-                    bilinear_cells(rate, nx, ny, (x as f32 + 0.5) * sx - 0.5, (y as f32 + 0.5) * sy - 0.5);
+    let [r0, g0, b0] = rgb;
+    r0.par_chunks_mut(width)
+        .zip(g0.par_chunks_mut(width))
+        .zip(b0.par_chunks_mut(width))
+        .enumerate()
+        .for_each(|(y, ((rr, gg), bb))| {
+            let fy = (y as f32 + 0.5) * sy - 0.5;
+            for x in 0..width {
+                let r = bilinear_cells(rate, nx, ny, (x as f32 + 0.5) * sx - 0.5, fy);
                 if !(r >= 1.0) {
                     continue;
                 }
-                // Level e with 2^(e−1) ≤ r < 2^e.
+                // Level e with 2^(e−1) ≤ r < 2^e; level e−1 weighs d.
                 let e = ((r.log2().floor() as usize) + 1).min(top);
                 let pe = (1usize << e) as f32;
                 let d = if e == top && r >= pe { 0.0 } else { ((pe - r) / (pe / 2.0)).clamp(0.0, 1.0) };
-                let hi = sample(&levels[e], c, x, y, e);
-                let lo = sample(&levels[e - 1], c, x, y, e - 1);
-                *out = d * lo + (1.0 - d) * hi;
+                let hi = sample3(&levels[e], x, y, e);
+                let lo = sample3(&levels[e - 1], x, y, e - 1);
+                rr[x] = d * lo[0] + (1.0 - d) * hi[0];
+                gg[x] = d * lo[1] + (1.0 - d) * hi[1];
+                bb[x] = d * lo[2] + (1.0 - d) * hi[2];
             }
         });
-    }
 }
 
+/// Bilinear tap of level `e` at the position of full-resolution pixel `(x, y)`,
+/// extrapolating at the borders and clamping negatives to 0 (pcond).
 #[inline]
-fn sample(l: &Level, c: usize, x: usize, y: usize, e: usize) -> f32 {
+fn sample3(l: &Level, x: usize, y: usize, e: usize) -> [f32; 3] {
     let s = (1usize << e) as f32;
     let fx = (x as f32 + 0.5) / s - 0.5;
     let fy = (y as f32 + 0.5) / s - 0.5;
-    bilinear_cells(&l.rgb[c], l.w, l.h, fx, fy).max(0.0)
+    let coord = |f: f32, n: usize| -> (usize, usize, f32) {
+        if n < 2 {
+            return (0, 0, 0.0);
+        }
+        let i = (f.floor().max(0.0) as usize).min(n - 2);
+        (i, i + 1, f - i as f32)
+    };
+    let (x0, x1, tx) = coord(fx, l.w);
+    let (y0, y1, ty) = coord(fy, l.h);
+    let (a, b, c, d) = (l.px[y0 * l.w + x0], l.px[y0 * l.w + x1], l.px[y1 * l.w + x0], l.px[y1 * l.w + x1]);
+    let mut o = [0.0; 3];
+    for k in 0..3 {
+        let top = a[k] + (b[k] - a[k]) * tx;
+        let bot = c[k] + (d[k] - c[k]) * tx;
+        o[k] = (top + (bot - top) * ty).max(0.0);
+    }
+    o
 }
 
 #[cfg(test)]

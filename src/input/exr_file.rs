@@ -120,7 +120,15 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
                 "no layer named {l:?} with R,G,B or Y channels (layers: {})",
                 if have.is_empty() { "none".into() } else { have.join(", ") }
             )),
-            None => err("no R,G,B or Y channels in any part".into()),
+            None => {
+                let mut found: Vec<String> = meta
+                    .headers
+                    .iter()
+                    .flat_map(|h| h.channels.list.iter().map(|c| c.name.to_string()))
+                    .collect();
+                found.dedup();
+                err(format!("no R,G,B or Y channels in any part (channels: {})", found.join(", ")))
+            }
         }
     })?;
     let header = &meta.headers[cand.part];

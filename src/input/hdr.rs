@@ -20,10 +20,6 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
         pos = end + 1;
         Some(String::from_utf8_lossy(&bytes[start..end]).trim_end_matches('\r').to_string())
     };
-    let first = line().ok_or_else(|| err("truncated Radiance header".into()))?;
-    if !first.starts_with("#?") {
-        return Err(err("not a Radiance picture".into()));
-    }
     let mut exposure = 1.0f64;
     let mut primaries = Chromaticities::RADIANCE;
     let mut xyze = false;

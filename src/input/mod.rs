@@ -138,19 +138,22 @@ impl Frame {
 /// Never panics on a damaged file: decoder panics are caught and reported as
 /// errors naming the file and frame.
 pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
-    let mut magic = [0u8; 4];
-    {
+    let mut head = [0u8; 512];
+    let n = {
         use std::io::Read;
         let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let n = f.read(&mut magic).map_err(|e| Error::io(path, e))?;
-        if n < 4 {
-            return Err(Error::decode(path, number, "file is too short to be an image"));
-        }
+        f.read(&mut head).map_err(|e| Error::io(path, e))?
+    };
+    if n < 4 {
+        return Err(Error::decode(path, number, "file is too short to be an image"));
     }
+    let magic = [head[0], head[1], head[2], head[3]];
+    // Some Radiance writers omit the "#?" line; their header still names the format.
+    let radiance = magic.starts_with(b"#?") || head[..n].windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
     let result = std::panic::catch_unwind(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
             exr_file::read(path, number, opts)
-        } else if magic.starts_with(b"#?") {
+        } else if radiance {
             hdr::read(path, number, opts)
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))

@@ -41,9 +41,44 @@ pub struct EncodeOptions {
     pub compression: Compression,
 }
 
-/// The sRGB curve per sample, exact (lookup tables belong to the speed presets).
-fn encode_sample(v: f32) -> f64 {
-    srgb_oetf(v as f64)
+/// Exact sRGB quantisation by table: code `k` is chosen when `v` lies in
+/// `[eotf((k − ½)/max), eotf((k + ½)/max))`, which is what rounding the exact
+/// curve gives, at the cost of a binary search instead of a `powf`.
+struct Quantiser {
+    /// Display-linear lower edge of each code above 0.
+    edges: Vec<f64>,
+}
+
+impl Quantiser {
+    fn new(max_code: u32) -> Quantiser {
+        let edges =
+            (1..=max_code).map(|k| crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64)).collect();
+        Quantiser { edges }
+    }
+
+    #[inline]
+    fn code(&self, v: f32) -> u32 {
+        // Number of edges ≤ v; NaN and negatives give 0.
+        if !(v > 0.0) {
+            return 0;
+        }
+        let v = v as f64;
+        self.edges.partition_point(|&e| e <= v) as u32
+    }
+}
+
+fn quantiser(bits: BitDepth) -> &'static Quantiser {
+    static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
+    static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
+    match bits {
+        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255)),
+        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535)),
+    }
+}
+
+/// The exact sRGB code of one display-linear sample (reference for the table).
+pub fn srgb_code_exact(v: f32, max_code: u32) -> u32 {
+    (srgb_oetf(v as f64) * max_code as f64).round() as u32
 }
 
 /// Encodes a display-linear image as PNG bytes.
@@ -64,17 +99,20 @@ pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Resu
                 enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
             }
         }
+        use rayon::prelude::*;
+        let q = quantiser(opts.bit_depth);
         let data: Vec<u8> = match opts.bit_depth {
             BitDepth::Eight => {
                 enc.set_depth(png::BitDepth::Eight);
-                img.rgb.iter().map(|&v| (encode_sample(v) * 255.0).round() as u8).collect()
+                img.rgb.par_iter().map(|&v| q.code(v) as u8).collect()
             }
             BitDepth::Sixteen => {
                 enc.set_depth(png::BitDepth::Sixteen);
-                img.rgb
-                    .iter()
-                    .flat_map(|&v| ((encode_sample(v) * 65535.0).round() as u16).to_be_bytes())
-                    .collect()
+                let mut d = vec![0u8; img.rgb.len() * 2];
+                d.par_chunks_mut(2).zip(img.rgb.par_iter()).for_each(|(o, &v)| {
+                    o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
+                });
+                d
             }
         };
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
@@ -82,6 +120,30 @@ pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Resu
         w.finish().map_err(|e| e.to_string())?;
     }
     Ok(buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_quantiser_equals_the_exact_curve() {
+        for (bits, max) in [(BitDepth::Eight, 255), (BitDepth::Sixteen, 65535)] {
+            let q = quantiser(bits);
+            let mut x = 0u32;
+            for i in 0..200_000 {
+                let v = (i as f32 / 200_000.0).powi(3) * 1.2;
+                let (a, b) = (q.code(v).min(max), srgb_code_exact(v, max));
+                if a != b {
+                    x += 1;
+                }
+            }
+            // Only samples within float rounding of a code edge may differ.
+            assert!(x <= 2, "{x} codes differ at {max}");
+        }
+        assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
+        assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);
+    }
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
