@@ -122,30 +122,6 @@ pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Resu
     Ok(buf)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn table_quantiser_equals_the_exact_curve() {
-        for (bits, max) in [(BitDepth::Eight, 255), (BitDepth::Sixteen, 65535)] {
-            let q = quantiser(bits);
-            let mut x = 0u32;
-            for i in 0..200_000 {
-                let v = (i as f32 / 200_000.0).powi(3) * 1.2;
-                let (a, b) = (q.code(v).min(max), srgb_code_exact(v, max));
-                if a != b {
-                    x += 1;
-                }
-            }
-            // Only samples within float rounding of a code edge may differ.
-            assert!(x <= 2, "{x} codes differ at {max}");
-        }
-        assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
-        assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);
-    }
-}
-
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
 /// flushed, then renamed over the destination.
 pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()> {
@@ -172,4 +148,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()>
             reason: format!("cannot write: {e}"),
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_quantiser_equals_the_exact_curve() {
+        for (bits, max) in [(BitDepth::Eight, 255), (BitDepth::Sixteen, 65535)] {
+            let q = quantiser(bits);
+            let mut x = 0u32;
+            for i in 0..200_000 {
+                let v = (i as f32 / 200_000.0).powi(3) * 1.2;
+                let (a, b) = (q.code(v).min(max), srgb_code_exact(v, max));
+                if a != b {
+                    x += 1;
+                }
+            }
+            // Only samples within float rounding of a code edge may differ.
+            assert!(x <= 2, "{x} codes differ at {max}");
+        }
+        assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
+        assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);
+    }
 }
