@@ -223,13 +223,14 @@ fn main() {
         let n = 1.0 + (hash(x as u64, y as u64, 2000 + t as u64) - 0.5) * 0.04;
         scale(night(x, y), n)
     });
-    // Blink: the static room with one small light (1 % of the pixels, 12 × 12)
+    // Blink: the static room with one small indicator light (1 % of the pixels,
+    // 12 × 12, ~50 cd/m² when on, brighter than the walls around it)
     // toggling 10 times in 2 s, as an indicator lamp would.
     sequence("blink", 48, false, |x, y, t| {
         let on = (t * 11 / 48) % 2 == 0;
         if (120..132).contains(&x) && (60..72).contains(&y) {
             if on {
-                (4000.0, 600.0, 300.0)
+                (150.0, 22.0, 11.0)
             } else {
                 (2.0, 1.5, 1.2)
             }

@@ -152,6 +152,12 @@ impl Config {
         if !(a.time_scale > 0.0 && a.time_scale.is_finite()) {
             return bad(format!("--time-scale must be positive, got {}", a.time_scale));
         }
+        if !(a.histogram_tau_s > 0.0 && a.histogram_tau_s.is_finite()) {
+            return bad(format!("--histogram-tau must be positive seconds, got {}", a.histogram_tau_s));
+        }
+        if !(a.max_speed_ev_per_s > 0.0) {
+            return bad(format!("--max-speed must be positive EV per second, got {}", a.max_speed_ev_per_s));
+        }
         if !(a.ev_up_per_s > 0.0 && a.ev_down_per_s > 0.0) {
             return bad("--ev-up and --ev-down must be positive EV per second".into());
         }

@@ -35,6 +35,58 @@ const EXIT_CODES: &str = "Exit codes: 0 success, 1 bad input or a failed check (
 enum Command {
     /// Tone map a sequence into numbered PNGs.
     Map(MapArgs),
+    /// Measure flicker of a written PNG sequence (eyetone's or any tone mapper's).
+    Flicker(FlickerArgs),
+    /// Like flicker, but exit 1 naming the worst frame when a threshold is exceeded.
+    Check(CheckArgs),
+}
+
+#[derive(Args, Debug)]
+struct FlickerArgs {
+    /// The PNGs: a pattern (out/frame.%04d.png), a folder, or a file.
+    output: String,
+    /// The input sequence, for the input key (M1 jump, M3) and static pixels (M2).
+    #[arg(long, value_name = "PATTERN")]
+    input: Option<String>,
+    /// The run's --report, for cuts, adaptation and tone curves (M4).
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
+    /// Frames per second (default: the report's, else 24).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// File of frame numbers that start a shot.
+    #[arg(long, value_name = "FILE")]
+    cuts: Option<PathBuf>,
+    /// cd/m² per unit of the input (as for map).
+    #[arg(long, value_name = "CD/M2")]
+    nits_per_unit: Option<f64>,
+    /// Write the metrics as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Draw mean output brightness, input log-mean and adaptation over time.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct CheckArgs {
+    #[command(flatten)]
+    flicker: FlickerArgs,
+    /// Largest allowed GBF_hf (RMS of mean L* around its ±0.25 s average), L*.
+    #[arg(long, default_value_t = 0.5)]
+    max_gbf_hf: f64,
+    /// Largest allowed mean-L* step while the input is static, L*.
+    #[arg(long, default_value_t = 1.0)]
+    max_gbf_jump: f64,
+    /// Largest allowed fraction of frames with a brightness reversal.
+    #[arg(long, default_value_t = 0.0)]
+    max_reversals: f64,
+    /// Largest allowed tone-curve step between frames, display JNDs (needs --report).
+    #[arg(long, default_value_t = 1.0)]
+    max_m4: f64,
+    /// Largest allowed per-pixel flicker M2 over static pixels, L* (needs --input).
+    #[arg(long, default_value_t = 0.5)]
+    max_m2: f64,
 }
 
 #[derive(Args, Debug)]
@@ -87,6 +139,12 @@ struct CommonArgs {
     /// ev-speed: darkening speed, EV per second.
     #[arg(long, default_value_t = 1.0, value_name = "EV/S")]
     ev_down: f64,
+    /// Time constant of the histogram-shape smoothing, seconds (noise and small flicker are averaged over it).
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    histogram_tau: f64,
+    /// Fastest the displayed adaptation may move, EV per second (1.5 keeps each 24 fps step under one display JND).
+    #[arg(long, default_value_t = 1.5, value_name = "EV/S")]
+    max_speed: f64,
     /// Veiling glare: auto runs it only where a bright source needs it.
     #[arg(long, value_enum, default_value_t = Mode::Auto)]
     glare: Mode,
@@ -216,6 +274,8 @@ impl CommonArgs {
                 time_scale: self.time_scale,
                 ev_up_per_s: self.ev_up,
                 ev_down_per_s: self.ev_down,
+                histogram_tau_s: self.histogram_tau,
+                max_speed_ev_per_s: self.max_speed,
             },
             effects,
             cuts: Cuts {
@@ -283,8 +343,121 @@ impl Progress for Bar {
     }
 }
 
+fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
+    let report: Option<eyetone::report::Report> = match &a.report {
+        Some(p) => Some(pipeline::read_json(p)?),
+        None => None,
+    };
+    let opts = eyetone::metrics::FlickerOptions {
+        input: a.input.clone(),
+        read: ReadOptions { nits_per_unit: a.nits_per_unit, layer: None },
+        report,
+        fps: a.fps,
+        cuts: match &a.cuts {
+            Some(p) => read_cuts(p)?,
+            None => vec![],
+        },
+    };
+    let r = eyetone::metrics::measure(&a.output, &opts)?;
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+    println!("| shot | frames | GBF_hf (L*) | GBF_jump (L*) | M2 p95 (L*) | M3 reversals | M4 (JND) |");
+    println!("|---|---|---|---|---|---|---|");
+    for (i, s) in r.shots.iter().enumerate() {
+        println!(
+            "| {} | {}-{} | {:.3} | {:.3}{} | {} | {:.3} | {}{} |",
+            i + 1,
+            s.first.unwrap_or(0),
+            s.last.unwrap_or(0),
+            s.gbf_hf,
+            s.gbf_jump,
+            s.gbf_jump_frame.map_or(String::new(), |f| format!(" @{f}")),
+            fmt(s.m2),
+            s.m3,
+            fmt(s.m4),
+            s.m4_frame.filter(|_| s.m4.is_some_and(|m| m > 0.0)).map_or(String::new(), |f| format!(" @{f}")),
+        );
+    }
+    if let Some(p) = &a.json {
+        pipeline::write_json(p, &r)?;
+    }
+    if let Some(p) = &a.plot {
+        use eyetone::metrics::svg::{plot, Series};
+        let t = |i: usize| i as f64 / r.fps;
+        let mut series = vec![Series {
+            name: "output mean L*",
+            colour: "#d62728",
+            points: r.frames.iter().enumerate().map(|(i, f)| (t(i), f.mean_lstar)).collect(),
+            right_axis: false,
+        }];
+        if r.frames.iter().any(|f| f.input_key_ev.is_some()) {
+            series.push(Series {
+                name: "input log-mean (log2 cd/m²)",
+                colour: "#1f77b4",
+                points: r
+                    .frames
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, f)| f.input_key_ev.map(|v| (t(i), v)))
+                    .collect(),
+                right_axis: true,
+            });
+        }
+        if r.frames.iter().any(|f| f.adaptation_ev.is_some()) {
+            series.push(Series {
+                name: "adaptation (log2 cd/m²)",
+                colour: "#2ca02c",
+                points: r
+                    .frames
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, f)| f.adaptation_ev.map(|v| (t(i), v)))
+                    .collect(),
+                right_axis: true,
+            });
+        }
+        let svg = plot(&a.output, "time (s)", "mean L*", "log2 cd/m²", &series);
+        std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(r)
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Flicker(a) => flicker(&a).map(|_| ()),
+        Command::Check(c) => {
+            let r = flicker(&c.flicker)?;
+            let w = r.worst();
+            let mut failed = Vec::new();
+            let at = |f: Option<i64>| f.map_or(String::new(), |f| format!(" (worst at frame {f})"));
+            if w.gbf_hf > c.max_gbf_hf {
+                failed.push(format!("GBF_hf {:.3} L* > {}", w.gbf_hf, c.max_gbf_hf));
+            }
+            if w.gbf_jump > c.max_gbf_jump {
+                failed.push(format!(
+                    "GBF_jump {:.3} L* > {}{}",
+                    w.gbf_jump,
+                    c.max_gbf_jump,
+                    at(w.gbf_jump_frame)
+                ));
+            }
+            if w.m3 > c.max_reversals {
+                failed
+                    .push(format!("reversals {:.3} > {} (frames {:?})", w.m3, c.max_reversals, w.m3_frames));
+            }
+            if let Some(m4) = w.m4.filter(|m| *m > c.max_m4) {
+                failed.push(format!("M4 {m4:.3} JND > {}{}", c.max_m4, at(w.m4_frame)));
+            }
+            if let Some(m2) = w.m2.filter(|m| *m > c.max_m2) {
+                failed.push(format!("M2 {m2:.3} L* > {}", c.max_m2));
+            }
+            if failed.is_empty() {
+                eprintln!("check passed: {}", c.flicker.output);
+                Ok(())
+            } else {
+                Err(eyetone::Error::CheckFailed(format!("{}: {}", c.flicker.output, failed.join("; ")))
+                    .into())
+            }
+        }
         Command::Map(a) => {
             let config = a.common.config()?;
             let job = MapJob {

@@ -3,14 +3,19 @@
 //! (docs/ARCHITECTURE.md): the tone curve, the effects' strengths and the
 //! ratio of the eye's adaptation to the frame's own.
 //!
-//! Temporal Ward 97: each frame's histogram lives on the global grid; the
-//! eye keeps a smoothed histogram `H ← (1 − α) H + α h` (a convex blend, so
-//! the curve stays monotone) whose speed `α` is the fraction of the log
-//! distance to the target that the adaptation model covered this frame — so
-//! light adaptation moves it fast and dark adaptation slowly, and the old
-//! fraction `Π(1 − α)` telescopes to the remaining log distance, which keeps
-//! it frame-rate invariant. The human ceiling uses the threshold of the
-//! currently adapted observer (Irawan, Ferwerda & Marschner 2005): see
+//! Temporal Ward 97 splits the histogram into *level* and *shape*. Each
+//! frame's histogram lives on the global grid; its shape (the histogram
+//! relative to the frame's adaptation target `G`, a trimmed log-mean) is
+//! smoothed bin by bin, `S ← (1 − β) S + β h/G` with `β = 1 − e^(−dt/τ)`,
+//! `τ` = `histogram_tau_s` (a convex blend, so the curve stays monotone),
+//! and the curve is built from that shape placed at the eye's adaptation
+//! luminance `A`. So the *level* moves exactly as fast as the adaptation
+//! model (fast light, slow dark adaptation: after lights-off the dark frame
+//! sits far below the histogram and comes out nearly black, then rises as
+//! `A` falls), while render noise and a small blinking light, which change
+//! the shape, are averaged over `τ`. Both steps are exact exponentials in
+//! `dt`, hence frame-rate invariant. The human ceiling uses the threshold of
+//! the currently adapted observer (Irawan, Ferwerda & Marschner 2005): see
 //! [`maladapted_penalty`].
 
 use crate::adapt::{self, EyeReport, Model, State};
@@ -19,7 +24,9 @@ use crate::curve::{self, tvi::tvi_cd_m2, ward97, ToneCurve};
 use crate::effects::acuity::resolvable_cpd;
 use crate::effects::scotopic::PHOTOPIC_MIN_CD_M2;
 use crate::stats::fovea::View;
-use crate::stats::histogram::{bin_lower_ln, LogHistogram, BINS_PER_LN, LUM_MIN_CD_M2};
+use crate::stats::histogram::{
+    bin_lower_ln, grid_ln_max, grid_ln_min, LogHistogram, BINS_PER_LN, LUM_MIN_CD_M2,
+};
 use crate::stats::{FrameStats, HistPart};
 use serde::{Deserialize, Serialize};
 
@@ -33,6 +40,8 @@ pub const GLARE_BAND_LN: f64 = 0.25;
 pub const SCOTOPIC_BAND_LN: f64 = 0.2;
 /// Hysteresis half-band of the acuity rule, relative.
 pub const ACUITY_BAND: f64 = 0.05;
+/// Fraction of the histogram weight left out at each end of the adaptation target.
+pub const TARGET_TRIM: f64 = 0.05;
 /// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
 const RESPONSE_N: f64 = 0.73;
 /// Cut detection: structural change above which a frame is a cut outright.
@@ -107,6 +116,14 @@ pub struct PlanState {
     prev_fovea_ln: Vec<f32>,
     prev_log_mean_cd_m2: f64,
     frames: u64,
+    /// ln of the previous frame's adaptation target.
+    prev_ln_target: f64,
+    /// The previous frame's display adaptation ratio `A/G`.
+    prev_ratio: f64,
+    /// Weight of the histogram curve against the linear fallback (fades).
+    histogram_weight: f64,
+    /// The last histogram-mode curve, for fading out of it.
+    last_histogram: Option<ToneCurve>,
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -156,6 +173,60 @@ impl Smoothed {
             (self.sum_w_ln / self.sum_w).exp()
         } else {
             LUM_MIN_CD_M2
+        }
+    }
+
+    /// The same histogram moved by `delta_ln` (fractional shifts split a bin
+    /// between its two neighbours).
+    fn shifted(&self, delta_ln: f64) -> Smoothed {
+        let mut out = LogHistogram::default();
+        let n = out.bins.len();
+        let d = delta_ln * BINS_PER_LN;
+        let (k, f) = (d.floor(), d - d.floor());
+        for (i, &m) in self.hist.bins.iter().enumerate() {
+            if m <= 0.0 {
+                continue;
+            }
+            let j = i as f64 + k;
+            let at = |j: f64| (j.max(0.0) as usize).min(n - 1);
+            out.bins[at(j)] += m * (1.0 - f);
+            if f > 0.0 {
+                out.bins[at(j + 1.0)] += m * f;
+            }
+        }
+        let clamp = |v: f64| v.clamp(grid_ln_min(), grid_ln_max());
+        Smoothed {
+            hist: out,
+            ln_min: clamp(self.ln_min + delta_ln),
+            ln_max: clamp(self.ln_max + delta_ln),
+            sum_w_ln: self.sum_w_ln + delta_ln * self.sum_w,
+            sum_w: self.sum_w,
+        }
+    }
+
+    /// Log-mean of the central part of the weight (from `trim` to `1 − trim`), cd/m².
+    fn trimmed_log_mean_cd_m2(&self, trim: f64) -> f64 {
+        let total = self.hist.total();
+        if !(total > 0.0) {
+            return LUM_MIN_CD_M2;
+        }
+        let (lo, hi) = (trim * total, (1.0 - trim) * total);
+        let (mut acc, mut sw, mut swl) = (0.0, 0.0, 0.0);
+        for (i, &m) in self.hist.bins.iter().enumerate() {
+            if m <= 0.0 {
+                continue;
+            }
+            let take = (acc + m).min(hi) - acc.max(lo);
+            if take > 0.0 {
+                sw += take;
+                swl += take * (bin_lower_ln(i) + 0.5 / BINS_PER_LN);
+            }
+            acc += m;
+        }
+        if sw > 0.0 {
+            (swl / sw).exp()
+        } else {
+            self.log_mean_cd_m2()
         }
     }
 
@@ -257,6 +328,10 @@ impl Planner {
                 prev_fovea_ln: Vec::new(),
                 prev_log_mean_cd_m2: 0.0,
                 frames: 0,
+                prev_ln_target: 0.0,
+                prev_ratio: 1.0,
+                histogram_weight: 1.0,
+                last_histogram: None,
             },
             pooled: None,
             index: 0,
@@ -352,12 +427,6 @@ impl Planner {
         };
         let l5 = plain.hist.quantile_cd_m2(0.05).unwrap_or(LUM_MIN_CD_M2);
 
-        // The eye's state before this frame tells how the effects look (ratio A/G).
-        let g_plain = plain.log_mean_cd_m2();
-        let prior_ratio = match (&self.state.eye, reset) {
-            (Some(e), false) => e.adaptation_cd_m2() / g_plain,
-            _ => 1.0,
-        };
         let glare_track = decide(
             &mut self.state.tracks[0],
             cfg.effects.glare,
@@ -375,62 +444,87 @@ impl Planner {
         );
         let glare_s = glare_track.strength;
 
-        // The frame's histogram, with the veil at its strength.
+        // The frame's histogram, with the veil at its strength; its log-mean is
+        // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
+        // small bright light, so a blinking lamp does not pump the frame).
         let h = frame_hist(stats, glare_s);
-        let g = h.log_mean_cd_m2();
-
-        // Advance the eye.
+        let lwa_frame = h.log_mean_cd_m2();
         let model = cfg.adaptation.model;
-        let (eye, alpha) = match (&mut self.state.eye, reset) {
-            (Some(e), false) if !matches!(model, Model::None | Model::Shot) => {
-                let a_old = e.adaptation_cd_m2();
-                let probe = e.clone();
+        let temporal = !matches!(model, Model::None | Model::Shot);
+        let g = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
+
+        // Advance the eye toward the target.
+        let eye = match (&mut self.state.eye, reset) {
+            (Some(e), false) if temporal => {
                 e.step(&cfg.adaptation, g, dt);
-                let a_new = e.adaptation_cd_m2();
-                let dist = g.ln() - a_old.ln();
-                let alpha = if dist.abs() > 1e-3 {
-                    ((a_new.ln() - a_old.ln()) / dist).clamp(0.0, 1.0)
-                } else {
-                    // Small-signal speed of the model at its current state.
-                    let mut p = probe;
-                    p.step(&cfg.adaptation, a_old * 0.01f64.exp(), dt);
-                    ((p.adaptation_cd_m2().ln() - a_old.ln()) / 0.01).clamp(0.0, 1.0)
-                };
-                (e.clone(), alpha)
+                e.clone()
             }
             _ => {
                 let s = State::steady(model, g);
                 self.state.eye = Some(s.clone());
-                (s, 1.0)
+                s
             }
         };
-        let a = eye.adaptation_cd_m2();
+        // How far the eye is from this frame's steady state.
+        let mut ratio = if temporal { (eye.adaptation_cd_m2() / g).clamp(1e-6, 1e6) } else { 1.0 };
+        // No overtaking: while the scene brightens, a lagging eye may not
+        // catch up faster than the scene moves (and symmetrically while it
+        // darkens), so the output never darkens as the input brightens (M3).
+        // The rod-to-cone hand-over of the Pattanaik model would otherwise
+        // shrink the lag during a steady sunrise. The eye's own state is
+        // untouched; only the ratio used for display is held.
+        if temporal && !reset {
+            let dg = g.ln() - self.state.prev_ln_target;
+            let prev = self.state.prev_ratio;
+            if dg > 0.0 && prev < 1.0 {
+                ratio = ratio.min(prev);
+            } else if dg < 0.0 && prev > 1.0 {
+                ratio = ratio.max(prev);
+            }
+        }
+        // The display's adaptation level moves at most `max_speed_ev_per_s`:
+        // a curve that moves by less than about one display JND per 24 fps
+        // frame does not visibly pump (SCIENCE.md §6, M4). The eye may be
+        // faster (Pattanaik's cone stage is 80 ms); what it shows is held to
+        // this speed, so a flash dazzles and the eye settles without strobing.
+        if temporal && !reset {
+            let max = cfg.adaptation.max_speed_ev_per_s * std::f64::consts::LN_2 * dt;
+            let prev_ln_a = self.state.prev_ln_target + self.state.prev_ratio.ln();
+            let ln_a = (g.ln() + ratio.ln()).clamp(prev_ln_a - max, prev_ln_a + max);
+            ratio = (ln_a - g.ln()).exp().clamp(1e-6, 1e6);
+        }
+        self.state.prev_ln_target = g.ln();
+        self.state.prev_ratio = ratio;
 
-        // The histogram the curve is built from.
+        // The histogram the curve is built from: the frame's own (none), the
+        // shot's pool (shot), or the smoothed shape placed at the eye's level.
         let smoothed = match (&self.pooled, model) {
             (Some(p), Model::Shot) => {
                 let k = p.iter().rposition(|(i, _)| *i <= self.index).unwrap_or(0);
                 p[k].1.clone()
             }
+            _ if !temporal => h.clone(),
             _ => {
-                match (&mut self.state.hist, reset || model == Model::None) {
-                    (Some(hs), false) => hs.blend(&h, alpha),
-                    _ => self.state.hist = Some(h.clone()),
+                let rel = h.shifted(-g.ln());
+                let beta = -(-dt / cfg.adaptation.histogram_tau_s).exp_m1();
+                match (&mut self.state.hist, reset) {
+                    (Some(hs), false) => hs.blend(&rel, beta),
+                    _ => self.state.hist = Some(rel.clone()),
                 }
-                self.state.hist.clone().unwrap_or(h.clone())
+                self.state.hist.as_ref().unwrap_or(&rel).shifted((g * ratio).ln())
             }
         };
+        // Adaptation luminance of the eye in the frame's own terms, and the
+        // frame's steady state, for the fallbacks and the mal-adaptation penalty.
         let (a, g) = if model == Model::Shot {
-            let pooled_g = smoothed.log_mean_cd_m2();
-            (pooled_g, g)
+            let pooled = smoothed.log_mean_cd_m2();
+            (pooled, pooled)
         } else {
-            (a, g)
+            (lwa_frame * ratio, lwa_frame)
         };
 
         // Effects that follow the eye: colour loss and blur see the frame as
         // the currently adapted eye does (L · A/G).
-        let ratio = (a / g).clamp(1e-6, 1e6);
-        let _ = prior_ratio;
         let l5_eye = l5 * ratio;
         let scot = decide(
             &mut self.state.tracks[1],
@@ -474,11 +568,51 @@ impl Planner {
                     display: cfg.display,
                     world_threshold: &thr,
                 });
-                let mode = serde_json::to_value(w.mode)
+                let mut mode = serde_json::to_value(w.mode)
                     .ok()
                     .and_then(|v| v.as_str().map(String::from))
                     .unwrap_or_default();
-                (w.curve, mode)
+                let is_hist = w.mode == ward97::Ward97Mode::Histogram;
+                if !temporal {
+                    (w.curve, mode)
+                } else {
+                    // Fade between the histogram curve and the linear fallback
+                    // instead of switching, so a frame where the ceiling loop
+                    // starts or stops converging does not jump.
+                    let st = &mut self.state;
+                    let target = if is_hist { 1.0 } else { 0.0 };
+                    if reset {
+                        st.histogram_weight = target;
+                    } else {
+                        let step = dt_s.max(0.0) / EFFECT_FADE_S;
+                        st.histogram_weight = if st.histogram_weight < target {
+                            (st.histogram_weight + step).min(target)
+                        } else {
+                            (st.histogram_weight - step).max(target)
+                        };
+                    }
+                    if is_hist {
+                        st.last_histogram = Some(w.curve.clone());
+                    }
+                    let wt = st.histogram_weight;
+                    match &st.last_histogram {
+                        Some(hist) if wt > 0.0 && wt < 1.0 => {
+                            let linear = if is_hist {
+                                ward97::linear_fallback(a, ceiling, &cfg.display)
+                            } else {
+                                w.curve
+                            };
+                            mode = format!("{mode} (fading, histogram weight {wt:.2})");
+                            let blend = ToneCurve::Blend {
+                                low: Box::new(linear),
+                                high: Box::new(hist.clone()),
+                                weight: wt,
+                            };
+                            (blend, mode)
+                        }
+                        _ => (w.curve, mode),
+                    }
+                }
             }
             Operator::Ward94 => (curve::ward94(a, &cfg.display), "ward94".into()),
             Operator::Tumblin99 => (curve::tumblin99(a, &cfg.display), "tumblin99".into()),

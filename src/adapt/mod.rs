@@ -51,11 +51,22 @@ pub struct Params {
     pub ev_up_per_s: f64,
     /// Darkening speed of `ev-speed`, EV/s.
     pub ev_down_per_s: f64,
+    /// Time constant of the histogram-shape smoothing, s (see `plan`).
+    pub histogram_tau_s: f64,
+    /// Fastest the displayed adaptation level may move, EV/s (see `plan`).
+    pub max_speed_ev_per_s: f64,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params { model: Model::Pattanaik00, time_scale: 1.0, ev_up_per_s: 3.0, ev_down_per_s: 1.0 }
+        Params {
+            model: Model::Pattanaik00,
+            time_scale: 1.0,
+            ev_up_per_s: 3.0,
+            ev_down_per_s: 1.0,
+            histogram_tau_s: 1.0,
+            max_speed_ev_per_s: 1.5,
+        }
     }
 }
 

@@ -63,6 +63,16 @@ pub enum ToneCurve {
         /// Display peak, cd/m².
         ld_max_cd_m2: f64,
     },
+    /// A fade between two curves: display value `(1 − w) low + w high`
+    /// (a convex blend of monotone curves is monotone).
+    Blend {
+        /// The curve at weight 0.
+        low: Box<ToneCurve>,
+        /// The curve at weight 1.
+        high: Box<ToneCurve>,
+        /// Weight of `high`, 0 … 1.
+        weight: f64,
+    },
     /// Tumblin–Rushmeier 1999: `Ld = m Lda (Lw/Lwa)^k`, display value `Ld / Ldmax`.
     Power {
         /// World adaptation luminance, cd/m².
@@ -88,6 +98,9 @@ impl ToneCurve {
             ToneCurve::Power { lwa_cd_m2, exponent, m_lda_cd_m2, .. } => {
                 m_lda_cd_m2 * (lw_cd_m2 / lwa_cd_m2).max(0.0).powf(*exponent)
             }
+            ToneCurve::Blend { low, high, weight } => {
+                (1.0 - weight) * low.display_lum_cd_m2(lw_cd_m2) + weight * high.display_lum_cd_m2(lw_cd_m2)
+            }
         }
     }
 
@@ -102,6 +115,9 @@ impl ToneCurve {
             }
             ToneCurve::Linear { ld_max_cd_m2, .. } | ToneCurve::Power { ld_max_cd_m2, .. } => {
                 self.display_lum_cd_m2(lw_cd_m2) / ld_max_cd_m2
+            }
+            ToneCurve::Blend { low, high, weight } => {
+                (1.0 - weight) * low.display_value(lw_cd_m2) + weight * high.display_value(lw_cd_m2)
             }
         }
     }
@@ -127,7 +143,11 @@ impl ToneCurve {
 
     /// Whether this is the histogram mode (else a linear or power fallback).
     pub fn is_histogram(&self) -> bool {
-        matches!(self, ToneCurve::Histogram { .. })
+        match self {
+            ToneCurve::Histogram { .. } => true,
+            ToneCurve::Blend { weight, .. } => *weight >= 0.5,
+            _ => false,
+        }
     }
 }
 

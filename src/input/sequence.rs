@@ -131,6 +131,20 @@ impl Sequence {
     ///
     /// A gap in the numbering is an error unless `allow_gaps`.
     pub fn discover(input: &str, range: Option<FrameRange>, allow_gaps: bool) -> Result<Sequence> {
+        Self::discover_filtered(input, range, allow_gaps, &EXTENSIONS)
+    }
+
+    /// Finds a sequence of files with one of `extensions` (e.g. written PNGs); gaps allowed.
+    pub fn discover_with(input: &str, extensions: &[&str]) -> Result<Sequence> {
+        Self::discover_filtered(input, None, true, extensions)
+    }
+
+    fn discover_filtered(
+        input: &str,
+        range: Option<FrameRange>,
+        allow_gaps: bool,
+        extensions: &[&str],
+    ) -> Result<Sequence> {
         let path = Path::new(input);
         let mut frames = if let Some(pat) = Pattern::parse(input).filter(|_| !path.exists()) {
             let folder = pat.folder();
@@ -154,7 +168,7 @@ impl Sequence {
             }
             out
         } else if path.is_dir() {
-            Self::from_folder(path)?
+            Self::from_folder(path, extensions)?
         } else if path.is_file() {
             let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
             vec![SequenceFrame { number: split_number(&name).map(|s| s.2), path: path.to_path_buf() }]
@@ -196,14 +210,14 @@ impl Sequence {
         Ok(Sequence { frames, gaps })
     }
 
-    fn from_folder(dir: &Path) -> Result<Vec<SequenceFrame>> {
+    fn from_folder(dir: &Path, extensions: &[&str]) -> Result<Vec<SequenceFrame>> {
         let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
         let mut groups: std::collections::BTreeMap<(String, String), Vec<SequenceFrame>> = Default::default();
         for e in entries {
             let e = e.map_err(|e| Error::io(dir, e))?;
             let name = e.file_name().to_string_lossy().to_string();
             let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
-            if !EXTENSIONS.contains(&ext.as_str()) || name.starts_with('.') {
+            if !extensions.contains(&ext.as_str()) || name.starts_with('.') {
                 continue;
             }
             if let Some((pre, _, n, post)) = split_number(&name) {
@@ -215,8 +229,9 @@ impl Sequence {
         }
         match groups.len() {
             0 => Err(Error::Sequence(format!(
-                "{}: folder holds no numbered .exr or .hdr frames",
-                dir.display()
+                "{}: folder holds no numbered {} frames",
+                dir.display(),
+                extensions.join("/")
             ))),
             1 => Ok(groups.into_values().next().unwrap_or_default()),
             _ => {

@@ -1,0 +1,164 @@
+//! Issue 3: adaptation through time, on synthetic frames (library level).
+
+use eyetone::adapt::{Model, Params};
+use eyetone::colour::Chromaticities;
+use eyetone::config::{Config, EffectMode, Effects};
+use eyetone::input::Frame;
+use eyetone::plan::Planner;
+use eyetone::stats::Analyser;
+
+fn frame(level: f32) -> Frame {
+    let (w, h) = (96, 54);
+    let mut rgb = [vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]];
+    for y in 0..h {
+        for x in 0..w {
+            // Textured room, 0.2 … 60 relative, with a bright lamp.
+            let fx = x as f32 / w as f32;
+            let mut v = 0.2 + 60.0 * fx * fx * (0.8 + 0.2 * ((x * 7 + y * 3) % 11) as f32 / 11.0);
+            if (40..43).contains(&x) && (20..23).contains(&y) {
+                v = 2e4;
+            }
+            for p in rgb.iter_mut() {
+                p[y * w + x] = v * level;
+            }
+        }
+    }
+    Frame::from_rgb(None, "synthetic".into(), w, h, rgb, &Chromaticities::REC709, 1.0)
+}
+
+fn config(model: Model) -> Config {
+    Config {
+        adaptation: Params { model, ..Params::default() },
+        effects: Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off },
+        ..Config::default()
+    }
+}
+
+#[test]
+fn tone_curves_agree_across_frame_rates() {
+    // 0.5 s lit, then 1000× darker; compare at 0.5 + {1/6, 1/3, 1/2, 5/6} s.
+    let (bright, dark) = (frame(1.0), frame(1e-3));
+    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed] {
+        type At = (f64, f64, bool, Vec<f64>);
+        let mut all: Vec<Vec<At>> = Vec::new();
+        for fps in [24usize, 30, 60, 120] {
+            let an = Analyser::new(bright.width, bright.height, 40.0, false);
+            let (sb, sd) = (an.analyse(&bright), an.analyse(&dark));
+            let mut p = Planner::new(&config(model), an.view.clone());
+            let mut got = Vec::new();
+            let n = fps * 3 / 2;
+            for k in 0..=n {
+                // Frame k shows the light held over the frame interval before it
+                // (the planner's convention), so the light goes off at t = 0.5 s
+                // exactly at every frame rate: frames with t ≤ 0.5 s are lit.
+                let s = if k <= fps / 2 { &sb } else { &sd };
+                let plan = p.plan(s, 1.0 / fps as f64);
+                let t6 = (k * 6) as f64 / fps as f64; // time in units of 1/6 s
+                if k > fps / 2 && (t6 - t6.round()).abs() < 1e-9 {
+                    let probe: Vec<f64> = (0..40)
+                        .map(|i| plan.curve.display_value(10f64.powf(-4.0 + i as f64 * 0.15)))
+                        .collect();
+                    let fading = plan.mode.contains("fading");
+                    got.push((plan.eye.adaptation_cd_m2, plan.adaptation_ratio, fading, probe));
+                }
+            }
+            all.push(got);
+        }
+        let mut compared = 0;
+        for other in &all[1..] {
+            assert_eq!(other.len(), all[0].len());
+            for (a, b) in other.iter().zip(&all[0]) {
+                // The eye's state agrees to 1e-6 (relative) at every common instant.
+                assert!((a.0 / b.0 - 1.0).abs() <= 1e-6, "{model:?}: adaptation {} vs {}", a.0, b.0);
+                assert!((a.1 / b.1 - 1.0).abs() <= 1e-6, "{model:?}: ratio {} vs {}", a.1, b.1);
+                // A switch between histogram and linear mode is an event that
+                // lands on a frame, so the 0.5 s fade it starts can begin up to
+                // one frame apart; outside fades the curves agree to 1e-6 of
+                // the display range.
+                if a.2 || b.2 {
+                    continue;
+                }
+                compared += 1;
+                for (x, y) in a.3.iter().zip(&b.3) {
+                    assert!((x - y).abs() <= 1e-6, "{model:?}: {x} vs {y}");
+                }
+            }
+        }
+        assert!(compared >= 6, "{model:?}: only {compared} instants compared");
+    }
+}
+
+#[test]
+fn state_stays_finite_on_black_constant_and_nan_frames() {
+    let black = Frame::from_rgb(
+        None,
+        "b".into(),
+        16,
+        9,
+        [vec![0.0; 144], vec![0.0; 144], vec![0.0; 144]],
+        &Chromaticities::REC709,
+        1.0,
+    );
+    let nan = Frame::from_rgb(
+        None,
+        "n".into(),
+        16,
+        9,
+        [vec![f32::NAN; 144], vec![f32::INFINITY; 144], vec![-1.0; 144]],
+        &Chromaticities::REC709,
+        1.0,
+    );
+    let constant = Frame::from_rgb(
+        None,
+        "c".into(),
+        16,
+        9,
+        [vec![5.0; 144], vec![5.0; 144], vec![5.0; 144]],
+        &Chromaticities::REC709,
+        1.0,
+    );
+    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed, Model::None] {
+        let an = Analyser::new(16, 9, 40.0, true);
+        let mut p = Planner::new(
+            &Config { adaptation: Params { model, ..Params::default() }, ..Config::default() },
+            an.view.clone(),
+        );
+        for f in [&constant, &black, &nan, &constant, &nan, &black] {
+            let s = an.analyse(f);
+            let plan = p.plan(&s, 1.0 / 24.0);
+            assert!(plan.eye.adaptation_cd_m2.is_finite() && plan.eye.adaptation_cd_m2 > 0.0);
+            assert!(plan.adaptation_ratio.is_finite());
+            for l in [0.0, 1e-9, 1.0, 5.0, 1e9] {
+                let v = plan.curve.display_value(l);
+                assert!(v.is_finite() && v >= 0.0, "{model:?} {l} {v}");
+            }
+        }
+        let mut s = an.analyse(&nan);
+        assert_eq!((s.bad.nan, s.bad.inf, s.bad.negative), (144, 144, 144));
+        s.bad = Default::default();
+        // Compared by hand: a failing assert_eq would print 4000 histogram bins.
+        assert!(s == an.analyse(&black), "NaN/Inf/negative frames have the statistics of the black frame");
+    }
+}
+
+#[test]
+fn lights_off_is_not_a_cut_but_a_new_scene_is() {
+    let an = Analyser::new(96, 54, 40.0, false);
+    let mut p = Planner::new(&config(Model::Pattanaik00), an.view.clone());
+    let a = an.analyse(&frame(1.0));
+    let b = an.analyse(&frame(1e-3));
+    // A different scene: the image mirrored.
+    let mut m = frame(1.0);
+    for c in m.rgb.iter_mut() {
+        for row in c.chunks_mut(96) {
+            row.reverse();
+        }
+    }
+    for row in m.lum_cd_m2.chunks_mut(96) {
+        row.reverse();
+    }
+    let c = an.analyse(&m);
+    assert!(!p.plan(&a, 0.04).cut);
+    assert!(!p.plan(&b, 0.04).cut, "a 1000× light change is not a cut");
+    assert!(p.plan(&c, 0.04).cut, "a new composition is a cut");
+}
