@@ -1,0 +1,126 @@
+//! Issues 3 and 5: eyetone's own output on the shipped sequences, measured
+//! with its flicker metrics (binary level, default settings unless stated).
+
+mod util;
+use serde_json::Value;
+use util::*;
+
+/// Maps `name` with `extra` options, measures it, returns the flicker JSON.
+fn run(name: &str, extra: &[&str]) -> Value {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    let report = dir.path().join("r.json");
+    let json = dir.path().join("m.json");
+    let input = seq(name);
+    let mut args =
+        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    eyetone_ok(&args);
+    eyetone_ok(&[
+        "flicker",
+        out.to_str().unwrap(),
+        "--input",
+        &seq(name),
+        "--report",
+        report.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap()
+}
+
+fn shot(m: &Value, key: &str) -> f64 {
+    m["shots"][0][key].as_f64().unwrap_or_else(|| panic!("{key} missing: {}", m["shots"][0]))
+}
+
+#[test]
+fn lights_off_drops_on_the_drop_frame_then_rises_monotonically() {
+    let m = run("lights-off", &[]);
+    let b: Vec<f64> =
+        m["frames"].as_array().unwrap().iter().map(|f| f["mean_lstar"].as_f64().unwrap()).collect();
+    assert_eq!(b.len(), 72);
+    // Frame 25 (index 24) is the first dark frame.
+    assert!(b[24] < b[23] - 20.0, "no drop: {} → {}", b[23], b[24]);
+    assert!(b[24] < 1.0, "the eye is blinded on the drop frame: {}", b[24]);
+    for t in 25..72 {
+        assert!(b[t] >= b[t - 1] - 1e-9, "darkened at frame {}: {} → {}", t + 1, b[t - 1], b[t]);
+    }
+    assert!(b[71] > b[24] + 0.2, "detail comes back: {} → {}", b[24], b[71]);
+    assert!(shot(&m, "m4") <= 1.0);
+}
+
+#[test]
+fn sunrise_never_darkens_while_it_brightens() {
+    let m = run("sunrise", &[]);
+    assert_eq!(shot(&m, "m3"), 0.0, "reversals at {}", m["shots"][0]["m3_frames"]);
+    assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
+}
+
+#[test]
+fn noisy_static_holds_still_and_per_frame_mapping_does_not() {
+    let m = run("noisy-static", &[]);
+    let hf = shot(&m, "gbf_hf");
+    assert!(hf <= 0.1, "GBF_hf {hf}");
+    assert!(shot(&m, "m4") <= 1.0);
+    let none = run("noisy-static", &["--adaptation", "none"]);
+    let hf_none = shot(&none, "gbf_hf");
+    assert!(hf_none >= 2.0 * hf, "per-frame mapping should flicker more: {hf_none} vs {hf}");
+}
+
+#[test]
+fn a_small_blinking_light_does_not_pump_the_frame() {
+    let m = run("blink", &[]);
+    assert!(shot(&m, "gbf_hf") <= 0.5, "GBF_hf {}", shot(&m, "gbf_hf"));
+    let m2 = shot(&m, "m2");
+    assert!(m2 <= 0.5, "M2 {m2}");
+    assert!(m["shots"][0]["m2_pixels"].as_u64().unwrap() > 14_000, "static pixels found");
+    // Known gap (issue 5 note): the shape smoothing lets the curve near the
+    // light's own luminance move up to ~1.3 JND on a toggle.
+    assert!(shot(&m, "m4") <= 1.5, "M4 {}", shot(&m, "m4"));
+}
+
+#[test]
+fn the_flash_dazzles_without_strobing_the_curve() {
+    let m = run("flash", &[]);
+    let m4 = shot(&m, "m4");
+    assert!(m4 <= 1.0, "M4 {m4}");
+    let none = run("flash", &["--adaptation", "none"]);
+    let m4_none = shot(&none, "m4");
+    assert!(m4_none >= 10.0 * m4, "per-frame mapping re-normalises the flash: {m4_none} vs {m4}");
+}
+
+#[test]
+fn night_street_decisions_do_not_toggle_and_check_exits_non_zero_on_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    let report = dir.path().join("r.json");
+    eyetone_ok(&[
+        "map",
+        &seq("night-street"),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for effect in ["glare", "scotopic", "acuity"] {
+        let ran: Vec<bool> =
+            r["frames"].as_array().unwrap().iter().map(|f| f[effect]["ran"].as_bool().unwrap()).collect();
+        assert!(ran.iter().all(|&x| x == ran[0]), "{effect} toggles within the shot: {ran:?}");
+    }
+    // A passing check exits 0; an impossible threshold exits 1 naming the frame.
+    let ok =
+        eyetone(&["check", out.to_str().unwrap(), "--report", report.to_str().unwrap(), "--max-m2", "100"]);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let bad = eyetone(&[
+        "check",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--max-gbf-jump",
+        "0.001",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("worst at frame"));
+}
