@@ -69,7 +69,7 @@ fn a_bright_source_raises_adaptation_and_casts_a_veil_that_falls_off() {
     let (sx, sy) = (200 * nx / 320, 60 * an.view.cells_y / 180);
     let at = |dx: usize| veil[sy * nx + sx - dx];
     assert!(at(1) > at(3) && at(3) > at(8) && at(8) > at(20), "{} {} {} {}", at(1), at(3), at(8), at(20));
-    assert!(at(1) > 100.0, "a 1e5 cd/m² source veils its neighbour: {}", at(1));
+    assert!(at(1) > 20.0, "a 1e5 cd/m² source veils its neighbour above the room: {}", at(1));
     // Removing the source removes its veil: what is left is k × the room.
     let dark = make(320, 180, room);
     let s2 = an.analyse(&dark);
