@@ -37,6 +37,7 @@ pub mod config;
 pub mod curve;
 pub mod effects;
 pub mod error;
+pub mod farm;
 pub mod input;
 pub mod metrics;
 pub mod output;

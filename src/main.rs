@@ -39,6 +39,76 @@ enum Command {
     Flicker(FlickerArgs),
     /// Like flicker, but exit 1 naming the worst frame when a threshold is exceeded.
     Check(CheckArgs),
+    /// Farm step 1: per-frame statistics of a sequence or any frame range of it.
+    Analyze(AnalyzeArgs),
+    /// Farm step 2: merge statistics pieces and run the eye over the whole shot.
+    Plan(PlanArgs),
+    /// Farm step 3: render any chunk with a state file; same bytes as `map`.
+    Render(RenderArgs),
+}
+
+#[derive(Args, Debug)]
+struct AnalyzeArgs {
+    /// Input pattern, folder or file.
+    input: String,
+    /// Where to write the statistics (JSON).
+    #[arg(long, value_name = "FILE")]
+    stats: PathBuf,
+    /// Frames to analyse, inclusive: 10-40, 10- or 25.
+    #[arg(long, value_name = "A-B")]
+    frames: Option<FrameRange>,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+#[derive(Args, Debug)]
+struct PlanArgs {
+    /// Statistics files from any number of `analyze` runs, in any order.
+    #[arg(required = true)]
+    stats: Vec<PathBuf>,
+    /// Where to write the state (JSON): per-frame plans for `render`.
+    #[arg(long, value_name = "FILE")]
+    state: PathBuf,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+#[derive(Args, Debug)]
+struct RenderArgs {
+    /// Input pattern, folder or file (the one that was analysed).
+    input: String,
+    /// Output pattern, as for map.
+    #[arg(short, long)]
+    output: String,
+    /// The state file written by `plan`.
+    #[arg(long, value_name = "FILE")]
+    state: PathBuf,
+    /// Frames to render, inclusive.
+    #[arg(long, value_name = "A-B")]
+    frames: Option<FrameRange>,
+    /// PNG sample depth.
+    #[arg(long, default_value = "8", value_parser = ["8", "16"])]
+    bit_depth: String,
+    /// Deflate effort.
+    #[arg(long, value_enum, default_value_t = PngCompression::Fast)]
+    png_compression: PngCompression,
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Worker threads per stage.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+fn encode_options(bit_depth: &str, c: PngCompression) -> EncodeOptions {
+    EncodeOptions {
+        bit_depth: if bit_depth == "16" { BitDepth::Sixteen } else { BitDepth::Eight },
+        compression: match c {
+            PngCompression::Fast => Compression::Fast,
+            PngCompression::Balanced => Compression::Balanced,
+            PngCompression::High => Compression::High,
+        },
+    }
 }
 
 #[derive(Args, Debug)]
@@ -424,6 +494,52 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Flicker(a) => flicker(&a).map(|_| ()),
+        Command::Analyze(a) => {
+            let config = a.common.config()?;
+            let stats = eyetone::farm::analyze(&a.input, a.frames, a.common.allow_gaps, &config)?;
+            pipeline::write_json(&a.stats, &stats)?;
+            eprintln!("analysed {} frames into {}", stats.frames.len(), a.stats.display());
+            Ok(())
+        }
+        Command::Plan(a) => {
+            let config = a.common.config()?;
+            let t = std::time::Instant::now();
+            let mut pieces = Vec::new();
+            for p in &a.stats {
+                let s: eyetone::farm::StatsFile = pipeline::read_json(p)?;
+                pieces.push((p.display().to_string(), s));
+            }
+            let state = eyetone::farm::plan(&pieces, &config, a.common.allow_gaps)?;
+            pipeline::write_json(&a.state, &state)?;
+            eprintln!(
+                "planned {} frames into {} in {:.3} s",
+                state.frames.len(),
+                a.state.display(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(())
+        }
+        Command::Render(a) => {
+            let state: eyetone::farm::StateFile = pipeline::read_json(&a.state)?;
+            let bar = Bar::new(a.quiet);
+            let reports = eyetone::farm::render(
+                &a.input,
+                &a.output,
+                &state,
+                &a.state,
+                a.frames,
+                encode_options(&a.bit_depth, a.png_compression),
+                a.threads,
+                &bar,
+            )?;
+            if let Some(b) = &bar.0 {
+                b.finish_and_clear();
+            }
+            if !a.quiet {
+                eprintln!("rendered {} frames to {}", reports.len(), a.output);
+            }
+            Ok(())
+        }
         Command::Check(c) => {
             let r = flicker(&c.flicker)?;
             let w = r.worst();
@@ -466,14 +582,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 range: a.frames,
                 allow_gaps: a.common.allow_gaps,
                 config,
-                encode: EncodeOptions {
-                    bit_depth: if a.bit_depth == "16" { BitDepth::Sixteen } else { BitDepth::Eight },
-                    compression: match a.png_compression {
-                        PngCompression::Fast => Compression::Fast,
-                        PngCompression::Balanced => Compression::Balanced,
-                        PngCompression::High => Compression::High,
-                    },
-                },
+                encode: encode_options(&a.bit_depth, a.png_compression),
                 threads: a.threads,
             };
             let bar = Bar::new(a.quiet);

@@ -165,7 +165,41 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         planner.prime(&analyse_frames(&seq.frames[..k], config, &analyser)?);
     }
     let dts = frame_dts(&seq.frames, dt_s);
-    let threads = job.threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let mut plan_fn = |i: usize, stats: &FrameStats| Ok(planner.plan(stats, dts[i]));
+    let reports =
+        stream(&seq, &out, config, job.encode, job.threads, &analyser, size, &mut plan_fn, progress)?;
+    let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
+    Ok(Report {
+        version: REPORT_VERSION,
+        eyetone: env!("CARGO_PKG_VERSION").into(),
+        config: config.clone(),
+        fps: 1.0 / dt_s,
+        curve_ln_start: grid_ln_min(),
+        curve_ln_step: CURVE_STEP_LN,
+        cuts,
+        frames: reports,
+    })
+}
+
+/// A plan step: frame index and statistics in, plan out (in frame order).
+pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send + 'a;
+
+/// Streams `seq` through decode → statistics → `plan` → render → encode →
+/// in-order writing, and returns the per-frame reports.
+#[allow(clippy::too_many_arguments)]
+pub fn stream(
+    seq: &Sequence,
+    out: &OutputPattern,
+    config: &Config,
+    encode: EncodeOptions,
+    threads: Option<usize>,
+    analyser: &Analyser,
+    size: (usize, usize),
+    plan: &mut PlanFn<'_>,
+    progress: &dyn Progress,
+) -> Result<Vec<FrameReport>> {
+    let n = seq.frames.len();
+    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
     let in_flight = 2 * threads + 2;
     progress.begin(n);
 
@@ -184,7 +218,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         // Decode + analyse.
         for _ in 0..threads {
             let (dec_tx, permit_rx) = (dec_tx.clone(), permit_rx.clone());
-            let (failure, next, seq, analyser) = (&failure, &next, &seq, &analyser);
+            let (failure, next, analyser) = (&failure, &next, analyser);
             scope.spawn(move || loop {
                 match permit_rx.recv_timeout(Duration::from_millis(50)) {
                     Ok(()) => {}
@@ -221,8 +255,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         // Render + encode.
         for _ in 0..threads {
             let (plan_rx, enc_tx) = (plan_rx.clone(), enc_tx.clone());
-            let (failure, analyser, seq, out) = (&failure, &analyser, &seq, &out);
-            let encode = job.encode;
+            let (failure, analyser, seq, out) = (&failure, analyser, seq, out);
             scope.spawn(move || {
                 for p in plan_rx.iter() {
                     if failure.cancelled() {
@@ -266,7 +299,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
 
         // Write, in order.
         let writer = {
-            let (failure, seq, out) = (&failure, &seq, &out);
+            let failure = &failure;
             scope.spawn(move || {
                 let mut pending: BTreeMap<usize, Encoded> = BTreeMap::new();
                 let mut next_write = 0usize;
@@ -302,7 +335,13 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
             pending.insert(d.index, d);
             while let Some(d) = pending.remove(&next_plan) {
                 let t = Instant::now();
-                let plan = planner.plan(&d.stats, dts[d.index]);
+                let plan = match plan(d.index, &d.stats) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        failure.set(d.index, e);
+                        break;
+                    }
+                };
                 let mut times = d.times;
                 times.plan_ms = ms(t);
                 if plan_tx
@@ -328,17 +367,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     if reports.len() != n {
         return Err(Error::Sequence(format!("only {} of {n} frames were written", reports.len())));
     }
-    let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
-    Ok(Report {
-        version: REPORT_VERSION,
-        eyetone: env!("CARGO_PKG_VERSION").into(),
-        config: config.clone(),
-        fps: 1.0 / dt_s,
-        curve_ln_start: grid_ln_min(),
-        curve_ln_step: CURVE_STEP_LN,
-        cuts,
-        frames: reports,
-    })
+    Ok(reports)
 }
 
 /// Writes a JSON file atomically.

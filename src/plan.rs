@@ -387,6 +387,14 @@ impl Planner {
         if self.state.frames == 0 && self.state.prev_fovea_ln.is_empty() {
             return false;
         }
+        let score = structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats));
+        self.is_cut_scored(stats, score)
+    }
+
+    fn is_cut_scored(&self, stats: &FrameStats, score: f64) -> bool {
+        if self.state.frames == 0 && self.state.prev_fovea_ln.is_empty() {
+            return false;
+        }
         if let Some(n) = stats.number {
             if self.config.cuts.frames.contains(&n) {
                 return true;
@@ -395,7 +403,6 @@ impl Planner {
         if !self.config.cuts.detect {
             return false;
         }
-        let score = structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats));
         let jump_ev =
             (stats.fovea_log_mean_cd_m2 / self.state.prev_log_mean_cd_m2.max(LUM_MIN_CD_M2)).log2().abs();
         score > CUT_HIGH || (score > CUT_LOW && jump_ev > CUT_JUMP_EV)
@@ -411,9 +418,9 @@ impl Planner {
     pub fn plan(&mut self, stats: &FrameStats, dt_s: f64) -> FramePlan {
         let cfg = &self.config;
         let first = self.state.eye.is_none();
-        let cut_score =
-            if first { 0.0 } else { structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats)) };
-        let cut = !first && self.is_cut(stats);
+        let fovea_ln = ln_fovea(stats);
+        let cut_score = if first { 0.0 } else { structure_change(&self.state.prev_fovea_ln, &fovea_ln) };
+        let cut = !first && self.is_cut_scored(stats, cut_score);
         let reset = first || (cut && cfg.cuts.on_cut == OnCut::Reset);
         let dt = dt_s * cfg.adaptation.time_scale;
 
@@ -619,7 +626,9 @@ impl Planner {
             Operator::Linear => (curve::log_mean_linear(a, &cfg.display), "linear".into()),
         };
 
-        self.remember(stats);
+        self.state.prev_fovea_ln = fovea_ln;
+        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
+        self.state.frames += 1;
         self.index += 1;
         FramePlan {
             number: stats.number,

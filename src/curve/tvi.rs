@@ -6,8 +6,13 @@
 /// `ΔLt(La)` in cd/m² (Ferwerda et al. 1996). Each power is evaluated only
 /// inside its own branch, where its base is positive.
 pub fn tvi_cd_m2(la_cd_m2: f64) -> f64 {
-    let x = la_cd_m2.max(1e-12).log10();
-    let log_dl = if x < -3.94 {
+    10f64.powf(log10_tvi(la_cd_m2.max(1e-12).log10()))
+}
+
+/// `log10 ΔLt` as a function of `x = log10 La` (the table itself).
+#[inline]
+pub fn log10_tvi(x: f64) -> f64 {
+    if x < -3.94 {
         -2.86
     } else if x < -1.44 {
         (0.405 * x + 1.6).powf(2.18) - 2.86
@@ -17,8 +22,7 @@ pub fn tvi_cd_m2(la_cd_m2: f64) -> f64 {
         (0.249 * x + 0.65).powf(2.7) - 0.72
     } else {
         x - 1.255
-    };
-    10f64.powf(log_dl)
+    }
 }
 
 /// Blackwell's just-noticeable difference (Ward 1994):

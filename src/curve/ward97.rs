@@ -16,7 +16,10 @@
 //! can substitute the threshold of a currently mal-adapted observer
 //! (Irawan, Ferwerda & Marschner 2005).
 
-use super::{tvi::tvi_cd_m2, Display, ToneCurve};
+use super::{
+    tvi::{log10_tvi, tvi_cd_m2},
+    Display, ToneCurve,
+};
 use crate::stats::histogram::{bin_lower_ln, BINS_PER_LN, LUM_MIN_CD_M2};
 use serde::{Deserialize, Serialize};
 
@@ -180,6 +183,13 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
     let db = (hi - lo) / BINS as f64;
     let ld_min = d.ld_min_cd_m2();
     let centres: Vec<f64> = (0..BINS).map(|i| (lo + (i as f64 + 0.5) * db).exp()).collect();
+    // The world side of the human ceiling depends only on the bin: once per
+    // build, as `Lw / (ΔLt(Lw) ln(Ldmax/Ldmin))`.
+    let world: Vec<f64> = match input.ceiling {
+        Ceiling::Human => centres.iter().map(|&lw| lw / ((input.world_threshold)(lw) * ln_dyn)).collect(),
+        Ceiling::Linear => Vec::new(),
+    };
+    let (ln_ld_min, ln10) = (ld_min.ln(), std::f64::consts::LN_10);
     let original: f64 = h.iter().sum();
     let tol = TOLERANCE * original;
     let mut iterations = 0;
@@ -196,10 +206,10 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
             let c = match input.ceiling {
                 Ceiling::Linear => 1.0 / ln_dyn,
                 Ceiling::Human => {
+                    // ΔLt(Ld)/Ld in log10, with Ld from the current curve.
                     let p = 0.5 * (cdf[i] + cdf[i + 1]);
-                    let ld = (ld_min.ln() + ln_dyn * p).exp();
-                    let lw = centres[i];
-                    tvi_cd_m2(ld) / (input.world_threshold)(lw) * lw / (ld * ln_dyn)
+                    let x = (ln_ld_min + ln_dyn * p) / ln10;
+                    10f64.powf(log10_tvi(x) - x) * world[i]
                 }
             };
             let ceiling = total * db * c;

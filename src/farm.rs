@@ -1,0 +1,247 @@
+//! Splitting a shot across processes or machines: `analyze` (per-frame
+//! statistics of any frame range), `plan` (the sequential fold over all the
+//! pieces, small and fast) and `render` (any chunk, independently). Because
+//! the eye's state depends only on statistics (docs/ARCHITECTURE.md), the
+//! three give the same bytes as one `map`.
+//!
+//! Both files are versioned JSON. A state file records what it was made from
+//! (input, size, options) and a fingerprint of every frame's statistics, so
+//! `render` refuses a different input, size or option set.
+
+use crate::config::{Config, EffectMode};
+use crate::error::{Error, Result};
+use crate::input::sequence::OutputPattern;
+use crate::input::{read_frame, FrameRange, Sequence};
+use crate::output::EncodeOptions;
+use crate::pipeline::{analyse_frames, stream, Progress};
+use crate::plan::{frame_time_s, FramePlan, Planner};
+use crate::report::FrameReport;
+use crate::stats::{Analyser, FrameStats};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Version of the statistics file format.
+pub const STATS_VERSION: u32 = 1;
+/// Version of the state file format.
+pub const STATE_VERSION: u32 = 1;
+
+/// What an `analyze` run measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatsFile {
+    /// Format version ([`STATS_VERSION`]).
+    pub version: u32,
+    /// eyetone's version.
+    pub eyetone: String,
+    /// The input as given.
+    pub input: String,
+    /// Frame width, pixels.
+    pub width: usize,
+    /// Frame height, pixels.
+    pub height: usize,
+    /// The first frame's `framesPerSecond` attribute.
+    pub file_fps: Option<f64>,
+    /// Options the statistics depend on (and the rest, for the record).
+    pub config: Config,
+    /// Per frame, in frame order.
+    pub frames: Vec<FrameStats>,
+}
+
+/// What a plan was made from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MadeFrom {
+    /// The input as given to `analyze`.
+    pub input: String,
+    /// Frame width, pixels.
+    pub width: usize,
+    /// Frame height, pixels.
+    pub height: usize,
+    /// Every option of the run.
+    pub config: Config,
+}
+
+/// One frame of a state file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateFrame {
+    /// Everything rendering needs.
+    pub plan: FramePlan,
+    /// Foveal log-mean of the analysed frame, cd/m²: `render` recomputes it
+    /// and refuses a frame that differs.
+    pub fingerprint_cd_m2: f64,
+}
+
+/// The output of `plan`: per-frame plans for a whole shot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateFile {
+    /// Format version ([`STATE_VERSION`]).
+    pub version: u32,
+    /// eyetone's version.
+    pub eyetone: String,
+    /// What it was made from.
+    pub made_from: MadeFrom,
+    /// Frames per second used.
+    pub fps: f64,
+    /// Per frame, in frame order.
+    pub frames: Vec<StateFrame>,
+}
+
+/// Measures the statistics of `input` (optionally a frame range).
+pub fn analyze(
+    input: &str,
+    range: Option<FrameRange>,
+    allow_gaps: bool,
+    config: &Config,
+) -> Result<StatsFile> {
+    config.validate()?;
+    let seq = Sequence::discover(input, range, allow_gaps)?;
+    let first = read_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
+    let analyser =
+        Analyser::new(first.width, first.height, config.fov_deg, config.effects.glare != EffectMode::Off);
+    let frames = analyse_frames(&seq.frames, config, &analyser)?;
+    Ok(StatsFile {
+        version: STATS_VERSION,
+        eyetone: env!("CARGO_PKG_VERSION").into(),
+        input: input.into(),
+        width: first.width,
+        height: first.height,
+        file_fps: first.fps,
+        config: config.clone(),
+        frames,
+    })
+}
+
+fn analysis_options_match(a: &Config, b: &Config) -> bool {
+    a.read == b.read
+        && a.fov_deg == b.fov_deg
+        && (a.effects.glare == EffectMode::Off) == (b.effects.glare == EffectMode::Off)
+}
+
+/// Merges statistics pieces (any order), checks that they cover the shot
+/// without gaps or overlaps, and runs the adaptation over the whole shot.
+///
+/// `config` holds the plan's options; the options statistics depend on
+/// (calibration, layer, field of view, whether glare was analysed) must match
+/// the pieces'.
+pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -> Result<StateFile> {
+    config.validate()?;
+    let (first_name, first) = pieces
+        .first()
+        .ok_or_else(|| Error::InvalidOption("plan needs at least one statistics file".into()))?;
+    for (name, p) in pieces {
+        let bad = |reason: String| Error::StateFile { path: name.into(), reason };
+        if p.version != STATS_VERSION {
+            return Err(bad(format!("statistics format {} (this eyetone reads {STATS_VERSION})", p.version)));
+        }
+        if (p.width, p.height) != (first.width, first.height) {
+            return Err(bad(format!(
+                "frames are {} x {}, {first_name} has {} x {}",
+                p.width, p.height, first.width, first.height
+            )));
+        }
+        if !analysis_options_match(&p.config, &first.config) {
+            return Err(bad(format!("analysed with other options than {first_name}")));
+        }
+        if !analysis_options_match(&p.config, config) {
+            return Err(bad("analysed with other calibration, layer, field of view or glare setting than this plan asks for".into()));
+        }
+    }
+    let mut frames: Vec<&FrameStats> = pieces.iter().flat_map(|(_, p)| p.frames.iter()).collect();
+    frames.sort_by_key(|f| f.number);
+    for w in frames.windows(2) {
+        match (w[0].number, w[1].number) {
+            (Some(a), Some(b)) if a == b => {
+                return Err(Error::Sequence(format!("frame {a} is in more than one statistics file")));
+            }
+            (Some(a), Some(b)) if b != a + 1 && !allow_gaps => {
+                return Err(Error::Sequence(format!(
+                    "frames {}-{} are missing from the statistics (pass --allow-gaps to plan across the gap)",
+                    a + 1,
+                    b - 1
+                )));
+            }
+            _ => {}
+        }
+    }
+    let dt_s = frame_time_s(config.fps, first.file_fps);
+    let view = crate::stats::fovea::View::new(first.width, first.height, config.fov_deg);
+    let mut planner = Planner::new(config, view);
+    // Only shot pooling and pre-roll need the statistics up front (and a copy).
+    if config.adaptation.model == crate::adapt::Model::Shot {
+        planner.prime(&frames.iter().map(|f| (*f).clone()).collect::<Vec<_>>());
+    } else if config.preroll_frames > 1 {
+        let k = config.preroll_frames.min(frames.len());
+        planner.prime(&frames[..k].iter().map(|f| (*f).clone()).collect::<Vec<_>>());
+    }
+    let mut out = Vec::with_capacity(frames.len());
+    let mut prev: Option<i64> = None;
+    for s in frames.iter().copied() {
+        let dt = match (prev, s.number) {
+            (Some(a), Some(b)) => (b - a).max(1) as f64 * dt_s,
+            _ => dt_s,
+        };
+        prev = s.number;
+        out.push(StateFrame { plan: planner.plan(s, dt), fingerprint_cd_m2: s.fovea_log_mean_cd_m2 });
+    }
+    Ok(StateFile {
+        version: STATE_VERSION,
+        eyetone: env!("CARGO_PKG_VERSION").into(),
+        made_from: MadeFrom {
+            input: first.input.clone(),
+            width: first.width,
+            height: first.height,
+            config: config.clone(),
+        },
+        fps: 1.0 / dt_s,
+        frames: out,
+    })
+}
+
+/// Renders frames of `input` (optionally a range) with the plans of `state`.
+pub fn render(
+    input: &str,
+    output: &str,
+    state: &StateFile,
+    state_path: &Path,
+    range: Option<FrameRange>,
+    encode: EncodeOptions,
+    threads: Option<usize>,
+    progress: &dyn Progress,
+) -> Result<Vec<FrameReport>> {
+    let bad = |reason: String| Error::StateFile { path: state_path.to_path_buf(), reason };
+    if state.version != STATE_VERSION {
+        return Err(bad(format!("state format {} (this eyetone reads {STATE_VERSION})", state.version)));
+    }
+    let config = &state.made_from.config;
+    let seq = Sequence::discover(input, range, true)?;
+    let out = OutputPattern::parse(output, seq.frames.len())?;
+    out.check_against(&seq)?;
+    let plans: std::collections::HashMap<Option<i64>, &StateFrame> =
+        state.frames.iter().map(|f| (f.plan.number, f)).collect();
+    for f in &seq.frames {
+        if !plans.contains_key(&f.number) {
+            return Err(bad(format!(
+                "has no plan for frame {} ({})",
+                crate::error::FrameLabel(f.number),
+                f.path.display()
+            )));
+        }
+    }
+    let (w, h) = (state.made_from.width, state.made_from.height);
+    let analyser = Analyser::new(w, h, config.fov_deg, config.effects.glare != EffectMode::Off);
+    let numbers: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
+    let paths: Vec<String> = seq.frames.iter().map(|f| f.path.display().to_string()).collect();
+    let mut plan_fn = |i: usize, stats: &FrameStats| -> Result<FramePlan> {
+        let sf = plans[&numbers[i]];
+        if stats.fovea_log_mean_cd_m2 != sf.fingerprint_cd_m2 {
+            return Err(Error::StateFile {
+                path: state_path.to_path_buf(),
+                reason: format!(
+                    "frame {} ({}) is not the frame this state was planned from (different input or options)",
+                    crate::error::FrameLabel(numbers[i]),
+                    paths[i]
+                ),
+            });
+        }
+        Ok(sf.plan.clone())
+    };
+    stream(&seq, &out, config, encode, threads, &analyser, (w, h), &mut plan_fn, progress)
+}

@@ -1,0 +1,92 @@
+//! Issue 8: analyse, plan and render in separate processes give the bytes of
+//! one `map`; thread counts do not change bytes; a state refuses other input.
+
+mod util;
+use std::path::Path;
+use util::*;
+
+fn same_tree(a: &Path, b: &Path) {
+    let (fa, fb) = (pngs(a), pngs(b));
+    assert_eq!(fa.len(), fb.len());
+    assert!(!fa.is_empty());
+    for (x, y) in fa.iter().zip(&fb) {
+        assert_eq!(x.file_name(), y.file_name());
+        assert!(std::fs::read(x).unwrap() == std::fs::read(y).unwrap(), "{} differs", x.display());
+    }
+}
+
+#[test]
+fn four_uneven_chunks_in_separate_processes_match_one_map() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let input = seq("sunrise");
+    let chunks = ["1-5", "6-23", "24-26", "27-48"];
+    let mut stats = Vec::new();
+    for (i, c) in chunks.iter().enumerate() {
+        let s = p(&format!("s{i}.json"));
+        eyetone_ok(&["analyze", &input, "--frames", c, "--stats", &s]);
+        stats.push(s);
+    }
+    // Pieces in any order.
+    let state = p("state.json");
+    eyetone_ok(&["plan", &stats[2], &stats[0], &stats[3], &stats[1], "--state", &state]);
+    for c in ["27-48", "1-5", "24-26", "6-23"] {
+        eyetone_ok(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &state, "--frames", c, "-q"]);
+    }
+    eyetone_ok(&["map", &input, "-o", &p("map/f.%04d.png"), "-q"]);
+    same_tree(&d.path().join("farm"), &d.path().join("map"));
+
+    // Gaps and overlaps between pieces are refused.
+    let out = eyetone(&["plan", &stats[0], &stats[2], "--state", &p("x.json")]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+    let out = eyetone(&["plan", &stats[0], &stats[0], "--state", &p("x.json")]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("more than one"));
+    // Options the statistics depend on must match.
+    let out = eyetone(&[
+        "plan",
+        &stats[0],
+        &stats[1],
+        &stats[2],
+        &stats[3],
+        "--fov",
+        "60",
+        "--state",
+        &p("x.json"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    // A state refuses a different input.
+    let out = eyetone(&[
+        "render",
+        &seq("flash"),
+        "-o",
+        &p("bad/f.%04d.png"),
+        "--state",
+        &state,
+        "--frames",
+        "1-3",
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not the frame this state was planned from") || err.contains("sequence is"),
+        "{err}"
+    );
+}
+
+#[test]
+fn thread_count_does_not_change_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let input = seq("night-street");
+    for t in ["1", "2"] {
+        let out = d.path().join(t).join("f.%04d.png");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+            .env("RAYON_NUM_THREADS", t)
+            .args(["map", &input, "-o", out.to_str().unwrap(), "-q", "--threads", t, "--human"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    same_tree(&d.path().join("1"), &d.path().join("2"));
+}
