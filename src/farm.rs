@@ -196,6 +196,7 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
 }
 
 /// Renders frames of `input` (optionally a range) with the plans of `state`.
+#[allow(clippy::too_many_arguments)]
 pub fn render(
     input: &str,
     output: &str,
