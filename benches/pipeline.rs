@@ -96,6 +96,7 @@ fn main() {
                     config: Config { effects, ..Config::default() },
                     encode: EncodeOptions::default(),
                     threads: None,
+                    resume: false,
                 };
                 let t = Instant::now();
                 let report = map(&job, &NoProgress).unwrap();

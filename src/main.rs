@@ -186,6 +186,9 @@ struct MapArgs {
     /// Worker threads per stage (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
+    /// Continue a killed run: keep the PNGs already written, replay their statistics, write the rest (same bytes as one run).
+    #[arg(long)]
+    resume: bool,
 }
 
 /// Options shared by every command that computes frames.
@@ -584,6 +587,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 config,
                 encode: encode_options(&a.bit_depth, a.png_compression),
                 threads: a.threads,
+                resume: a.resume,
             };
             let bar = Bar::new(a.quiet);
             let started = std::time::Instant::now();

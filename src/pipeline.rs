@@ -56,6 +56,10 @@ pub struct MapJob {
     pub encode: EncodeOptions,
     /// Worker threads per stage (`None` = rayon's thread count).
     pub threads: Option<usize>,
+    /// Continue a killed run: frames whose PNG exists are not rendered again;
+    /// their statistics are folded into the eye's state first, so the result
+    /// is byte-identical to an uninterrupted run.
+    pub resume: bool,
 }
 
 fn ms(t: Instant) -> f64 {
