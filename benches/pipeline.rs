@@ -6,7 +6,7 @@
 //! `EYETONE_BENCH_SIZES`, default `1920x1080`).
 
 use exr::prelude::*;
-use eyetone::config::{Config, EffectMode, Effects};
+use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions, Sequence};
 use eyetone::output::{encode_png, write_atomic, EncodeOptions};
 use eyetone::pipeline::{map, MapJob, NoProgress};
@@ -80,20 +80,29 @@ fn main() {
             let out = tempfile::tempdir().unwrap();
             let floor = io_floor(&input, out.path());
             println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | |");
-            let runs: [(&str, Effects); 2] = [
-                (
-                    "effects off",
-                    Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off },
-                ),
-                ("effects auto", Effects::default()),
-            ];
-            for (name, effects) in runs {
+            let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
+            let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
+            let mut runs: Vec<(String, Effects, Quality)> = Vec::new();
+            for q in [Quality::Exact, Quality::Balanced, Quality::Fast] {
+                runs.push((format!("{q:?}, effects off"), off, q));
+                runs.push((format!("{q:?}, effects auto"), Effects::default(), q));
+            }
+            // Each effect forced on alone (balanced): what it costs when it runs.
+            for (name, e) in [
+                ("glare", Effects { glare: EffectMode::On, ..off }),
+                ("scotopic", Effects { scotopic: EffectMode::On, ..off }),
+                ("acuity", Effects { acuity: EffectMode::On, ..off }),
+                ("all three", on),
+            ] {
+                runs.push((format!("Balanced, {name} on"), e, Quality::Balanced));
+            }
+            for (name, effects, quality) in runs {
                 let job = MapJob {
                     input: input.clone(),
                     output: out.path().join("m.%04d.png").to_string_lossy().to_string(),
                     range: None,
                     allow_gaps: false,
-                    config: Config { effects, ..Config::default() },
+                    config: Config { effects, quality, ..Config::default() },
                     encode: EncodeOptions::default(),
                     threads: None,
                     resume: false,

@@ -52,6 +52,20 @@ impl Default for Effects {
     }
 }
 
+/// Speed against exactness of the per-pixel work (issue 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Quality {
+    /// The yardstick: the tone curve evaluated by its formula for every
+    /// pixel, in f64.
+    Exact,
+    /// The tone curve from a 4096-entry table over ln L, interpolated.
+    #[default]
+    Balanced,
+    /// A 1024-entry table indexed by a polynomial log2 from the float's bits.
+    Fast,
+}
+
 /// What happens to the eye at a hard cut.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -103,6 +117,9 @@ pub struct Config {
     pub fps: Option<f64>,
     /// Start in the steady state of the first N frames pooled (0 or 1 = the first frame).
     pub preroll_frames: usize,
+    /// Speed against exactness.
+    #[serde(default)]
+    pub quality: Quality,
 }
 
 impl Default for Config {
@@ -118,6 +135,7 @@ impl Default for Config {
             cuts: Cuts::default(),
             fps: None,
             preroll_frames: 0,
+            quality: Quality::Balanced,
         }
     }
 }

@@ -263,6 +263,16 @@ struct CommonArgs {
     /// Treat missing frame numbers as elapsed time instead of an error.
     #[arg(long)]
     allow_gaps: bool,
+    /// exact (the curve's formula per pixel, the yardstick), balanced (4096-entry table) or fast (1024 entries, bit-trick log).
+    #[arg(long, value_enum, default_value_t = QualityArg::Balanced)]
+    quality: QualityArg,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum QualityArg {
+    Exact,
+    Balanced,
+    Fast,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -361,6 +371,11 @@ impl CommonArgs {
             },
             fps: self.fps,
             preroll_frames: self.preroll,
+            quality: match self.quality {
+                QualityArg::Exact => eyetone::config::Quality::Exact,
+                QualityArg::Balanced => eyetone::config::Quality::Balanced,
+                QualityArg::Fast => eyetone::config::Quality::Fast,
+            },
         })
     }
 }
@@ -488,7 +503,9 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
                 right_axis: true,
             });
         }
-        let svg = plot(&a.output, "time (s)", "mean L*", "log2 cd/m²", &series);
+        let title =
+            p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| a.output.clone());
+        let svg = plot(&title, "time (s)", "mean L*", "log2 cd/m²", &series);
         std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(r)

@@ -40,6 +40,10 @@ pub const GLARE_BAND_LN: f64 = 0.25;
 pub const SCOTOPIC_BAND_LN: f64 = 0.2;
 /// Hysteresis half-band of the acuity rule, relative.
 pub const ACUITY_BAND: f64 = 0.05;
+/// Mal-adaptation (|ln A/G|) below which the human ceiling is the adapted one's.
+pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
+/// Temporal summation of the stimulus before adaptation, s (Bloch's law, ~0.1 s).
+pub const STIMULUS_TAU_S: f64 = 0.1;
 /// Fraction of the histogram weight left out at each end of the adaptation target.
 pub const TARGET_TRIM: f64 = 0.05;
 /// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
@@ -89,6 +93,9 @@ pub struct FramePlan {
     pub cut: bool,
     /// Structural change from the previous frame (0 … 2), for cut detection.
     pub cut_score: f64,
+    /// How exactly rendering evaluates the curve.
+    #[serde(default)]
+    pub quality: crate::config::Quality,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -124,6 +131,9 @@ pub struct PlanState {
     histogram_weight: f64,
     /// The last histogram-mode curve, for fading out of it.
     last_histogram: Option<ToneCurve>,
+    /// ln of the stimulus the eye integrates (the target, low-passed over
+    /// Bloch's ~0.1 s critical duration).
+    stimulus_ln: f64,
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -332,6 +342,7 @@ impl Planner {
                 prev_ratio: 1.0,
                 histogram_weight: 1.0,
                 last_histogram: None,
+                stimulus_ln: 0.0,
             },
             pooled: None,
             index: 0,
@@ -460,10 +471,19 @@ impl Planner {
         let temporal = !matches!(model, Model::None | Model::Shot);
         let g = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
 
-        // Advance the eye toward the target.
+        // Advance the eye toward the stimulus: the target integrated over
+        // Bloch's critical duration (temporal summation, ~0.1 s), so one
+        // frame of a small light toggling moves the eye by a fraction of it.
+        if reset || !temporal {
+            self.state.stimulus_ln = g.ln();
+        } else {
+            let k = -(-dt / STIMULUS_TAU_S).exp_m1();
+            self.state.stimulus_ln += (g.ln() - self.state.stimulus_ln) * k;
+        }
+        let stimulus = self.state.stimulus_ln.exp();
         let eye = match (&mut self.state.eye, reset) {
             (Some(e), false) if temporal => {
-                e.step(&cfg.adaptation, g, dt);
+                e.step(&cfg.adaptation, stimulus, dt);
                 e.clone()
             }
             _ => {
@@ -565,7 +585,12 @@ impl Planner {
         let ceiling = cfg.ceiling;
         let (curve, mode) = match cfg.operator {
             Operator::Ward97 => {
-                let thr = |lw: f64| tvi_cd_m2(lw) * maladapted_penalty(lw, a, g);
+                // Mal-adaptation within ±10 % counts as adapted (a dead zone,
+                // continuous at its edge): a small light toggling or render
+                // noise must not reshape the human ceiling every frame.
+                let m = (a / g).ln();
+                let a_pen = g * (m.signum() * (m.abs() - PENALTY_DEAD_ZONE_LN).max(0.0)).exp();
+                let thr = |lw: f64| tvi_cd_m2(lw) * maladapted_penalty(lw, a_pen, g);
                 let w = ward97::build(&ward97::Ward97Input {
                     global: &smoothed.hist.bins,
                     ln_min: smoothed.ln_min,
@@ -642,6 +667,7 @@ impl Planner {
             eye: eye.report(),
             cut,
             cut_score,
+            quality: cfg.quality,
         }
     }
 }

@@ -3,11 +3,83 @@
 //! A pure function of the frame, its statistics and its plan, so any frame
 //! can be rendered alone and gives the same bytes (docs/ARCHITECTURE.md).
 
+use crate::config::Quality;
+use crate::curve::ToneCurve;
 use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
 use crate::plan::FramePlan;
 use crate::stats::{Analyser, FrameStats};
 use rayon::prelude::*;
+
+/// The tone curve as rendering evaluates it: by formula (`exact`) or from a
+/// table over `ln L` (`balanced`, `fast`); gives `display value / L`.
+enum CurveEval<'a> {
+    Exact(&'a ToneCurve),
+    Table { ln0: f32, inv_step: f32, values: Vec<f32>, fast_log: bool },
+}
+
+/// Table range: the visible range of SCIENCE.md §0, ln 1e-7 … ln 1e7.
+const TABLE_LN0: f64 = -16.118_095_650_958_32;
+const TABLE_LN1: f64 = 16.118_095_650_958_32;
+
+/// `ln x` from the float's bits: exponent plus a cubic for log2 of the
+/// least-squares quartic for log2 of the mantissa (max error 1.9e-4 in log2,
+/// 0.013 % in luminance).
+#[inline]
+fn fast_ln(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xff) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000) - 1.0;
+    let log2_m = m * (1.438_545_4 + m * (-0.678_071_5 + m * (0.323_610_5 + m * -0.084_273_16)));
+    (e as f32 + log2_m) * std::f32::consts::LN_2
+}
+
+impl<'a> CurveEval<'a> {
+    fn new(curve: &'a ToneCurve, quality: Quality) -> CurveEval<'a> {
+        let n = match quality {
+            Quality::Exact => return CurveEval::Exact(curve),
+            Quality::Balanced => 4096,
+            Quality::Fast => 1024,
+        };
+        let step = (TABLE_LN1 - TABLE_LN0) / (n - 1) as f64;
+        let values = (0..n)
+            .map(|i| {
+                let lw = (TABLE_LN0 + i as f64 * step).exp();
+                (curve.display_value(lw) / lw) as f32
+            })
+            .collect();
+        CurveEval::Table {
+            ln0: TABLE_LN0 as f32,
+            inv_step: (1.0 / step) as f32,
+            values,
+            fast_log: quality == Quality::Fast,
+        }
+    }
+
+    #[inline]
+    fn scale(&self, lum: f32) -> f32 {
+        match self {
+            CurveEval::Exact(c) => (c.display_value(lum as f64) / lum as f64) as f32,
+            CurveEval::Table { ln0, inv_step, values, fast_log } => {
+                if !(lum >= 1e-7) {
+                    return 0.0;
+                }
+                // The table holds v/L, which varies slowly in ln L; interpolate linearly.
+                let l = if *fast_log { fast_ln(lum) } else { lum.ln() };
+                let t = ((l - ln0) * inv_step).clamp(0.0, (values.len() - 1) as f32);
+                let i = (t as usize).min(values.len() - 2);
+                let f = t - i as f32;
+                // v/L falls with L like 1/L: interpolate its log for accuracy.
+                let (a, b) = (values[i], values[i + 1]);
+                if a > 0.0 && b > 0.0 {
+                    a * (b / a).powf(f)
+                } else {
+                    a + (b - a) * f
+                }
+            }
+        }
+    }
+}
 
 /// Display-linear RGB of one frame, interleaved, 1.0 = the display's peak.
 #[derive(Debug, Clone)]
@@ -63,7 +135,7 @@ pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &An
     let ratio = plan.adaptation_ratio as f32;
     let keep = 1.0 - glare_s * glare::VEIL_K;
     let weights = frame.scotopic_weights;
-    let curve = &plan.curve;
+    let curve = CurveEval::new(&plan.curve, plan.quality);
     let (sx, sy) = (nx as f32 / w as f32, ny as f32 / h as f32);
     let mut out = vec![0.0f32; w * h * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
@@ -86,7 +158,7 @@ pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &An
             }
             let o = &mut row[x * 3..x * 3 + 3];
             if lum > 0.0 {
-                let k = (curve.display_value(lum as f64) / lum as f64) as f32;
+                let k = curve.scale(lum);
                 o[0] = px[0].max(0.0) * k;
                 o[1] = px[1].max(0.0) * k;
                 o[2] = px[2].max(0.0) * k;

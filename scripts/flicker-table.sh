@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Maps every shipped sequence with every adaptation model and tabulates the
+# flicker metrics (docs/flicker.md). Usage: scripts/flicker-table.sh [OUT.md]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-docs/flicker.md}
+cargo build --release -q
+bin=target/release/eyetone
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+{
+  echo "# Flicker metrics of eyetone's output on the shipped sequences"
+  echo
+  echo "Made by \`scripts/flicker-table.sh\` (default options except \`--adaptation\`)."
+  echo "GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS ΔL* over static pixels,"
+  echo "M3 = fraction of frames with a brightness reversal, M4 = largest curve step in display JNDs."
+  echo
+  echo "| sequence | adaptation | GBF_hf | GBF_jump | M2 | M3 | M4 |"
+  echo "|---|---|---|---|---|---|---|"
+  for s in lights-off sunrise noisy-static flash night-street blink; do
+    for m in pattanaik00 krawczyk05 ev-speed shot none; do
+      d="$tmp/$s-$m"
+      "$bin" map "sequences/$s/frame.%04d.exr" -o "$d/f.%04d.png" -q --adaptation "$m" --report "$d.json"
+      row=$("$bin" flicker "$d/f.%04d.png" --input "sequences/$s/frame.%04d.exr" --report "$d.json" | tail -1)
+      # | shot | frames | hf | jump | m2 | m3 | m4 |
+      echo "$row" | awk -F'|' -v s="$s" -v m="$m" '{printf "| %s | %s |%s|%s|%s|%s|%s|\n", s, m, $4, $5, $6, $7, $8}'
+    done
+  done
+} > "$out"
+echo "wrote $out"
