@@ -194,7 +194,10 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
             let (p, b) = split_channel(&n);
             (p == cand.prefix && b == base).then(|| {
                 let v: Vec<f32> = match &c.sample_data {
-                    FlatSamples::F16(v) => v.iter().map(|h| h.to_f32()).collect(),
+                    FlatSamples::F16(v) => {
+                        let t = half_table();
+                        v.iter().map(|h| t[h.to_bits() as usize]).collect()
+                    }
                     FlatSamples::F32(v) => v.clone(),
                     FlatSamples::U32(v) => v.iter().map(|&u| u as f32).collect(),
                 };
@@ -260,6 +263,13 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
     let mut frame = Frame::from_rgb(number, path.to_path_buf(), dw, dh, rgb, &chroma, nits);
     frame.fps = fps;
     Ok(frame)
+}
+
+/// Every half value as f32 (256 KB, built once): exact, and several times
+/// faster than converting in software where the CPU's F16C is not enabled.
+fn half_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| (0..=u16::MAX).map(|b| f16::from_bits(b).to_f32()).collect())
 }
 
 /// OpenEXR's luminance/chroma encoding (`RgbaYca`): `RY = (R − Y)/Y`,
