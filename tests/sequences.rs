@@ -124,3 +124,67 @@ fn night_street_decisions_do_not_toggle_and_check_exits_non_zero_on_failure() {
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("worst at frame"));
 }
+
+/// Writes a PNG of one grey level with the given colour type and depth.
+fn write_png(
+    path: &std::path::Path,
+    w: u32,
+    h: u32,
+    colour: png::ColorType,
+    depth: png::BitDepth,
+    level: f64,
+) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut e = png::Encoder::new(f, w, h);
+    e.set_color(colour);
+    e.set_depth(depth);
+    let mut wr = e.write_header().unwrap();
+    let ch = colour.samples();
+    let data: Vec<u8> = match depth {
+        png::BitDepth::Sixteen => (0..w * h * ch as u32)
+            .flat_map(|i| {
+                let v = if ch == 4 && i % 4 == 3 { 65535 } else { (level * 65535.0).round() as u16 };
+                v.to_be_bytes()
+            })
+            .collect(),
+        _ => (0..w * h * ch as u32)
+            .map(|i| if ch == 4 && i % 4 == 3 { 255 } else { (level * 255.0).round() as u8 })
+            .collect(),
+    };
+    wr.write_image_data(&data).unwrap();
+}
+
+#[test]
+fn flicker_reads_other_tools_pngs_with_known_answers() {
+    let d = tempfile::tempdir().unwrap();
+    for (name, colour, depth) in [
+        ("rgba16", png::ColorType::Rgba, png::BitDepth::Sixteen),
+        ("grey8", png::ColorType::Grayscale, png::BitDepth::Eight),
+        ("rgb8", png::ColorType::Rgb, png::BitDepth::Eight),
+    ] {
+        let dir = d.path().join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        // Constant for 12 frames, then alternating between two levels.
+        for t in 0..24 {
+            let level = if t < 12 {
+                0.5
+            } else if t % 2 == 0 {
+                0.4
+            } else {
+                0.6
+            };
+            write_png(&dir.join(format!("f.{:04}.png", t + 1)), 8, 4, colour, depth, level);
+        }
+        let json = d.path().join(format!("{name}.json"));
+        eyetone_ok(&["flicker", dir.join("f.%04d.png").to_str().unwrap(), "--json", json.to_str().unwrap()]);
+        let m: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        let b: Vec<f64> =
+            m["frames"].as_array().unwrap().iter().map(|f| f["mean_lstar"].as_f64().unwrap()).collect();
+        assert_eq!(b.len(), 24);
+        assert!(b[..12].windows(2).all(|w| w[0] == w[1]), "{name}: constant part not constant");
+        let (lo, hi) = (b[12], b[13]);
+        assert!((eyetone::metrics::gbf_jump(&b, None).0 - (hi - lo).abs()).abs() < 1e-9);
+        assert!((shot(&m, "gbf_jump") - (hi - lo).abs()).abs() < 1e-9, "{name}");
+        assert!(shot(&m, "gbf_hf") > 1.0, "{name}: alternation must register");
+    }
+}

@@ -102,7 +102,8 @@ pub fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], 
                 let d = if e == top && r >= pe { 0.0 } else { ((pe - r) / (pe / 2.0)).clamp(0.0, 1.0) };
                 let hi = sample3(&levels[e], x, y, e);
                 // Level 0 sampled at a pixel centre is the pixel itself.
-                let lo = if e == 1 { levels[0].px[y * width + x] } else { sample3(&levels[e - 1], x, y, e - 1) };
+                let lo =
+                    if e == 1 { levels[0].px[y * width + x] } else { sample3(&levels[e - 1], x, y, e - 1) };
                 rr[x] = d * lo[0] + (1.0 - d) * hi[0];
                 gg[x] = d * lo[1] + (1.0 - d) * hi[1];
                 bb[x] = d * lo[2] + (1.0 - d) * hi[2];
