@@ -16,12 +16,30 @@ pub const VEIL_K: f32 = 0.08;
 /// Fraction of a cell's own light kept (pcond; `1 − VEIL_K`).
 pub const VEIL_KEEP: f32 = 0.92;
 
+/// Largest foveal grid whose weights are precomputed (64 MB of f32); larger
+/// grids (very wide views) compute the weights on the fly each frame.
+pub const MAX_PRECOMPUTED_CELLS: usize = 4096;
+
 /// Normalised glare weights for every pair of foveal cells.
 #[derive(Debug, Clone)]
 pub struct VeilWeights {
     cells: usize,
-    /// Row-major `cells × cells`: `w[j][i] = k · w(θij) / Σ_i w(θij)`.
+    /// Row-major `cells × cells`: `w[j][i] = k · w(θij) / Σ_i w(θij)`
+    /// (empty when the grid is too large to store).
     w: Vec<f32>,
+    /// Cell directions, for grids computed on the fly.
+    dirs: Vec<[f64; 3]>,
+}
+
+/// pcond's weight `cos θ / (2 (1 − cos θ))`, 0 at and beyond 90° and for the cell itself.
+#[inline]
+fn weight(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    if c <= 0.0 || c >= 1.0 {
+        0.0
+    } else {
+        c / (2.0 * (1.0 - c))
+    }
 }
 
 impl VeilWeights {
@@ -32,22 +50,19 @@ impl VeilWeights {
             .flat_map(|cy| (0..view.cells_x).map(move |cx| (cx, cy)))
             .map(|(cx, cy)| view.cell_direction(cx, cy))
             .collect();
+        if n > MAX_PRECOMPUTED_CELLS {
+            return VeilWeights { cells: n, w: Vec::new(), dirs };
+        }
         let mut w = vec![0.0f32; n * n];
         for j in 0..n {
             let row = &mut w[j * n..(j + 1) * n];
             let mut sum = 0.0f64;
             let mut tmp = vec![0.0f64; n];
             for i in 0..n {
-                if i == j {
-                    continue;
+                if i != j {
+                    tmp[i] = weight(&dirs[i], &dirs[j]);
+                    sum += tmp[i];
                 }
-                let c = dirs[i][0] * dirs[j][0] + dirs[i][1] * dirs[j][1] + dirs[i][2] * dirs[j][2];
-                if c <= 0.0 || c >= 1.0 {
-                    continue; // θ ≥ 90°, or the same direction
-                }
-                let wt = c / (2.0 * (1.0 - c));
-                tmp[i] = wt;
-                sum += wt;
             }
             if sum > 0.0 {
                 for (r, t) in row.iter_mut().zip(&tmp) {
@@ -55,12 +70,31 @@ impl VeilWeights {
                 }
             }
         }
-        VeilWeights { cells: n, w }
+        VeilWeights { cells: n, w, dirs: Vec::new() }
     }
 
     /// The veil (cd/m²) on each foveal cell of `fovea_cd_m2`.
     pub fn veil(&self, fovea_cd_m2: &[f32]) -> Vec<f32> {
         let n = self.cells;
+        if self.w.is_empty() {
+            return (0..n)
+                .map(|j| {
+                    let (mut s, mut sw) = (0.0f64, 0.0f64);
+                    for (i, &l) in fovea_cd_m2.iter().enumerate() {
+                        if i != j {
+                            let wt = weight(&self.dirs[j], &self.dirs[i]);
+                            s += wt * l as f64;
+                            sw += wt;
+                        }
+                    }
+                    if sw > 0.0 {
+                        (VEIL_K as f64 * s / sw) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+        }
         (0..n)
             .map(|j| {
                 let row = &self.w[j * n..(j + 1) * n];

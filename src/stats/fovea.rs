@@ -5,6 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Most 1° cells on one axis.
+pub const MAX_CELLS: usize = 180;
+
 /// Samples per foveal cell (pcond: n = 16 × foveal cells).
 pub const SAMPLES_PER_CELL: usize = 16;
 
@@ -33,7 +36,11 @@ impl View {
         let tx = (fov_x_deg.to_radians() / 2.0).tan();
         let ty = tx * height as f64 / width.max(1) as f64;
         let per_deg = std::f64::consts::PI / 180.0;
-        let cells = |t: f64, px: usize| ((2.0 * t / per_deg).round() as usize).clamp(1, px.max(1));
+        // The tangent-plane count explodes for extreme aspect ratios (a 1 × 10⁶
+        // strip); no view spans more than 180 one-degree cells on an axis.
+        let cells = |t: f64, px: usize| {
+            ((2.0 * t / per_deg).round().min(MAX_CELLS as f64) as usize).clamp(1, px.max(1))
+        };
         View {
             width,
             height,
