@@ -27,6 +27,7 @@ cleanup() {
     pkill -f "slurmctld -f $work" 2>/dev/null
     pkill -f "slurmd -f $work" 2>/dev/null
     [ -f "$work/munged.pid" ] && kill "$(cat "$work/munged.pid")" 2>/dev/null
+    pkill -f "munged --key-file=$work" 2>/dev/null
     sleep 1
     rm -rf "$work"
 }
