@@ -42,8 +42,6 @@ pub const SCOTOPIC_BAND_LN: f64 = 0.2;
 pub const ACUITY_BAND: f64 = 0.05;
 /// Mal-adaptation (|ln A/G|) below which the human ceiling is the adapted one's.
 pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
-/// Temporal summation of the stimulus before adaptation, s (Bloch's law, ~0.1 s).
-pub const STIMULUS_TAU_S: f64 = 0.1;
 /// Fraction of the histogram weight left out at each end of the adaptation target.
 pub const TARGET_TRIM: f64 = 0.05;
 /// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
@@ -131,9 +129,6 @@ pub struct PlanState {
     histogram_weight: f64,
     /// The last histogram-mode curve, for fading out of it.
     last_histogram: Option<ToneCurve>,
-    /// ln of the stimulus the eye integrates (the target, low-passed over
-    /// Bloch's ~0.1 s critical duration).
-    stimulus_ln: f64,
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -260,8 +255,24 @@ impl Smoothed {
         }
         match self.hist.occupied() {
             Some((lo, hi)) => {
-                self.ln_min = bin_lower_ln(lo).max(self.ln_min.min(h.ln_min));
-                self.ln_max = (bin_lower_ln(hi) + 1.0 / BINS_PER_LN).min(self.ln_max.max(h.ln_max));
+                // The range moves as smoothly as the weights (not as their
+                // union): a sudden new extreme would re-grid Ward 97's 100
+                // bins and step the whole curve. Weight outside the range is
+                // binned at its ends.
+                // Four times slower than the weights: render noise moves a
+                // frame's darkest and brightest samples every frame.
+                let ease = |old: f64, new: f64| {
+                    if old.is_finite() && new.is_finite() {
+                        old + (new - old) * (1.0 - (1.0 - alpha).powf(0.25))
+                    } else if new.is_finite() {
+                        new
+                    } else {
+                        old
+                    }
+                };
+                let (mn, mx) = (ease(self.ln_min, h.ln_min), ease(self.ln_max, h.ln_max));
+                self.ln_min = mn.max(bin_lower_ln(lo));
+                self.ln_max = mx.min(bin_lower_ln(hi) + 1.0 / BINS_PER_LN);
             }
             None => {
                 self.ln_min = f64::INFINITY;
@@ -342,7 +353,6 @@ impl Planner {
                 prev_ratio: 1.0,
                 histogram_weight: 1.0,
                 last_histogram: None,
-                stimulus_ln: 0.0,
             },
             pooled: None,
             index: 0,
@@ -471,19 +481,10 @@ impl Planner {
         let temporal = !matches!(model, Model::None | Model::Shot);
         let g = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
 
-        // Advance the eye toward the stimulus: the target integrated over
-        // Bloch's critical duration (temporal summation, ~0.1 s), so one
-        // frame of a small light toggling moves the eye by a fraction of it.
-        if reset || !temporal {
-            self.state.stimulus_ln = g.ln();
-        } else {
-            let k = -(-dt / STIMULUS_TAU_S).exp_m1();
-            self.state.stimulus_ln += (g.ln() - self.state.stimulus_ln) * k;
-        }
-        let stimulus = self.state.stimulus_ln.exp();
+        // Advance the eye toward the target.
         let eye = match (&mut self.state.eye, reset) {
             (Some(e), false) if temporal => {
-                e.step(&cfg.adaptation, stimulus, dt);
+                e.step(&cfg.adaptation, g, dt);
                 e.clone()
             }
             _ => {

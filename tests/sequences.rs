@@ -74,9 +74,7 @@ fn a_small_blinking_light_does_not_pump_the_frame() {
     let m2 = shot(&m, "m2");
     assert!(m2 <= 0.5, "M2 {m2}");
     assert!(m["shots"][0]["m2_pixels"].as_u64().unwrap() > 14_000, "static pixels found");
-    // Known gap (issue 5 note): the shape smoothing lets the curve near the
-    // light's own luminance move up to ~1.3 JND on a toggle.
-    assert!(shot(&m, "m4") <= 1.5, "M4 {}", shot(&m, "m4"));
+    assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
 }
 
 #[test]
