@@ -614,16 +614,8 @@ impl Planner {
                     // starts or stops converging does not jump.
                     let st = &mut self.state;
                     let target = if is_hist { 1.0 } else { 0.0 };
-                    if reset {
-                        st.histogram_weight = target;
-                    } else {
-                        let step = dt_s.max(0.0) / EFFECT_FADE_S;
-                        st.histogram_weight = if st.histogram_weight < target {
-                            (st.histogram_weight + step).min(target)
-                        } else {
-                            (st.histogram_weight - step).max(target)
-                        };
-                    }
+                    st.histogram_weight =
+                        if reset { target } else { fade(st.histogram_weight, target, dt_s) };
                     if is_hist {
                         st.last_histogram = Some(w.curve.clone());
                     }
@@ -681,6 +673,16 @@ fn add_into(acc: &mut Smoothed, h: &Smoothed) {
     acc.sum_w += h.sum_w;
 }
 
+/// Moves `value` linearly toward `target`, covering 0 → 1 in [`EFFECT_FADE_S`].
+fn fade(value: f64, target: f64, dt_s: f64) -> f64 {
+    let step = dt_s.max(0.0) / EFFECT_FADE_S;
+    if value < target {
+        (value + step).min(target)
+    } else {
+        (value - step).max(target)
+    }
+}
+
 /// One effect's decision with hysteresis and a linear fade of its strength.
 fn decide(
     track: &mut Track,
@@ -702,16 +704,8 @@ fn decide(
     };
     track.on = target_on;
     let target = if target_on { 1.0 } else { 0.0 };
-    if reset || mode != EffectMode::Auto {
-        track.strength = target;
-    } else {
-        let step = dt_s.max(0.0) / EFFECT_FADE_S;
-        track.strength = if track.strength < target {
-            (track.strength + step).min(target)
-        } else {
-            (track.strength - step).max(target)
-        };
-    }
+    track.strength =
+        if reset || mode != EffectMode::Auto { target } else { fade(track.strength, target, dt_s) };
     let ran = track.strength > 0.0;
     let reason = if ran && !target_on {
         format!("fading out; {reason}")
