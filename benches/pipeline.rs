@@ -8,9 +8,8 @@
 use exr::prelude::*;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions, Sequence};
-use eyetone::output::{encode_png, write_atomic, EncodeOptions};
+use eyetone::output::{encode_codes, write_atomic, BitDepth, Codes, EncodeOptions};
 use eyetone::pipeline::{map, MapJob, NoProgress};
-use eyetone::render::DisplayImage;
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -47,20 +46,21 @@ fn make_frames(dir: &Path, w: usize, h: usize, n: usize, compression: Compressio
     });
 }
 
-/// Decode every frame and encode a PNG of its clipped values, in parallel over frames.
+/// Decode every frame and encode a PNG of its clipped values (a plain
+/// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames.
 fn io_floor(input: &str, out: &Path) -> f64 {
     let seq = Sequence::discover(input, None, false).unwrap();
     let t = Instant::now();
     seq.frames.par_iter().for_each(|f| {
         let fr = read_frame(&f.path, f.number, &ReadOptions::default()).unwrap();
-        let mut rgb = vec![0.0f32; fr.width * fr.height * 3];
-        for i in 0..fr.width * fr.height {
-            for c in 0..3 {
-                rgb[i * 3 + c] = fr.rgb[c][i] / 100.0;
+        let mut data = vec![0u8; fr.width * fr.height * 3];
+        for (i, px) in data.chunks_exact_mut(3).enumerate() {
+            for (o, plane) in px.iter_mut().zip(&fr.rgb) {
+                *o = (plane[i] * 2.55).clamp(0.0, 255.0) as u8;
             }
         }
-        let img = DisplayImage { width: fr.width, height: fr.height, rgb };
-        let bytes = encode_png(&img, &EncodeOptions::default()).unwrap();
+        let codes = Codes { width: fr.width, height: fr.height, bit_depth: BitDepth::Eight, data };
+        let bytes = encode_codes(&codes, eyetone::output::Compression::Fast).unwrap();
         write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &bytes, f.number).unwrap();
     });
     seq.frames.len() as f64 / t.elapsed().as_secs_f64()

@@ -14,9 +14,9 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
 use crate::input::{read_frame, Frame, FrameRange, Sequence, SequenceFrame};
-use crate::output::{encode_png, write_atomic, EncodeOptions};
+use crate::output::{encode_codes, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
-use crate::render::render;
+use crate::render::render_codes;
 use crate::report::{FrameReport, Report, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
@@ -267,13 +267,13 @@ pub fn stream(
                     }
                     let mut times = p.times;
                     let t = Instant::now();
-                    let img = render(&p.frame, &p.stats, &p.plan, analyser);
+                    let codes = render_codes(&p.frame, &p.stats, &p.plan, analyser, encode.bit_depth);
                     times.render_ms = ms(t);
                     drop(p.frame);
                     let t = Instant::now();
                     let sf = &seq.frames[p.index];
                     let path = out.path(sf.number);
-                    match encode_png(&img, &encode) {
+                    match encode_codes(&codes, encode.compression) {
                         Ok(bytes) => {
                             times.encode_ms = ms(t);
                             let report = FrameReport::new(

@@ -5,54 +5,77 @@
 
 use crate::config::Quality;
 use crate::curve::ToneCurve;
+use crate::effects::cells::CellUpsampler;
 use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
+use crate::output::{quantise_into, BitDepth, Codes};
 use crate::plan::FramePlan;
+use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::stats::{Analyser, FrameStats};
 use rayon::prelude::*;
 
 /// The tone curve as rendering evaluates it: by formula (`exact`) or from a
-/// table over `ln L` (`balanced`, `fast`); gives `display value / L`.
+/// table indexed by the float's bits (`balanced`, `fast`); gives `display value / L`.
 enum CurveEval<'a> {
     Exact(&'a ToneCurve),
-    Table { ln0: f32, inv_step: f32, values: Vec<f32>, fast_log: bool },
+    Table(BitsTable<'a>),
 }
 
-/// Table range: the visible range of SCIENCE.md §0, ln 1e-7 … ln 1e7.
-const TABLE_LN0: f64 = -16.118_095_650_958_32;
-const TABLE_LN1: f64 = 16.118_095_650_958_32;
+/// `v(L)/L` tabulated at the floats whose low `shift` mantissa bits are zero,
+/// from [`LUM_MIN_CD_M2`] to [`LUM_MAX_CD_M2`], and interpolated linearly in
+/// `L` inside each bucket (a bucket never crosses a power of two, so the low
+/// bits are linear in `L`). No logarithm per pixel: the index is the float's
+/// bits shifted. With `shift` 15 a bucket spans 2⁻⁸ of an octave (0.4 % of
+/// `L`) and the interpolation error of the curve's piecewise power laws is
+/// about 1e-6 relative; above 1e7 cd/m² the formula is used.
+struct BitsTable<'a> {
+    curve: &'a ToneCurve,
+    base: u32,
+    shift: u32,
+    inv_bucket: f32,
+    values: Vec<f32>,
+}
 
-/// `ln x` from the float's bits: exponent plus a cubic for log2 of the
-/// least-squares quartic for log2 of the mantissa (max error 1.9e-4 in log2,
-/// 0.013 % in luminance).
-#[inline]
-fn fast_ln(x: f32) -> f32 {
-    let bits = x.to_bits();
-    let e = ((bits >> 23) & 0xff) as i32 - 127;
-    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000) - 1.0;
-    let log2_m = m * (1.438_545_4 + m * (-0.678_071_5 + m * (0.323_610_5 + m * -0.084_273_16)));
-    (e as f32 + log2_m) * std::f32::consts::LN_2
+impl BitsTable<'_> {
+    fn new(curve: &ToneCurve, shift: u32) -> BitsTable<'_> {
+        let base = (LUM_MIN_CD_M2 as f32).to_bits() & !((1u32 << shift) - 1);
+        let top = (LUM_MAX_CD_M2 as f32).to_bits();
+        let n = ((top - base) >> shift) as usize + 2;
+        let values = (0..n)
+            .map(|k| {
+                let lw = f32::from_bits(base + ((k as u32) << shift)) as f64;
+                (curve.display_value(lw) / lw) as f32
+            })
+            .collect();
+        BitsTable { curve, base, shift, inv_bucket: 1.0 / (1u32 << shift) as f32, values }
+    }
+
+    #[inline]
+    fn scale(&self, lum: f32) -> f32 {
+        if !(lum >= LUM_MIN_CD_M2 as f32) {
+            return 0.0;
+        }
+        if lum > LUM_MAX_CD_M2 as f32 {
+            return (self.curve.display_value(lum as f64) / lum as f64) as f32;
+        }
+        let d = lum.to_bits() - self.base;
+        let k = (d >> self.shift) as usize;
+        let f = (d & ((1u32 << self.shift) - 1)) as f32 * self.inv_bucket;
+        match (self.values.get(k), self.values.get(k + 1)) {
+            (Some(&a), Some(&b)) => a + (b - a) * f,
+            _ => 0.0,
+        }
+    }
 }
 
 impl<'a> CurveEval<'a> {
     fn new(curve: &'a ToneCurve, quality: Quality) -> CurveEval<'a> {
-        let n = match quality {
-            Quality::Exact => return CurveEval::Exact(curve),
-            Quality::Balanced => 4096,
-            Quality::Fast => 1024,
-        };
-        let step = (TABLE_LN1 - TABLE_LN0) / (n - 1) as f64;
-        let values = (0..n)
-            .map(|i| {
-                let lw = (TABLE_LN0 + i as f64 * step).exp();
-                (curve.display_value(lw) / lw) as f32
-            })
-            .collect();
-        CurveEval::Table {
-            ln0: TABLE_LN0 as f32,
-            inv_step: (1.0 / step) as f32,
-            values,
-            fast_log: quality == Quality::Fast,
+        match quality {
+            Quality::Exact => CurveEval::Exact(curve),
+            // 256 buckets an octave (≈ 12,000 entries, ≈ 0.4 ms to build).
+            Quality::Balanced => CurveEval::Table(BitsTable::new(curve, 15)),
+            // 64 buckets an octave.
+            Quality::Fast => CurveEval::Table(BitsTable::new(curve, 17)),
         }
     }
 
@@ -60,23 +83,7 @@ impl<'a> CurveEval<'a> {
     fn scale(&self, lum: f32) -> f32 {
         match self {
             CurveEval::Exact(c) => (c.display_value(lum as f64) / lum as f64) as f32,
-            CurveEval::Table { ln0, inv_step, values, fast_log } => {
-                if !(lum >= 1e-7) {
-                    return 0.0;
-                }
-                // The table holds v/L, which varies slowly in ln L; interpolate linearly.
-                let l = if *fast_log { fast_ln(lum) } else { lum.ln() };
-                let t = ((l - ln0) * inv_step).clamp(0.0, (values.len() - 1) as f32);
-                let i = (t as usize).min(values.len() - 2);
-                let f = t - i as f32;
-                // v/L falls with L like 1/L: interpolate its log for accuracy.
-                let (a, b) = (values[i], values[i + 1]);
-                if a > 0.0 && b > 0.0 {
-                    a * (b / a).powf(f)
-                } else {
-                    a + (b - a) * f
-                }
-            }
+            CurveEval::Table(t) => t.scale(lum),
         }
     }
 }
@@ -94,76 +101,133 @@ pub struct DisplayImage {
 
 /// Renders `frame` with `plan`; `stats` must be the frame's own statistics.
 pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &Analyser) -> DisplayImage {
-    let (w, h) = (frame.width, frame.height);
-    let view = &analyser.view;
-    let (nx, ny) = (view.cells_x, view.cells_y);
-    let glare_s = if plan.glare.ran { plan.glare.strength as f32 } else { 0.0 };
-    let veil = if glare_s > 0.0 { analyser.veil(&stats.fovea_cd_m2) } else { None };
+    let r = Renderer::new(frame, stats, plan, analyser);
+    let w = frame.width;
+    let mut out = vec![0.0f32; w * frame.height * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| r.row(y, row));
+    DisplayImage { width: w, height: frame.height, rgb: out }
+}
 
-    // Acuity: blur the planes, at rates from the veiled foveal image as the eye sees it.
-    let blurred;
-    let planes: &[Vec<f32>; 3] = if plan.acuity.ran {
-        let s = plan.acuity.strength as f32;
-        let ratio = plan.adaptation_ratio;
-        let mut rate: Vec<f32> = (0..ny)
-            .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
-            .map(|(cx, cy)| {
-                let i = cy * nx + cx;
-                let mut l = stats.fovea_cd_m2[i];
-                if let Some(v) = &veil {
-                    l = (1.0 - glare_s * glare::VEIL_K) * l + glare_s * v[i];
-                }
-                let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
-                    / acuity::resolvable_cpd(l as f64 * ratio)) as f32;
-                if r > 1.0 {
-                    1.0 + s * (r - 1.0)
-                } else {
-                    r
-                }
-            })
-            .collect();
-        acuity::copy_perimeter(&mut rate, nx, ny);
-        let mut p = frame.rgb.clone();
-        acuity::blur(&mut p, w, h, &rate, nx, ny);
-        blurred = p;
-        &blurred
-    } else {
-        &frame.rgb
-    };
+/// Renders and quantises in one pass, row by row, so the display-linear
+/// image never exists in full (a 1080p frame's 25 MB less to write and read
+/// back: on a memory-bound machine that is most of the quantiser's cost).
+/// The bytes equal `quantise(&render(..))`.
+pub fn render_codes(
+    frame: &Frame,
+    stats: &FrameStats,
+    plan: &FramePlan,
+    analyser: &Analyser,
+    bit_depth: BitDepth,
+) -> Codes {
+    let r = Renderer::new(frame, stats, plan, analyser);
+    let w = frame.width;
+    let bytes = w * 3 * bit_depth.bytes();
+    let mut data = vec![0u8; bytes * frame.height];
+    data.par_chunks_mut(bytes).enumerate().for_each_init(
+        || vec![0.0f32; w * 3],
+        |buf, (y, out)| {
+            r.row(y, buf);
+            quantise_into(buf, bit_depth, out);
+        },
+    );
+    Codes { width: w, height: frame.height, bit_depth, data }
+}
 
-    let scot_s = if plan.scotopic.ran { plan.scotopic.strength as f32 } else { 0.0 };
-    let ratio = plan.adaptation_ratio as f32;
-    let keep = 1.0 - glare_s * glare::VEIL_K;
-    let weights = frame.scotopic_weights;
-    let curve = CurveEval::new(&plan.curve, plan.quality);
-    let (sx, sy) = (nx as f32 / w as f32, ny as f32 / h as f32);
-    let mut out = vec![0.0f32; w * h * 3];
-    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
-        let fy = (y as f32 + 0.5) * sy - 0.5;
-        for x in 0..w {
-            let i = y * w + x;
-            let mut px = [planes[0][i], planes[1][i], planes[2][i]];
-            if let Some(v) = &veil {
-                let lv = glare_s * glare::bilinear_cells(v, nx, ny, (x as f32 + 0.5) * sx - 0.5, fy).max(0.0);
-                px = [keep * px[0] + lv, keep * px[1] + lv, keep * px[2] + lv];
+/// Everything a frame's rows need, prepared once: the planes, the acuity
+/// pyramid, the veil and the tone curve's evaluator.
+struct Renderer<'a> {
+    width: usize,
+    planes: &'a [Vec<f32>; 3],
+    blur: Option<acuity::Blur>,
+    veil: Option<(Vec<f32>, CellUpsampler)>,
+    glare_s: f32,
+    keep: f32,
+    scot_s: f32,
+    ratio: f32,
+    weights: [f32; 3],
+    curve: CurveEval<'a>,
+}
+
+impl<'a> Renderer<'a> {
+    fn new(frame: &'a Frame, stats: &FrameStats, plan: &'a FramePlan, analyser: &Analyser) -> Renderer<'a> {
+        let (w, h) = (frame.width, frame.height);
+        let view = &analyser.view;
+        let (nx, ny) = (view.cells_x, view.cells_y);
+        let glare_s = if plan.glare.ran { plan.glare.strength as f32 } else { 0.0 };
+        let veil = if glare_s > 0.0 { analyser.veil(&stats.fovea_cd_m2) } else { None };
+
+        // Acuity: blur at rates from the veiled foveal image as the eye sees it.
+        let blur = if plan.acuity.ran {
+            let s = plan.acuity.strength as f32;
+            let ratio = plan.adaptation_ratio;
+            let mut rate: Vec<f32> = (0..ny)
+                .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
+                .map(|(cx, cy)| {
+                    let i = cy * nx + cx;
+                    let mut l = stats.fovea_cd_m2[i];
+                    if let Some(v) = &veil {
+                        l = (1.0 - glare_s * glare::VEIL_K) * l + glare_s * v[i];
+                    }
+                    let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
+                        / acuity::resolvable_cpd(l as f64 * ratio)) as f32;
+                    if r > 1.0 {
+                        1.0 + s * (r - 1.0)
+                    } else {
+                        r
+                    }
+                })
+                .collect();
+            acuity::copy_perimeter(&mut rate, nx, ny);
+            acuity::Blur::new(&frame.rgb, w, h, &rate, nx, ny)
+        } else {
+            None
+        };
+        Renderer {
+            width: w,
+            planes: &frame.rgb,
+            blur,
+            veil: veil.map(|v| (v, CellUpsampler::new(nx, ny, w, h))),
+            glare_s,
+            keep: 1.0 - glare_s * glare::VEIL_K,
+            scot_s: if plan.scotopic.ran { plan.scotopic.strength as f32 } else { 0.0 },
+            ratio: plan.adaptation_ratio as f32,
+            weights: frame.scotopic_weights,
+            curve: CurveEval::new(&plan.curve, plan.quality),
+        }
+    }
+
+    /// Display-linear RGB of pixel row `y` into `out` (`3 × width`).
+    fn row(&self, y: usize, out: &mut [f32]) {
+        let w = self.width;
+        let veil_row = self.veil.as_ref().map(|(v, up)| (up, up.row(v, y)));
+        if let Some(b) = &self.blur {
+            b.row(self.planes, y, out);
+        } else {
+            let (pr, pg, pb) = (&self.planes[0][y * w..], &self.planes[1][y * w..], &self.planes[2][y * w..]);
+            for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
+                o.copy_from_slice(&[pr[x], pg[x], pb[x]]);
             }
-            let mut lum = crate::colour::REC709_Y[0] * px[0]
-                + crate::colour::REC709_Y[1] * px[1]
-                + crate::colour::REC709_Y[2] * px[2];
-            if scot_s > 0.0 {
-                px = scotopic::apply(px, lum * ratio, &weights, scot_s);
-                lum = crate::colour::REC709_Y[0] * px[0]
-                    + crate::colour::REC709_Y[1] * px[1]
-                    + crate::colour::REC709_Y[2] * px[2];
+        }
+        let y709 = crate::colour::REC709_Y;
+        for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
+            let mut px = [o[0], o[1], o[2]];
+            if let Some((up, v)) = &veil_row {
+                let lv = self.glare_s * up.at(v, x).max(0.0);
+                px = [self.keep * px[0] + lv, self.keep * px[1] + lv, self.keep * px[2] + lv];
             }
-            let o = &mut row[x * 3..x * 3 + 3];
+            let mut lum = y709[0] * px[0] + y709[1] * px[1] + y709[2] * px[2];
+            if self.scot_s > 0.0 {
+                px = scotopic::apply(px, lum * self.ratio, &self.weights, self.scot_s);
+                lum = y709[0] * px[0] + y709[1] * px[1] + y709[2] * px[2];
+            }
             if lum > 0.0 {
-                let k = curve.scale(lum);
+                let k = self.curve.scale(lum);
                 o[0] = px[0].max(0.0) * k;
                 o[1] = px[1].max(0.0) * k;
                 o[2] = px[2].max(0.0) * k;
+            } else {
+                o.fill(0.0);
             }
         }
-    });
-    DisplayImage { width: w, height: h, rgb: out }
+    }
 }

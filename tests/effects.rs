@@ -159,3 +159,36 @@ fn daylight_runs_none_of_the_effects() {
     );
     assert!(p.glare.reason.contains("not needed"));
 }
+
+#[test]
+fn fused_render_and_quantise_equals_render_then_quantise() {
+    use eyetone::output::{quantise, BitDepth};
+    use eyetone::render::render_codes;
+    // A dim, textured, colourful frame with a lamp: every effect runs.
+    let frame = make(97, 61, |x, y| {
+        let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32);
+        if (x as i32 - 30).pow(2) + (y as i32 - 20).pow(2) < 4 {
+            [3e4, 2e4, 1e4]
+        } else {
+            [t * 2.0, t, t * 0.5]
+        }
+    });
+    for quality in [eyetone::config::Quality::Exact, eyetone::config::Quality::Balanced] {
+        let config = Config {
+            effects: fx(On, On, On),
+            quality,
+            adaptation: Params { model: Model::None, ..Params::default() },
+            ..Config::default()
+        };
+        let an = Analyser::new(frame.width, frame.height, 40.0, true);
+        let stats = an.analyse(&frame);
+        let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
+        assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);
+        for bits in [BitDepth::Eight, BitDepth::Sixteen] {
+            let fused = render_codes(&frame, &stats, &plan, &an, bits);
+            let apart = quantise(&render(&frame, &stats, &plan, &an), bits);
+            assert_eq!(fused, apart, "{quality:?} {bits:?}");
+            assert!(fused.data.iter().any(|&b| b != 0));
+        }
+    }
+}

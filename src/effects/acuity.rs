@@ -13,7 +13,7 @@
 //! √2 × pixels-per-degree ([`PCOND_RATE_FACTOR`]); and the outer ring of cells
 //! takes the rates of its inner neighbours ([`copy_perimeter`]).
 
-use super::glare::bilinear_cells;
+use super::cells::CellUpsampler;
 use rayon::prelude::*;
 
 /// Highest resolvable spatial frequency, cycles/degree, at adaptation `la_cd_m2`
@@ -65,74 +65,176 @@ fn downsample(l: &Level) -> Level {
     Level { w, h, px }
 }
 
+/// Level 1 straight from the planar full-resolution image (level 0 is never
+/// sampled off a pixel centre, so it is not built).
+fn first_level(rgb: &[Vec<f32>; 3], width: usize, height: usize) -> Level {
+    let (w, h) = ((width / 2).max(1), (height / 2).max(1));
+    let mut px = vec![[0.0f32; 3]; w * h];
+    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let y0 = (2 * y).min(height - 1) * width;
+        let y1 = (2 * y + 1).min(height - 1) * width;
+        for (x, v) in row.iter_mut().enumerate() {
+            let x0 = (2 * x).min(width - 1);
+            let x1 = (2 * x + 1).min(width - 1);
+            for (k, p) in rgb.iter().enumerate() {
+                v[k] = 0.25 * (p[y0 + x0] + p[y0 + x1] + p[y1 + x0] + p[y1 + x1]);
+            }
+        }
+    });
+    Level { w, h, px }
+}
+
+/// The acuity blur of one frame, prepared: the pyramid and where each level
+/// is tapped. Rows are produced on demand ([`Blur::row`]), so rendering can
+/// blur, veil and tone map a row while it is in cache instead of writing and
+/// re-reading a blurred copy of the frame.
+pub struct Blur {
+    width: usize,
+    /// `levels[e]` is pyramid level e; level 0 is a placeholder (see `first_level`).
+    levels: Vec<Level>,
+    top: usize,
+    col_taps: Vec<Vec<Tap>>,
+    row_taps: Vec<Vec<Tap>>,
+    up: CellUpsampler,
+    rate: Vec<f32>,
+}
+
+impl Blur {
+    /// Prepares the blur of `rgb` (`width × height`, planar) at the per-cell
+    /// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle);
+    /// `None` when no pixel needs it.
+    pub fn new(
+        rgb: &[Vec<f32>; 3],
+        width: usize,
+        height: usize,
+        rate: &[f32],
+        nx: usize,
+        ny: usize,
+    ) -> Option<Blur> {
+        let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
+        if !(max_rate >= 1.0) || (width < 2 && height < 2) {
+            return None; // nothing to blur, or one pixel to blur it with
+        }
+        let mut levels = vec![Level { w: width, h: height, px: Vec::new() }, first_level(rgb, width, height)];
+        while (1usize << (levels.len() - 1)) as f32 <= max_rate {
+            let last = levels.last().expect("level 1");
+            if last.w < 2 && last.h < 2 {
+                break;
+            }
+            let next = downsample(last);
+            levels.push(next);
+        }
+        // Where each level is tapped for a full-resolution column and row.
+        let taps = |len: usize, level_len: fn(&Level) -> usize| -> Vec<Vec<Tap>> {
+            levels
+                .iter()
+                .enumerate()
+                .map(|(e, l)| {
+                    (0..len)
+                        .map(|i| Tap::new((i as f32 + 0.5) / (1usize << e) as f32 - 0.5, level_len(l)))
+                        .collect()
+                })
+                .collect()
+        };
+        let (col_taps, row_taps) = (taps(width, |l| l.w), taps(height, |l| l.h));
+        Some(Blur {
+            width,
+            top: levels.len() - 1,
+            levels,
+            col_taps,
+            row_taps,
+            up: CellUpsampler::new(nx, ny, width, height),
+            rate: rate.to_vec(),
+        })
+    }
+
+    /// Row `y` of the blurred image, interleaved RGB, into `out` (`3 × width`);
+    /// `rgb` must be the planes the blur was prepared from.
+    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: &mut [f32]) {
+        let (w, top) = (self.width, self.top);
+        let (pr, pg, pb) =
+            (&rgb[0][y * w..(y + 1) * w], &rgb[1][y * w..(y + 1) * w], &rgb[2][y * w..(y + 1) * w]);
+        let rate_row = self.up.row(&self.rate, y);
+        for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
+            let px = [pr[x], pg[x], pb[x]];
+            let r = self.up.at(&rate_row, x);
+            if !(r >= 1.0) {
+                o.copy_from_slice(&px);
+                continue;
+            }
+            // Level e with 2^(e−1) ≤ r < 2^e (the exponent of r, plus one);
+            // level e−1 weighs d.
+            let e = ((((r.min(f32::MAX).to_bits() >> 23) as usize) - 127) + 1).min(top);
+            let pe = (1usize << e) as f32;
+            let d = if e == top && r >= pe { 0.0 } else { ((pe - r) / (pe / 2.0)).clamp(0.0, 1.0) };
+            let hi = sample3(&self.levels[e], self.col_taps[e][x], self.row_taps[e][y]);
+            // Level 0 sampled at a pixel centre is the pixel itself.
+            let lo = if e == 1 {
+                px
+            } else {
+                sample3(&self.levels[e - 1], self.col_taps[e - 1][x], self.row_taps[e - 1][y])
+            };
+            for k in 0..3 {
+                o[k] = d * lo[k] + (1.0 - d) * hi[k];
+            }
+        }
+    }
+}
+
 /// Blurs `rgb` (`width × height`, planar) in place according to the per-cell
 /// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle).
 pub fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-    let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
-    if !(max_rate >= 1.0) {
+    let Some(b) = Blur::new(rgb, width, height, rate, nx, ny) else {
         return;
-    }
-    let base: Vec<[f32; 3]> = (0..width * height).map(|i| [rgb[0][i], rgb[1][i], rgb[2][i]]).collect();
-    let mut levels = vec![Level { w: width, h: height, px: base }];
-    while (1usize << (levels.len() - 1)) as f32 <= max_rate {
-        let last = levels.last().expect("level 0");
-        if last.w < 2 && last.h < 2 {
-            break;
-        }
-        let next = downsample(last);
-        levels.push(next);
-    }
-    let top = levels.len() - 1;
-    let (sx, sy) = (nx as f32 / width as f32, ny as f32 / height as f32);
-    let [r0, g0, b0] = rgb;
-    r0.par_chunks_mut(width)
-        .zip(g0.par_chunks_mut(width))
-        .zip(b0.par_chunks_mut(width))
-        .enumerate()
-        .for_each(|(y, ((rr, gg), bb))| {
-            let fy = (y as f32 + 0.5) * sy - 0.5;
-            for x in 0..width {
-                let r = bilinear_cells(rate, nx, ny, (x as f32 + 0.5) * sx - 0.5, fy);
-                if !(r >= 1.0) {
-                    continue;
-                }
-                // Level e with 2^(e−1) ≤ r < 2^e; level e−1 weighs d.
-                let e = ((r.log2().floor() as usize) + 1).min(top);
-                let pe = (1usize << e) as f32;
-                let d = if e == top && r >= pe { 0.0 } else { ((pe - r) / (pe / 2.0)).clamp(0.0, 1.0) };
-                let hi = sample3(&levels[e], x, y, e);
-                // Level 0 sampled at a pixel centre is the pixel itself.
-                let lo =
-                    if e == 1 { levels[0].px[y * width + x] } else { sample3(&levels[e - 1], x, y, e - 1) };
-                rr[x] = d * lo[0] + (1.0 - d) * hi[0];
-                gg[x] = d * lo[1] + (1.0 - d) * hi[1];
-                bb[x] = d * lo[2] + (1.0 - d) * hi[2];
+    };
+    let rows: Vec<Vec<f32>> = (0..height)
+        .into_par_iter()
+        .map(|y| {
+            let mut row = vec![0.0f32; 3 * width];
+            b.row(rgb, y, &mut row);
+            row
+        })
+        .collect();
+    for (y, row) in rows.iter().enumerate() {
+        for (x, px) in row.chunks_exact(3).enumerate() {
+            for k in 0..3 {
+                rgb[k][y * width + x] = px[k];
             }
-        });
+        }
+    }
 }
 
-/// Bilinear tap of level `e` at the position of full-resolution pixel `(x, y)`,
-/// extrapolating at the borders and clamping negatives to 0 (pcond).
-#[inline]
-fn sample3(l: &Level, x: usize, y: usize, e: usize) -> [f32; 3] {
-    let s = (1usize << e) as f32;
-    let fx = (x as f32 + 0.5) / s - 0.5;
-    let fy = (y as f32 + 0.5) / s - 0.5;
-    let coord = |f: f32, n: usize| -> (usize, usize, f32) {
+/// Where a level is tapped along one axis: the two samples and the weight of
+/// the second, extrapolating at the borders.
+#[derive(Debug, Clone, Copy)]
+struct Tap {
+    i0: u32,
+    i1: u32,
+    t: f32,
+}
+
+impl Tap {
+    fn new(f: f32, n: usize) -> Tap {
         if n < 2 {
-            return (0, 0, 0.0);
+            return Tap { i0: 0, i1: 0, t: 0.0 };
         }
         let i = (f.floor().max(0.0) as usize).min(n - 2);
-        (i, i + 1, f - i as f32)
-    };
-    let (x0, x1, tx) = coord(fx, l.w);
-    let (y0, y1, ty) = coord(fy, l.h);
-    let (a, b, c, d) = (l.px[y0 * l.w + x0], l.px[y0 * l.w + x1], l.px[y1 * l.w + x0], l.px[y1 * l.w + x1]);
+        Tap { i0: i as u32, i1: i as u32 + 1, t: f - i as f32 }
+    }
+}
+
+/// Bilinear tap of a level at the position of a full-resolution pixel,
+/// clamping negatives to 0 (pcond).
+#[inline]
+fn sample3(l: &Level, cx: Tap, cy: Tap) -> [f32; 3] {
+    let (r0, r1) = (cy.i0 as usize * l.w, cy.i1 as usize * l.w);
+    let (x0, x1) = (cx.i0 as usize, cx.i1 as usize);
+    let (a, b, c, d) = (l.px[r0 + x0], l.px[r0 + x1], l.px[r1 + x0], l.px[r1 + x1]);
     let mut o = [0.0; 3];
     for k in 0..3 {
-        let top = a[k] + (b[k] - a[k]) * tx;
-        let bot = c[k] + (d[k] - c[k]) * tx;
-        o[k] = (top + (bot - top) * ty).max(0.0);
+        let top = a[k] + (b[k] - a[k]) * cx.t;
+        let bot = c[k] + (d[k] - c[k]) * cx.t;
+        o[k] = (top + (bot - top) * cy.t).max(0.0);
     }
     o
 }

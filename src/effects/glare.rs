@@ -104,31 +104,6 @@ impl VeilWeights {
     }
 }
 
-/// Bilinear interpolation of a cell-grid image at pixel `(x, y)` of a
-/// `width × height` image, sampling cell centres at `(x + 0.5)/W · nx − 0.5`
-/// and extrapolating linearly in the outer half cell (as pcond does).
-#[inline]
-pub fn bilinear_cells(grid: &[f32], nx: usize, ny: usize, fx: f32, fy: f32) -> f32 {
-    let (x0, tx) = cell_coord(fx, nx);
-    let (y0, ty) = cell_coord(fy, ny);
-    let x1 = (x0 + 1).min(nx - 1);
-    let y1 = (y0 + 1).min(ny - 1);
-    let at = |x: usize, y: usize| grid[y * nx + x];
-    let top = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
-    let bot = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
-    top + (bot - top) * ty
-}
-
-/// Cell index and fraction of a continuous cell coordinate, extrapolating at the borders.
-#[inline]
-fn cell_coord(f: f32, n: usize) -> (usize, f32) {
-    if n < 2 {
-        return (0, 0.0);
-    }
-    let i = (f.floor().max(0.0) as usize).min(n - 2);
-    (i, f - i as f32)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,5 +3,6 @@
 //! pixel in pcond's order: acuity blur → add veil → colour loss → tone map.
 
 pub mod acuity;
+pub mod cells;
 pub mod glare;
 pub mod scotopic;

@@ -239,26 +239,37 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
             luminance_chroma_to_rgb(&y, &ry, s_ry, &by, s_by, size, &chroma)
         }
     };
-    // Place the data window inside the display window.
-    let mut rgb = [vec![0.0f32; dw * dh], vec![0.0f32; dw * dh], vec![0.0f32; dw * dh]];
+    // Place the data window inside the display window (usually they coincide
+    // and the planes are taken as they are).
     let ox = origin.x() as i64 - display.position.x() as i64;
     let oy = origin.y() as i64 - display.position.y() as i64;
-    for y in 0..size.y() {
-        let ty = y as i64 + oy;
-        if ty < 0 || ty >= dh as i64 {
-            continue;
+    let rgb = if ox == 0
+        && oy == 0
+        && size.x() == dw
+        && size.y() == dh
+        && data.iter().all(|p| p.len() == dw * dh)
+    {
+        data
+    } else {
+        let mut rgb = [vec![0.0f32; dw * dh], vec![0.0f32; dw * dh], vec![0.0f32; dw * dh]];
+        for y in 0..size.y() {
+            let ty = y as i64 + oy;
+            if ty < 0 || ty >= dh as i64 {
+                continue;
+            }
+            let x0 = (-ox).max(0) as usize;
+            let x1 = ((dw as i64 - ox).min(size.x() as i64)).max(0) as usize;
+            if x0 >= x1 {
+                continue;
+            }
+            for (dst, src) in rgb.iter_mut().zip(data.iter()) {
+                let s = &src[y * size.x() + x0..y * size.x() + x1];
+                let start = ty as usize * dw + (x0 as i64 + ox) as usize;
+                dst[start..start + (x1 - x0)].copy_from_slice(s);
+            }
         }
-        let x0 = (-ox).max(0) as usize;
-        let x1 = ((dw as i64 - ox).min(size.x() as i64)).max(0) as usize;
-        if x0 >= x1 {
-            continue;
-        }
-        for (dst, src) in rgb.iter_mut().zip(data.iter()) {
-            let s = &src[y * size.x() + x0..y * size.x() + x1];
-            let start = ty as usize * dw + (x0 as i64 + ox) as usize;
-            dst[start..start + (x1 - x0)].copy_from_slice(s);
-        }
-    }
+        rgb
+    };
     let nits = opts.nits_per_unit.unwrap_or(1.0);
     let mut frame = Frame::from_rgb(number, path.to_path_buf(), dw, dh, rgb, &chroma, nits);
     frame.fps = fps;

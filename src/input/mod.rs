@@ -86,38 +86,71 @@ impl Frame {
         let scale = nits_per_unit as f32;
         let mut lum = vec![0.0f32; n];
         let [r, g, b] = &mut rgb;
-        for i in 0..n {
-            let mut px = [r[i], g[i], b[i]];
-            let (mut nan, mut inf, mut neg) = (false, false, false);
-            for c in px.iter_mut() {
-                if c.is_nan() {
-                    nan = true;
-                    *c = 0.0;
-                } else if c.is_infinite() {
-                    inf = true;
-                    *c = 0.0;
-                } else if *c < 0.0 {
-                    neg = true;
-                    *c = 0.0;
+        // Most chunks hold only finite, non-negative values that stay finite
+        // when calibrated: those take a branch-free loop the compiler
+        // vectorises; the rest go pixel by pixel.
+        const CHUNK: usize = 4096;
+        for start in (0..n).step_by(CHUNK) {
+            let end = (start + CHUNK).min(n);
+            let max_bits = [&r[start..end], &g[start..end], &b[start..end]]
+                .iter()
+                .map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits())))
+                .max()
+                .unwrap_or(0);
+            // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
+            let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
+            if clean && to709.is_none() {
+                let (r, g, b, lum) =
+                    (&mut r[start..end], &mut g[start..end], &mut b[start..end], &mut lum[start..end]);
+                if scale == 1.0 {
+                    // Nothing to write back: a pass over the planes saved.
+                    for i in 0..end - start {
+                        lum[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
+                    }
+                    continue;
                 }
-                *c *= scale;
-                if !c.is_finite() {
-                    // A huge finite value times the calibration overflowed.
-                    inf = true;
-                    *c = 0.0;
+                for i in 0..end - start {
+                    let px = [r[i] * scale, g[i] * scale, b[i] * scale];
+                    lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+                    r[i] = px[0];
+                    g[i] = px[1];
+                    b[i] = px[2];
                 }
+                continue;
             }
-            bad.nan += nan as u64;
-            bad.inf += inf as u64;
-            bad.negative += neg as u64;
-            lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-            if let Some(m) = &to709 {
-                let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
-                px = [v[0] as f32, v[1] as f32, v[2] as f32];
+            for i in start..end {
+                let mut px = [r[i], g[i], b[i]];
+                let (mut nan, mut inf, mut neg) = (false, false, false);
+                for c in px.iter_mut() {
+                    if c.is_nan() {
+                        nan = true;
+                        *c = 0.0;
+                    } else if c.is_infinite() {
+                        inf = true;
+                        *c = 0.0;
+                    } else if *c < 0.0 {
+                        neg = true;
+                        *c = 0.0;
+                    }
+                    *c *= scale;
+                    if !c.is_finite() {
+                        // A huge finite value times the calibration overflowed.
+                        inf = true;
+                        *c = 0.0;
+                    }
+                }
+                bad.nan += nan as u64;
+                bad.inf += inf as u64;
+                bad.negative += neg as u64;
+                lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+                if let Some(m) = &to709 {
+                    let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
+                    px = [v[0] as f32, v[1] as f32, v[2] as f32];
+                }
+                r[i] = px[0];
+                g[i] = px[1];
+                b[i] = px[2];
             }
-            r[i] = px[0];
-            g[i] = px[1];
-            b[i] = px[2];
         }
         Frame {
             number,

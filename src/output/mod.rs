@@ -43,27 +43,70 @@ pub struct EncodeOptions {
 
 /// Exact sRGB quantisation by table: code `k` is chosen when `v` lies in
 /// `[eotf((k − ½)/max), eotf((k + ½)/max))`, which is what rounding the exact
-/// curve gives, at the cost of a binary search instead of a `powf`.
+/// curve gives, without a `powf`. A first guess comes from a table indexed by
+/// the float's bits (the code at the lower end of the bit bucket), and is
+/// raised past every edge that is ≤ `v` in a fixed number of branch-free
+/// steps (the most edges any bucket holds: one at 8 bits).
 struct Quantiser {
-    /// Display-linear lower edge of each code above 0.
-    edges: Vec<f64>,
+    /// Display-linear lower edge of each code above 0, as the smallest `f32`
+    /// at or above the exact (f64) edge, so `v ≥ edge` compares exactly; then +∞.
+    edges: Vec<f32>,
+    /// Bits of the smallest float the guess table covers.
+    base: u32,
+    shift: u32,
+    /// Code at the lower end of each bucket, from `base` up to 1.0.
+    guess: Vec<u16>,
+    /// The most edges inside one bucket.
+    steps: usize,
 }
 
 impl Quantiser {
-    fn new(max_code: u32) -> Quantiser {
-        let edges =
-            (1..=max_code).map(|k| crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64)).collect();
-        Quantiser { edges }
+    fn new(max_code: u32, shift: u32) -> Quantiser {
+        let mut edges: Vec<f32> = (1..=max_code)
+            .map(|k| {
+                let e = crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64);
+                let f = e as f32;
+                if (f as f64) < e {
+                    f32::from_bits(f.to_bits() + 1) // the next float up (e > 0)
+                } else {
+                    f
+                }
+            })
+            .collect();
+        let count = |v: f32| edges.partition_point(|&e| e <= v) as u16;
+        let base = edges[0].to_bits() & !((1u32 << shift) - 1);
+        let n = ((1.0f32.to_bits() - base) >> shift) as usize + 1;
+        let guess: Vec<u16> = (0..n).map(|k| count(f32::from_bits(base + ((k as u32) << shift)))).collect();
+        let steps = guess.windows(2).map(|g| (g[1] - g[0]) as usize).max().unwrap_or(0).max(1);
+        edges.push(f32::INFINITY);
+        Quantiser { edges, base, shift, guess, steps }
     }
 
     #[inline]
     fn code(&self, v: f32) -> u32 {
-        // Number of edges ≤ v; NaN and negatives give 0.
-        if !(v > 0.0) {
-            return 0;
+        // NaN and v ≤ 0 go to bucket 0, whose guess is 0 and first edge above
+        // them; v ≥ 1 to the last bucket, whose guess is the top code.
+        let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
+        let mut c = self.guess[(bits.saturating_sub(self.base) >> self.shift) as usize] as usize;
+        for _ in 0..self.steps {
+            c += (self.edges[c] <= v) as usize;
         }
-        let v = v as f64;
-        self.edges.partition_point(|&e| e <= v) as u32
+        c as u32
+    }
+
+    /// 8-bit codes of a run of samples (one guess step, see [`Quantiser::new`]).
+    fn codes_u8(&self, v: &[f32], out: &mut [u8]) {
+        let (guess, edges) = (&self.guess[..], &self.edges[..]);
+        if self.steps != 1 || edges.len() != 256 {
+            out.iter_mut().zip(v).for_each(|(o, &v)| *o = self.code(v) as u8);
+            return;
+        }
+        let (base, shift, last) = (self.base, self.shift, guess.len() - 1);
+        for (o, &v) in out.iter_mut().zip(v) {
+            let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
+            let c = guess[((bits.saturating_sub(base) >> shift) as usize).min(last)] as usize;
+            *o = (c + (edges[c.min(255)] <= v) as usize) as u8;
+        }
     }
 }
 
@@ -71,8 +114,8 @@ fn quantiser(bits: BitDepth) -> &'static Quantiser {
     static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     match bits {
-        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255)),
-        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535)),
+        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15)),
+        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11)),
     }
 }
 
@@ -81,14 +124,73 @@ pub fn srgb_code_exact(v: f32, max_code: u32) -> u32 {
     (srgb_oetf(v as f64) * max_code as f64).round() as u32
 }
 
+impl BitDepth {
+    /// Bytes per sample.
+    pub fn bytes(self) -> usize {
+        match self {
+            BitDepth::Eight => 1,
+            BitDepth::Sixteen => 2,
+        }
+    }
+}
+
+/// Quantised sRGB samples of one frame, as PNG stores them (RGB, row-major,
+/// 16-bit big-endian).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Codes {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Sample depth.
+    pub bit_depth: BitDepth,
+    /// `width × height × 3` samples of `bit_depth`.
+    pub data: Vec<u8>,
+}
+
+/// sRGB-encodes display-linear samples (1.0 = peak; clipped) into `out`,
+/// `bit_depth.bytes()` bytes a sample, exactly as rounding the sRGB curve.
+pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
+    let q = quantiser(bit_depth);
+    match bit_depth {
+        BitDepth::Eight => q.codes_u8(linear, out),
+        BitDepth::Sixteen => {
+            for (o, &v) in out.chunks_exact_mut(2).zip(linear) {
+                o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
+            }
+        }
+    }
+}
+
+/// Quantises a display-linear image (in parallel).
+pub fn quantise(img: &DisplayImage, bit_depth: BitDepth) -> Codes {
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 14;
+    let b = bit_depth.bytes();
+    let mut data = vec![0u8; img.rgb.len() * b];
+    data.par_chunks_mut(CHUNK * b)
+        .zip(img.rgb.par_chunks(CHUNK))
+        .for_each(|(o, v)| quantise_into(v, bit_depth, o));
+    Codes { width: img.width, height: img.height, bit_depth, data }
+}
+
 /// Encodes a display-linear image as PNG bytes.
 pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Result<Vec<u8>, String> {
-    let mut buf = Vec::with_capacity(img.width * img.height * 3 / 2);
+    encode_codes(&quantise(img, opts.bit_depth), opts.compression)
+}
+
+/// Encodes quantised samples as PNG bytes (sRGB chunk, perceptual intent).
+pub fn encode_codes(codes: &Codes, compression: Compression) -> std::result::Result<Vec<u8>, String> {
+    let mut buf = Vec::with_capacity(codes.data.len() / 2);
     {
-        let mut enc = png::Encoder::new(&mut buf, img.width as u32, img.height as u32);
+        let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        match opts.compression {
+        enc.set_depth(match codes.bit_depth {
+            BitDepth::Eight => png::BitDepth::Eight,
+            BitDepth::Sixteen => png::BitDepth::Sixteen,
+        });
+        match compression {
             Compression::Fast => {
                 enc.set_compression(png::Compression::Fast);
                 enc.set_filter(png::FilterType::Up);
@@ -99,24 +201,8 @@ pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Resu
                 enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
             }
         }
-        use rayon::prelude::*;
-        let q = quantiser(opts.bit_depth);
-        let data: Vec<u8> = match opts.bit_depth {
-            BitDepth::Eight => {
-                enc.set_depth(png::BitDepth::Eight);
-                img.rgb.par_iter().map(|&v| q.code(v) as u8).collect()
-            }
-            BitDepth::Sixteen => {
-                enc.set_depth(png::BitDepth::Sixteen);
-                let mut d = vec![0u8; img.rgb.len() * 2];
-                d.par_chunks_mut(2).zip(img.rgb.par_iter()).for_each(|(o, &v)| {
-                    o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
-                });
-                d
-            }
-        };
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
-        w.write_image_data(&data).map_err(|e| e.to_string())?;
+        w.write_image_data(&codes.data).map_err(|e| e.to_string())?;
         w.finish().map_err(|e| e.to_string())?;
     }
     Ok(buf)
@@ -168,6 +254,18 @@ mod tests {
             }
             // Only samples within float rounding of a code edge may differ.
             assert!(x <= 2, "{x} codes differ at {max}");
+        }
+        // The bit-indexed guess gives exactly the binary search over the edges.
+        for bits in [BitDepth::Eight, BitDepth::Sixteen] {
+            let q = quantiser(bits);
+            let max = q.edges.len() - 1;
+            let exact: Vec<f64> =
+                (1..=max).map(|k| crate::colour::srgb_eotf((k as f64 - 0.5) / max as f64)).collect();
+            for b in (0..=1.0f32.to_bits() + 5).step_by(89) {
+                let v = f32::from_bits(b);
+                let want = exact.partition_point(|&e| e <= v as f64) as u32;
+                assert_eq!(q.code(v), want, "{v:e} at {bits:?}");
+            }
         }
         assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
         assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);

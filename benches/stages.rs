@@ -1,0 +1,110 @@
+//! Per-stage benchmarks (criterion) on one 1920×1080 half-float RGB frame,
+//! each stage on one thread: EXR decode (ZIP, PIZ), statistics, plan, render
+//! (effects off and each effect forced on, per quality preset), sRGB
+//! quantisation and PNG encode (deflate of the quantised samples). The end-to-end table is `benches/pipeline.rs`.
+//!
+//! `cargo bench --bench stages` (`EYETONE_BENCH_SIZE=3840x2160` for 4K).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use exr::prelude::*;
+use eyetone::config::{Config, EffectMode, Effects, Quality};
+use eyetone::input::{read_frame, ReadOptions};
+use eyetone::output::{encode_codes, quantise, BitDepth, Compression as Deflate};
+use eyetone::plan::Planner;
+use eyetone::render::{render, render_codes};
+use eyetone::stats::Analyser;
+use std::hint::black_box;
+use std::path::Path;
+
+fn size() -> (usize, usize) {
+    let s = std::env::var("EYETONE_BENCH_SIZE").unwrap_or_else(|_| "1920x1080".into());
+    let (w, h) = s.split_once('x').expect("EYETONE_BENCH_SIZE is WxH");
+    (w.parse().expect("width"), h.parse().expect("height"))
+}
+
+/// The pipeline bench's render-like frame: lamp, texture, light noise.
+fn write_frame(path: &Path, w: usize, h: usize, compression: Compression) {
+    let px = |p: Vec2<usize>| {
+        let (fx, fy) = (p.x() as f32 / w as f32, p.y() as f32 / h as f32);
+        let d2 = (fx - 0.3).powi(2) + (fy - 0.4).powi(2);
+        let light = 80.0 / (1.0 + 10.0 * d2);
+        let tex = 0.8 + 0.2 * (fx * 90.0).sin() * (fy * 60.0).cos();
+        let k = (p.y() * w + p.x()) as u32;
+        let noise = 1.0 + 0.1 * ((k.wrapping_mul(2_654_435_761) >> 8) as f32 / (1u32 << 24) as f32 - 0.5);
+        let v = if d2 < 0.0004 { 2e4 } else { light * tex * noise };
+        (f16::from_f32(v * 1.1), f16::from_f32(v), f16::from_f32(v * 0.8))
+    };
+    let enc = Encoding { compression, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    let layer = Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(px));
+    Image::from_layer(layer).write().to_file(path).expect("write bench frame");
+}
+
+fn stages(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let (w, h) = size();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut g = c.benchmark_group(format!("{w}x{h}"));
+    g.sample_size(10);
+    for (name, comp) in [("zip", Compression::ZIP16), ("piz", Compression::PIZ)] {
+        let path = dir.path().join(format!("{name}.exr"));
+        write_frame(&path, w, h, comp);
+        g.bench_function(format!("decode_{name}"), |b| {
+            b.iter(|| {
+                pool.install(|| read_frame(black_box(&path), Some(1), &ReadOptions::default()).unwrap())
+            })
+        });
+    }
+    let frame = read_frame(&dir.path().join("zip.exr"), Some(1), &ReadOptions::default()).unwrap();
+    let analyser = Analyser::new(w, h, 40.0, true);
+    g.bench_function("analyse", |b| b.iter(|| pool.install(|| analyser.analyse(black_box(&frame)))));
+    let stats = analyser.analyse(&frame);
+
+    let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
+    let variants = [
+        ("off", off),
+        ("glare", Effects { glare: EffectMode::On, ..off }),
+        ("scotopic", Effects { scotopic: EffectMode::On, ..off }),
+        ("acuity", Effects { acuity: EffectMode::On, ..off }),
+    ];
+    for quality in [Quality::Exact, Quality::Balanced, Quality::Fast] {
+        for (name, effects) in variants {
+            let config = Config { effects, quality, ..Config::default() };
+            let mut planner = Planner::new(&config, analyser.view.clone());
+            planner.prime(std::slice::from_ref(&stats));
+            if quality == Quality::Balanced && name == "off" {
+                g.bench_function("plan", |b| b.iter(|| planner.clone().plan(black_box(&stats), 1.0 / 24.0)));
+            }
+            let plan = planner.plan(&stats, 1.0 / 24.0);
+            g.bench_function(format!("render_{quality:?}_{name}").to_lowercase(), |b| {
+                b.iter(|| pool.install(|| render(black_box(&frame), &stats, &plan, &analyser)))
+            });
+            if name == "off" {
+                // What the pipeline runs: rendering fused with 8-bit quantisation.
+                g.bench_function(format!("render_codes_{quality:?}").to_lowercase(), |b| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            render_codes(black_box(&frame), &stats, &plan, &analyser, BitDepth::Eight)
+                        })
+                    })
+                });
+            }
+        }
+    }
+    let config = Config { effects: off, ..Config::default() };
+    let mut planner = Planner::new(&config, analyser.view.clone());
+    planner.prime(std::slice::from_ref(&stats));
+    let img = render(&frame, &stats, &planner.plan(&stats, 1.0 / 24.0), &analyser);
+    for (bits, bit_depth) in [(8, BitDepth::Eight), (16, BitDepth::Sixteen)] {
+        g.bench_function(format!("quantise{bits}"), |b| {
+            b.iter(|| pool.install(|| quantise(black_box(&img), bit_depth)))
+        });
+        let codes = quantise(&img, bit_depth);
+        g.bench_function(format!("deflate_png{bits}"), |b| {
+            b.iter(|| pool.install(|| encode_codes(black_box(&codes), Deflate::Fast).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, stages);
+criterion_main!(benches);
