@@ -1,19 +1,21 @@
 //! The pipeline: the only module with threads (docs/ARCHITECTURE.md).
 //!
 //! ```text
-//! decode + analyse (D workers) ──▶ plan (1, in order) ──▶ render + encode (R workers) ──▶ write (1, in order)
+//! read (1, in order) ──▶ decode + analyse (D workers) ──▶ plan (1, in order)
+//!     ──▶ render + encode (R workers) ──▶ write (1, in order)
 //! ```
 //! Stages are joined by bounded crossbeam channels, and a fixed pool of
 //! permits (one per frame in flight, returned when a frame is written)
 //! bounds memory however long the sequence: a 10,000-frame shot holds no
 //! more frames than a 10-frame one. Decoded frames travel with their
-//! statistics, so each file is read once. Work is tagged with the frame's
-//! index and put back in order with small `BTreeMap`s.
+//! statistics, so each file is read once; a file byte-identical to the one
+//! before (a held frame) is not decoded or analysed again. Work is tagged
+//! with the frame's index and put back in order with small `BTreeMap`s.
 
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{read_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::input::{decode_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::output::{encode_codes, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::render_codes;
@@ -23,8 +25,8 @@ use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, RecvTimeoutError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Told about a run's progress (the binary draws a progress bar with it).
@@ -66,16 +68,29 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-struct Decoded {
-    index: usize,
-    frame: Frame,
-    stats: FrameStats,
-    times: StageTimes,
+/// A frame file read by the reader: to decode, or byte-identical to the
+/// file before it (a held frame), whose decode and statistics are reused.
+enum Read {
+    Bytes { index: usize, bytes: Arc<Vec<u8>> },
+    Repeat { index: usize },
+}
+
+enum Decoded {
+    Frame { index: usize, frame: Arc<Frame>, stats: Box<FrameStats>, times: StageTimes },
+    Repeat { index: usize },
+}
+
+impl Decoded {
+    fn index(&self) -> usize {
+        match self {
+            Decoded::Frame { index, .. } | Decoded::Repeat { index } => *index,
+        }
+    }
 }
 
 struct Planned {
     index: usize,
-    frame: Frame,
+    frame: Arc<Frame>,
     stats: FrameStats,
     plan: FramePlan,
     times: StageTimes,
@@ -89,7 +104,10 @@ struct Encoded {
 
 /// Decodes a frame and checks it has the sequence's size.
 fn decode(f: &SequenceFrame, config: &Config, size: Option<(usize, usize)>) -> Result<Frame> {
-    let frame = read_frame(&f.path, f.number, &config.read)?;
+    check_size(read_frame(&f.path, f.number, &config.read)?, f, size)
+}
+
+fn check_size(frame: Frame, f: &SequenceFrame, size: Option<(usize, usize)>) -> Result<Frame> {
     if let Some((w, h)) = size {
         if (frame.width, frame.height) != (w, h) {
             return Err(Error::decode(
@@ -208,7 +226,6 @@ pub fn stream(
     progress.begin(n);
 
     let failure = Failure { cancel: AtomicBool::new(false), first: Mutex::new(None) };
-    let next = AtomicUsize::new(0);
     let (permit_tx, permit_rx) = bounded::<()>(in_flight);
     for _ in 0..in_flight {
         let _ = permit_tx.send(());
@@ -218,43 +235,93 @@ pub fn stream(
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let mut reports: Vec<FrameReport> = Vec::with_capacity(n);
 
+    let (read_tx, read_rx) = bounded::<Read>(in_flight);
+
     std::thread::scope(|scope| {
-        // Decode + analyse.
-        for _ in 0..threads {
-            let (dec_tx, permit_rx) = (dec_tx.clone(), permit_rx.clone());
-            let (failure, next, analyser) = (&failure, &next, analyser);
-            scope.spawn(move || loop {
-                match permit_rx.recv_timeout(Duration::from_millis(50)) {
-                    Ok(()) => {}
-                    Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
-                    Err(_) => break,
-                }
-                if failure.cancelled() {
-                    break;
-                }
-                let index = next.fetch_add(1, Ordering::SeqCst);
-                if index >= n {
-                    break;
-                }
-                let t = Instant::now();
-                match decode(&seq.frames[index], config, Some(size)) {
-                    Ok(frame) => {
-                        let decode_ms = ms(t);
-                        let t = Instant::now();
-                        let stats = analyser.analyse(&frame);
-                        let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
-                        if dec_tx.send(Decoded { index, frame, stats, times }).is_err() {
-                            break;
+        // Read, in order: one file at a time, compared with the one before.
+        {
+            let (failure, permit_rx) = (&failure, permit_rx.clone());
+            scope.spawn(move || {
+                let mut last: Option<Arc<Vec<u8>>> = None;
+                for index in 0..n {
+                    loop {
+                        match permit_rx.recv_timeout(Duration::from_millis(50)) {
+                            Ok(()) => break,
+                            Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
+                            Err(_) => return,
                         }
                     }
-                    Err(e) => {
-                        failure.set(index, e);
+                    if failure.cancelled() {
+                        return;
+                    }
+                    let path = &seq.frames[index].path;
+                    let bytes = match std::fs::read(path) {
+                        Ok(b) => b,
+                        Err(e) => return failure.set(index, Error::io(path, e)),
+                    };
+                    let work = if last.as_ref().is_some_and(|l| **l == bytes) {
+                        Read::Repeat { index }
+                    } else {
+                        let bytes = Arc::new(bytes);
+                        last = Some(bytes.clone());
+                        Read::Bytes { index, bytes }
+                    };
+                    if read_tx.send(work).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+
+        // Decode + analyse.
+        for _ in 0..threads {
+            let (dec_tx, read_rx) = (dec_tx.clone(), read_rx.clone());
+            let (failure, analyser) = (&failure, analyser);
+            scope.spawn(move || {
+                for work in read_rx.iter() {
+                    if failure.cancelled() {
                         break;
+                    }
+                    let (index, bytes) = match work {
+                        Read::Repeat { index } => {
+                            if dec_tx.send(Decoded::Repeat { index }).is_err() {
+                                break;
+                            }
+                            continue;
+                        }
+                        Read::Bytes { index, bytes } => (index, bytes),
+                    };
+                    let f = &seq.frames[index];
+                    let t = Instant::now();
+                    let decoded = decode_frame(&bytes, &f.path, f.number, &config.read)
+                        .and_then(|frame| check_size(frame, f, Some(size)));
+                    drop(bytes);
+                    match decoded {
+                        Ok(frame) => {
+                            let decode_ms = ms(t);
+                            let t = Instant::now();
+                            let stats = analyser.analyse(&frame);
+                            let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
+                            let d = Decoded::Frame {
+                                index,
+                                frame: Arc::new(frame),
+                                stats: Box::new(stats),
+                                times,
+                            };
+                            if dec_tx.send(d).is_err() {
+                                break;
+                            }
+                        }
+                        Err(e) => {
+                            failure.set(index, e);
+                            break;
+                        }
                     }
                 }
             });
         }
         drop(dec_tx);
+        drop(read_rx);
 
         // Render + encode.
         for _ in 0..threads {
@@ -332,27 +399,41 @@ pub fn stream(
             })
         };
 
-        // Plan, in order, on this thread.
+        // Plan, in order, on this thread. A repeated frame takes the frame
+        // before's decoded planes and statistics (with its own number).
         let mut pending: BTreeMap<usize, Decoded> = BTreeMap::new();
         let mut next_plan = 0usize;
-        for d in dec_rx.iter() {
-            pending.insert(d.index, d);
+        let mut last: Option<(Arc<Frame>, FrameStats)> = None;
+        'plan: for d in dec_rx.iter() {
+            pending.insert(d.index(), d);
             while let Some(d) = pending.remove(&next_plan) {
-                let t = Instant::now();
-                let plan = match plan(d.index, &d.stats) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        failure.set(d.index, e);
-                        break;
+                let (frame, stats, times) = match d {
+                    Decoded::Frame { frame, stats, times, .. } => (frame, *stats, times),
+                    Decoded::Repeat { index } => {
+                        let Some((frame, prev)) = &last else {
+                            failure.set(
+                                index,
+                                Error::Sequence("a repeated frame came before any decoded one".into()),
+                            );
+                            break 'plan;
+                        };
+                        let stats = FrameStats { number: seq.frames[index].number, ..prev.clone() };
+                        (frame.clone(), stats, StageTimes { repeat: true, ..Default::default() })
                     }
                 };
-                let mut times = d.times;
+                let t = Instant::now();
+                let plan = match plan(next_plan, &stats) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        failure.set(next_plan, e);
+                        break 'plan;
+                    }
+                };
+                let mut times = times;
                 times.plan_ms = ms(t);
-                if plan_tx
-                    .send(Planned { index: d.index, frame: d.frame, stats: d.stats, plan, times })
-                    .is_err()
-                {
-                    break;
+                last = Some((frame.clone(), stats.clone()));
+                if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
+                    break 'plan;
                 }
                 next_plan += 1;
             }

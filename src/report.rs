@@ -29,6 +29,10 @@ pub struct StageTimes {
     pub encode_ms: f64,
     /// Writing the file.
     pub write_ms: f64,
+    /// The input file was byte-identical to the frame before's: decoding and
+    /// statistics were skipped and the frame before's were used.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub repeat: bool,
 }
 
 /// One frame of the report.

@@ -90,3 +90,41 @@ fn thread_count_does_not_change_bytes() {
     }
     same_tree(&d.path().join("1"), &d.path().join("2"));
 }
+
+#[test]
+fn held_frames_reuse_statistics_and_give_the_bytes_of_a_full_decode() {
+    // lights-off frames 20-29 with 22-25 held on frame 21 (byte-identical copies).
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let src = root().join("sequences/lights-off");
+    std::fs::create_dir(d.path().join("in")).unwrap();
+    for n in 20..30 {
+        let from = if (22..=25).contains(&n) { 21 } else { n };
+        std::fs::copy(
+            src.join(format!("frame.{from:04}.exr")),
+            d.path().join(format!("in/frame.{n:04}.exr")),
+        )
+        .unwrap();
+    }
+    let input = p("in/frame.%04d.exr");
+    eyetone_ok(&["map", &input, "-o", &p("map/f.%04d.png"), "--report", &p("r.json"), "-q"]);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(p("r.json")).unwrap()).unwrap();
+    let repeats: Vec<i64> = report["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["times"]["repeat"].as_bool() == Some(true))
+        .map(|f| f["frame"].as_i64().unwrap())
+        .collect();
+    // Held frames are repeats, and so is any frame the static scene made identical.
+    let bytes = |n: i64| std::fs::read(d.path().join(format!("in/frame.{n:04}.exr"))).unwrap();
+    let expected: Vec<i64> = (21..30).filter(|&n| bytes(n) == bytes(n - 1)).collect();
+    assert!([22, 23, 24, 25].iter().all(|n| expected.contains(n)));
+    assert_eq!(repeats, expected);
+    assert!(expected.len() < 9, "some frames must differ");
+    // The farm path analyses every frame on its own: same bytes.
+    eyetone_ok(&["analyze", &input, "--stats", &p("s.json")]);
+    eyetone_ok(&["plan", &p("s.json"), "--state", &p("state.json")]);
+    eyetone_ok(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &p("state.json"), "-q"]);
+    same_tree(&d.path().join("farm"), &d.path().join("map"));
+}

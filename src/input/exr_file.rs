@@ -102,9 +102,10 @@ fn describe(c: &Candidate) -> String {
     }
 }
 
-pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+/// Decodes an OpenEXR file's `bytes`; `path` and `number` name it in errors.
+pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
     let err = |reason: String| Error::decode(path, number, reason);
-    let meta = exr::meta::MetaData::read_from_file(path, false)
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| err(format!("not a readable OpenEXR file: {e}")))?;
     if meta.headers.is_empty() {
         return Err(err("OpenEXR file has no parts".into()));
@@ -183,7 +184,7 @@ pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
         .all_layers()
         .all_attributes()
         .non_parallel()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(bytes))
         .map_err(|e| err(format!("cannot decode pixels: {e}")))?;
     let layer = image.layer_data.get(cand.part).ok_or_else(|| err("part vanished while decoding".into()))?;
     let size = layer.size;

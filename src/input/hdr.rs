@@ -10,8 +10,8 @@ use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 use std::path::Path;
 
-pub(super) fn read(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+/// Decodes a Radiance file's `bytes`; `path` and `number` name it in errors.
+pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
     let err = |reason: String| Error::decode(path, number, reason);
     let mut pos = 0usize;
     let mut line = || -> Option<String> {

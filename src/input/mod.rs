@@ -171,23 +171,25 @@ impl Frame {
 /// Never panics on a damaged file: decoder panics are caught and reported as
 /// errors naming the file and frame.
 pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
-    let mut head = [0u8; 512];
-    let n = {
-        use std::io::Read;
-        let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        f.read(&mut head).map_err(|e| Error::io(path, e))?
-    };
-    if n < 4 {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_frame(&bytes, path, number, opts)
+}
+
+/// Decodes one frame file already in memory (`path` and `number` name it in
+/// errors); see [`read_frame`].
+pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+    if bytes.len() < 4 {
         return Err(Error::decode(path, number, "file is too short to be an image"));
     }
+    let head = &bytes[..bytes.len().min(512)];
     let magic = [head[0], head[1], head[2], head[3]];
     // Some Radiance writers omit the "#?" line; their header still names the format.
-    let radiance = magic.starts_with(b"#?") || head[..n].windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
+    let radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
     let result = std::panic::catch_unwind(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
-            exr_file::read(path, number, opts)
+            exr_file::read(bytes, path, number, opts)
         } else if radiance {
-            hdr::read(path, number, opts)
+            hdr::read(bytes, path, number, opts)
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
         }
