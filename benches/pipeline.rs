@@ -5,46 +5,19 @@
 //! `cargo bench --bench pipeline` (set `EYETONE_BENCH_FRAMES`, default 24;
 //! `EYETONE_BENCH_SIZES`, default `1920x1080`).
 
+mod common;
+
 use exr::prelude::*;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions, Sequence};
-use eyetone::output::{encode_codes, write_atomic, BitDepth, Codes, EncodeOptions};
+use eyetone::output::{encode_codes, quantise, write_atomic, BitDepth, Codes, EncodeOptions};
 use eyetone::pipeline::{map, MapJob, NoProgress};
+use eyetone::plan::Planner;
+use eyetone::render::{render, DisplayImage};
+use eyetone::stats::Analyser;
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
-
-fn hash(a: u64, b: u64) -> f32 {
-    let mut z = a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z ^= z >> 31;
-    z = z.wrapping_mul(0xD6E8_FEB8_6659_FD93);
-    ((z >> 40) as f32) / (1u64 << 24) as f32
-}
-
-/// A render-like HDR frame: smooth lighting, texture, a bright lamp, light noise.
-fn make_frames(dir: &Path, w: usize, h: usize, n: usize, compression: Compression) {
-    (0..n).into_par_iter().for_each(|t| {
-        let px = |p: Vec2<usize>| {
-            let (fx, fy) = (p.x() as f32 / w as f32, p.y() as f32 / h as f32);
-            let light = 80.0 / (1.0 + 10.0 * ((fx - 0.3).powi(2) + (fy - 0.4).powi(2)));
-            let tex = 0.8 + 0.2 * (fx * 90.0).sin() * (fy * 60.0).cos();
-            let noise = 1.0 + 0.1 * (hash((p.y() * w + p.x()) as u64, t as u64) - 0.5);
-            let mut v = light * tex * noise;
-            if (fx - 0.3).powi(2) + (fy - 0.4).powi(2) < 0.0004 {
-                v = 2e4;
-            }
-            let v = v * (1.0 + 0.01 * t as f32);
-            (f16::from_f32(v * 1.1), f16::from_f32(v), f16::from_f32(v * 0.8))
-        };
-        let enc = Encoding { compression, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-        let layer = Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(px));
-        Image::from_layer(layer)
-            .write()
-            .non_parallel()
-            .to_file(dir.join(format!("f.{:04}.exr", t + 1)))
-            .unwrap();
-    });
-}
 
 /// Decode every frame and encode a PNG of its clipped values (a plain
 /// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames.
@@ -66,21 +39,85 @@ fn io_floor(input: &str, out: &Path) -> f64 {
     seq.frames.len() as f64 / t.elapsed().as_secs_f64()
 }
 
+/// Error of each preset against `exact` on frames 1, n/2 and n of a
+/// sequence, per effects setting: max and mean ΔL* of the display-linear
+/// output (before quantisation) and the share of identical 8-bit values.
+fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f64)> {
+    let seq = Sequence::discover(input, None, false).unwrap();
+    let picks = [0, n / 2, n - 1];
+    let mut analyser = None;
+    let mut frames = Vec::new();
+    let mut stats = Vec::new();
+    for (i, f) in seq.frames.iter().enumerate() {
+        let frame = read_frame(&f.path, f.number, &ReadOptions::default()).unwrap();
+        let an = analyser.get_or_insert_with(|| {
+            Analyser::new(frame.width, frame.height, 40.0, effects.glare != EffectMode::Off)
+        });
+        stats.push(an.analyse(&frame));
+        frames.push(picks.contains(&i).then_some(frame));
+    }
+    let analyser = analyser.expect("frames");
+    let render_all = |quality: Quality| -> Vec<DisplayImage> {
+        let config = Config { effects, quality, ..Config::default() };
+        let mut planner = Planner::new(&config, analyser.view.clone());
+        let plans: Vec<_> = stats.iter().map(|s| planner.plan(s, 1.0 / 24.0)).collect();
+        picks.iter().map(|&i| render(frames[i].as_ref().unwrap(), &stats[i], &plans[i], &analyser)).collect()
+    };
+    let lstar = |img: &DisplayImage| -> Vec<f64> {
+        img.rgb
+            .chunks_exact(3)
+            .map(|p| {
+                let c = |v: f32| (v as f64).clamp(0.0, 1.0);
+                eyetone::colour::lstar(0.2126 * c(p[0]) + 0.7152 * c(p[1]) + 0.0722 * c(p[2]))
+            })
+            .collect()
+    };
+    let exact = render_all(Quality::Exact);
+    [Quality::Exact, Quality::Balanced, Quality::Fast]
+        .into_iter()
+        .map(|q| {
+            let imgs = render_all(q);
+            let (mut max, mut sum, mut count, mut same, mut total) = (0.0f64, 0.0, 0usize, 0usize, 0usize);
+            for (a, b) in exact.iter().zip(&imgs) {
+                for (x, y) in lstar(a).iter().zip(&lstar(b)) {
+                    max = max.max((x - y).abs());
+                    sum += (x - y).abs();
+                    count += 1;
+                }
+                let (ca, cb) = (quantise(a, BitDepth::Eight), quantise(b, BitDepth::Eight));
+                same += ca.data.iter().zip(&cb.data).filter(|(x, y)| x == y).count();
+                total += ca.data.len();
+            }
+            (q, max, sum / count as f64, same as f64 / total as f64)
+        })
+        .collect()
+}
+
 fn main() {
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(24);
     let sizes = std::env::var("EYETONE_BENCH_SIZES").unwrap_or_else(|_| "1920x1080".into());
-    println!("| size | input | run | frames/s | vs I/O floor | decode | analyse | plan | render | encode | write (ms/frame, one core) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| size | input | run | frames/s | vs I/O floor | max ΔL* | mean ΔL* | 8-bit identical | decode | analyse | plan | render | encode | write (ms/frame, one core) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    // (label, ms per frame, max ΔL*) of each preset for the plot.
+    let mut plot_points: Vec<(String, f64, f64)> = Vec::new();
     for size in sizes.split(',') {
         let (w, h) = size.split_once('x').map(|(a, b)| (a.parse().unwrap(), b.parse().unwrap())).unwrap();
+        let mut err: Vec<(String, (f64, f64, f64))> = Vec::new();
         for (cname, comp) in [("ZIP", Compression::ZIP16), ("PIZ", Compression::PIZ)] {
             let dir = tempfile::tempdir().unwrap();
-            make_frames(dir.path(), w, h, n, comp);
+            common::make_frames(dir.path(), w, h, n, comp);
             let input = dir.path().join("f.%04d.exr").to_string_lossy().to_string();
+            let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
+            if err.is_empty() {
+                for (ename, e) in [("off", off), ("auto", Effects::default())] {
+                    for (q, max, mean, same) in errors(&input, n, e) {
+                        err.push((format!("{q:?}, effects {ename}"), (max, mean, same)));
+                    }
+                }
+            }
             let out = tempfile::tempdir().unwrap();
             let floor = io_floor(&input, out.path());
-            println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | |");
-            let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
+            println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | | | | |");
             let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
             let mut runs: Vec<(String, Effects, Quality)> = Vec::new();
             for q in [Quality::Exact, Quality::Balanced, Quality::Fast] {
@@ -113,9 +150,17 @@ fn main() {
                 let avg = |f: &dyn Fn(&eyetone::report::StageTimes) -> f64| {
                     report.frames.iter().map(|r| f(&r.times)).sum::<f64>() / n as f64
                 };
+                let e = err.iter().find(|(k, _)| *k == name).map(|(_, e)| *e);
+                let cell = |f: &dyn Fn((f64, f64, f64)) -> String| e.map(f).unwrap_or_default();
+                if let (Some((max, _, _)), "ZIP") = (e, cname) {
+                    plot_points.push((format!("{size} {name}"), 1e3 / fps, max));
+                }
                 println!(
-                    "| {size} | {cname} | {name} | {fps:.1} | {:.0} % | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} |",
+                    "| {size} | {cname} | {name} | {fps:.1} | {:.0} % | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} |",
                     100.0 * fps / floor,
+                    cell(&|e| format!("{:.3}", e.0)),
+                    cell(&|e| format!("{:.4}", e.1)),
+                    cell(&|e| format!("{:.3} %", 100.0 * e.2)),
                     avg(&|t| t.decode_ms),
                     avg(&|t| t.analyse_ms),
                     avg(&|t| t.plan_ms),
@@ -126,4 +171,34 @@ fn main() {
             }
         }
     }
+    // Time against error: one line per size and effects setting, exact → balanced → fast.
+    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e"];
+    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (label, ms, max) in &plot_points {
+        let key = label.replace("Exact, ", "").replace("Balanced, ", "").replace("Fast, ", "");
+        match series.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, pts)) => pts.push((*ms, *max)),
+            None => series.push((key, vec![(*ms, *max)])),
+        }
+    }
+    let series: Vec<eyetone::metrics::svg::Series> = series
+        .iter()
+        .enumerate()
+        .map(|(i, (name, pts))| eyetone::metrics::svg::Series {
+            name,
+            colour: colours[i % colours.len()],
+            points: pts.clone(),
+            right_axis: false,
+        })
+        .collect();
+    let svg = eyetone::metrics::svg::plot(
+        "eyetone presets: time against error (ZIP input; points exact, balanced, fast)",
+        "wall time per frame, ms (2 cores)",
+        "max ΔL* against exact",
+        "",
+        &series,
+    );
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/plots/time-vs-error.svg");
+    std::fs::write(&path, svg).unwrap();
+    eprintln!("wrote {}", path.display());
 }

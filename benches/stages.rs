@@ -5,8 +5,10 @@
 //!
 //! `cargo bench --bench stages` (`EYETONE_BENCH_SIZE=3840x2160` for 4K).
 
+mod common;
+
 use criterion::{criterion_group, criterion_main, Criterion};
-use exr::prelude::*;
+use exr::prelude::Compression;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions};
 use eyetone::output::{encode_codes, quantise, BitDepth, Compression as Deflate};
@@ -14,29 +16,11 @@ use eyetone::plan::Planner;
 use eyetone::render::{render, render_codes};
 use eyetone::stats::Analyser;
 use std::hint::black_box;
-use std::path::Path;
 
 fn size() -> (usize, usize) {
     let s = std::env::var("EYETONE_BENCH_SIZE").unwrap_or_else(|_| "1920x1080".into());
     let (w, h) = s.split_once('x').expect("EYETONE_BENCH_SIZE is WxH");
     (w.parse().expect("width"), h.parse().expect("height"))
-}
-
-/// The pipeline bench's render-like frame: lamp, texture, light noise.
-fn write_frame(path: &Path, w: usize, h: usize, compression: Compression) {
-    let px = |p: Vec2<usize>| {
-        let (fx, fy) = (p.x() as f32 / w as f32, p.y() as f32 / h as f32);
-        let d2 = (fx - 0.3).powi(2) + (fy - 0.4).powi(2);
-        let light = 80.0 / (1.0 + 10.0 * d2);
-        let tex = 0.8 + 0.2 * (fx * 90.0).sin() * (fy * 60.0).cos();
-        let k = (p.y() * w + p.x()) as u32;
-        let noise = 1.0 + 0.1 * ((k.wrapping_mul(2_654_435_761) >> 8) as f32 / (1u32 << 24) as f32 - 0.5);
-        let v = if d2 < 0.0004 { 2e4 } else { light * tex * noise };
-        (f16::from_f32(v * 1.1), f16::from_f32(v), f16::from_f32(v * 0.8))
-    };
-    let enc = Encoding { compression, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-    let layer = Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(px));
-    Image::from_layer(layer).write().to_file(path).expect("write bench frame");
 }
 
 fn stages(c: &mut Criterion) {
@@ -46,15 +30,17 @@ fn stages(c: &mut Criterion) {
     let mut g = c.benchmark_group(format!("{w}x{h}"));
     g.sample_size(10);
     for (name, comp) in [("zip", Compression::ZIP16), ("piz", Compression::PIZ)] {
-        let path = dir.path().join(format!("{name}.exr"));
-        write_frame(&path, w, h, comp);
+        let sub = dir.path().join(name);
+        std::fs::create_dir(&sub).expect("bench folder");
+        common::make_frames(&sub, w, h, 1, comp);
+        let path = sub.join("f.0001.exr");
         g.bench_function(format!("decode_{name}"), |b| {
             b.iter(|| {
                 pool.install(|| read_frame(black_box(&path), Some(1), &ReadOptions::default()).unwrap())
             })
         });
     }
-    let frame = read_frame(&dir.path().join("zip.exr"), Some(1), &ReadOptions::default()).unwrap();
+    let frame = read_frame(&dir.path().join("zip/f.0001.exr"), Some(1), &ReadOptions::default()).unwrap();
     let analyser = Analyser::new(w, h, 40.0, true);
     g.bench_function("analyse", |b| b.iter(|| pool.install(|| analyser.analyse(black_box(&frame)))));
     let stats = analyser.analyse(&frame);
