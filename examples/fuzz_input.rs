@@ -1,12 +1,11 @@
-//! A mutation fuzzer for the input path that runs on stable Rust (cargo-fuzz
-//! needs a nightly toolchain, which this project's machines do not have).
-//! Seeds are real files; each iteration flips, overwrites, inserts or
-//! truncates bytes (deterministic xorshift), writes the result and runs the
-//! whole per-frame path on it. A panic or a non-finite output is a finding
+//! A mutation fuzzer for the input path that needs nothing but stable Rust
+//! (the coverage-guided one is `fuzz/`, cargo-fuzz). Seeds are real files;
+//! each iteration flips, overwrites, inserts or truncates bytes
+//! (deterministic xorshift) and runs the whole per-frame path on them. A panic or a non-finite output is a finding
 //! (exit code 1). `cargo run --release --example fuzz_input -- SECONDS [SEED_DIR...]`
 
 use eyetone::config::Config;
-use eyetone::input::{read_frame, ReadOptions};
+use eyetone::input::{decode_frame, ReadOptions};
 use eyetone::plan::Planner;
 use eyetone::render::render;
 use eyetone::stats::Analyser;
@@ -84,8 +83,7 @@ fn main() {
     list.dedup();
     assert!(!list.is_empty(), "no seed files");
     std::panic::set_hook(Box::new(|_| {}));
-    let tmp = tempfile::tempdir().expect("temp dir");
-    let path = tmp.path().join("case.bin");
+    let path = PathBuf::from("case.bin");
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (mut runs, mut decoded, mut findings) = (0u64, 0u64, 0u64);
     let start = Instant::now();
@@ -93,10 +91,9 @@ fn main() {
         let seed = &list[rng.below(list.len())];
         let mut data = std::fs::read(seed).expect("read seed");
         mutate(&mut data, &mut rng);
-        std::fs::write(&path, &data).expect("write case");
         runs += 1;
         let result = std::panic::catch_unwind(|| -> Result<bool, String> {
-            let frame = match read_frame(&path, Some(1), &ReadOptions::default()) {
+            let frame = match decode_frame(&data, &path, Some(1), &ReadOptions::default()) {
                 Ok(f) => f,
                 Err(e) => {
                     let m = e.to_string();

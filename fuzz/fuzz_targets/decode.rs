@@ -1,0 +1,27 @@
+//! Any bytes through the whole per-frame path: decode (EXR or Radiance),
+//! statistics, plan with every effect on, render and quantise. A panic
+//! anywhere (even one `read_frame` would catch and report), a sanitizer
+//! error, or an output of the wrong size is a finding.
+#![no_main]
+
+use eyetone::config::{Config, EffectMode, Effects};
+use eyetone::input::{decode_frame, ReadOptions};
+use eyetone::output::BitDepth;
+use eyetone::plan::Planner;
+use eyetone::render::render_codes;
+use eyetone::stats::Analyser;
+use libfuzzer_sys::fuzz_target;
+use std::path::Path;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(frame) = decode_frame(data, Path::new("fuzz-case"), Some(1), &ReadOptions::default()) else {
+        return;
+    };
+    let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
+    let config = Config { effects: on, ..Config::default() };
+    let an = Analyser::new(frame.width, frame.height, config.fov_deg, true);
+    let stats = an.analyse(&frame);
+    let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
+    let codes = render_codes(&frame, &stats, &plan, &an, BitDepth::Eight);
+    assert_eq!(codes.data.len(), frame.width * frame.height * 3);
+});
