@@ -102,14 +102,10 @@ fn pcond_all_variants() {
                 "{scene:7} {variant:14} mean {:.2} p99 {:.2}  mode {} (pcond {want_mode})  effects {:?} (pcond {:?})",
                 o.mean, o.p99, o.mode, o.applied, want_applied
             );
-            // Known deviations, measured and explained in the notes of issues 2
-            // and 4: in the `colour` scene a patch chart with rows narrower than
-            // two cells makes the result hinge on the exact phase of the 1° grid
-            // (pcond's pfilt vs. our box filter); the night acuity halo p99.
+            // Known deviation, measured and explained in the note of issue 4:
+            // pcond's acuity blocks around stars and lit windows (p99 3.15).
             let (max_mean, max_p99) = match (scene, variant) {
-                ("colour", "plain") | ("colour", "colour-loss") => (1.8, 10.5),
-                ("colour", "acuity") => (2.6, 33.0),
-                ("night", "acuity") => (max_mean, 4.2),
+                ("night", "acuity") => (max_mean, 3.2),
                 _ => (max_mean, max_p99),
             };
             if o.mean > max_mean || o.p99 > max_p99 || !mode_ok || !applied_ok {

@@ -61,9 +61,17 @@ impl View {
         (cx * self.width / self.cells_x, (cx + 1) * self.width / self.cells_x)
     }
 
-    /// Pixel row range `[y0, y1)` of cell row `cy`.
+    /// Pixel row range `[y0, y1)` of cell row `cy` (row 0 at the top).
+    ///
+    /// Rows are shared out from the bottom of the image, as pcond does
+    /// (Radiance picture coordinates start at the bottom-left), so when the
+    /// height is not a multiple of the cell count the wider cells sit where
+    /// pcond's do. With rows from the top, a patch chart whose rows are under
+    /// two cells tall (pcond's `colour` scene) came out 1.71 / 10.3 mean / p99
+    /// |ΔL*| from pcond; from the bottom, 0.44 / 2.0 (all 18 variants better).
     pub fn cell_rows(&self, cy: usize) -> (usize, usize) {
-        (cy * self.height / self.cells_y, (cy + 1) * self.height / self.cells_y)
+        let j = self.cells_y - 1 - cy;
+        (self.height - (j + 1) * self.height / self.cells_y, self.height - j * self.height / self.cells_y)
     }
 
     /// Unit view direction of the centre of cell `(cx, cy)`.
