@@ -102,12 +102,11 @@ fn pcond_all_variants() {
                 "{scene:7} {variant:14} mean {:.2} p99 {:.2}  mode {} (pcond {want_mode})  effects {:?} (pcond {:?})",
                 o.mean, o.p99, o.mode, o.applied, want_applied
             );
-            // Known deviation, measured and explained in the note of issue 4:
-            // pcond's acuity blocks around stars and lit windows (p99 3.15).
-            let (max_mean, max_p99) = match (scene, variant) {
-                ("night", "acuity") => (max_mean, 3.2),
-                _ => (max_mean, max_p99),
-            };
+            // Regression guard below the issue's bounds: with pcond's cell
+            // edges every variant is within 0.6 mean (measured worst:
+            // colour/all 0.51 / 3.10, the XYZ scotopic formula; the pcond
+            // README gives 0.51 / 2.10 for that choice).
+            let max_mean = f64::min(max_mean, 0.6);
             if o.mean > max_mean || o.p99 > max_p99 || !mode_ok || !applied_ok {
                 failures.push(format!(
                     "{scene}/{variant}: mean {:.2} p99 {:.2} mode {} effects {:?}",

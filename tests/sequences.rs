@@ -42,10 +42,9 @@ fn lights_off_drops_on_the_drop_frame_then_rises_monotonically() {
     // Frame 25 (index 24) is the first dark frame.
     assert!(b[24] < b[23] - 20.0, "no drop: {} → {}", b[23], b[24]);
     assert!(b[24] < 1.0, "the eye is blinded on the drop frame: {}", b[24]);
-    // Monotone to 0.01 L* (a JND is ~0.5 L*): at L* ≈ 0.08, while the range
+    // Monotone to 0.01 L* (a JND is ~0.5 L*): at L* ≈ 0.06, while the range
     // of the smoothed histogram eases toward the dark frame's, the mean can
-    // dip by ~0.002 L* (measured at frame 53 since the 1° grid counts rows
-    // from the bottom, as pcond does).
+    // dip by ~0.0001 L* (measured at frame 47 with pcond's 1° cell edges).
     for t in 25..72 {
         assert!(b[t] >= b[t - 1] - 0.01, "darkened at frame {}: {} → {}", t + 1, b[t - 1], b[t]);
     }

@@ -57,21 +57,22 @@ impl View {
     }
 
     /// Pixel column range `[x0, x1)` of cell column `cx`.
+    ///
+    /// Cell edges sit at `ceil(c · W / n)` on both axes, which is how pcond's
+    /// foveal image (`pfilt -1 -b`, a one-pass box filter) shares out the
+    /// pixels when the size is not a multiple of the cell count. With
+    /// `floor` edges instead, pcond's `colour` scene (a patch chart whose
+    /// rows are under two cells tall) came out 1.71 / 10.3 mean / p99 |ΔL*|
+    /// from pcond; with `ceil` edges 0.04 / 0.23, and every one of the 18
+    /// reference variants moved closer (tests/pcond.rs).
     pub fn cell_cols(&self, cx: usize) -> (usize, usize) {
-        (cx * self.width / self.cells_x, (cx + 1) * self.width / self.cells_x)
+        ((cx * self.width).div_ceil(self.cells_x), ((cx + 1) * self.width).div_ceil(self.cells_x))
     }
 
-    /// Pixel row range `[y0, y1)` of cell row `cy` (row 0 at the top).
-    ///
-    /// Rows are shared out from the bottom of the image, as pcond does
-    /// (Radiance picture coordinates start at the bottom-left), so when the
-    /// height is not a multiple of the cell count the wider cells sit where
-    /// pcond's do. With rows from the top, a patch chart whose rows are under
-    /// two cells tall (pcond's `colour` scene) came out 1.71 / 10.3 mean / p99
-    /// |ΔL*| from pcond; from the bottom, 0.44 / 2.0 (all 18 variants better).
+    /// Pixel row range `[y0, y1)` of cell row `cy` (row 0 at the top; edges
+    /// as in [`View::cell_cols`]).
     pub fn cell_rows(&self, cy: usize) -> (usize, usize) {
-        let j = self.cells_y - 1 - cy;
-        (self.height - (j + 1) * self.height / self.cells_y, self.height - j * self.height / self.cells_y)
+        ((cy * self.height).div_ceil(self.cells_y), ((cy + 1) * self.height).div_ceil(self.cells_y))
     }
 
     /// Unit view direction of the centre of cell `(cx, cy)`.
