@@ -475,7 +475,7 @@ impl Planner {
         // The frame's histogram, with the veil at its strength; its log-mean is
         // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
         // small bright light, so a blinking lamp does not pump the frame).
-        let h = frame_hist(stats, glare_s);
+        let h = if glare_s > 0.0 { frame_hist(stats, glare_s) } else { plain };
         let lwa_frame = h.log_mean_cd_m2();
         let model = cfg.adaptation.model;
         let temporal = !matches!(model, Model::None | Model::Shot);

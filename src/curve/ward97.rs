@@ -209,7 +209,8 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
                     // ΔLt(Ld)/Ld in log10, with Ld from the current curve.
                     let p = 0.5 * (cdf[i] + cdf[i + 1]);
                     let x = (ln_ld_min + ln_dyn * p) / ln10;
-                    10f64.powf(log10_tvi(x) - x) * world[i]
+                    // 10^y as exp(y ln 10): the loop's hot spot, and exp is cheaper than powf.
+                    ((log10_tvi(x) - x) * std::f64::consts::LN_10).exp() * world[i]
                 }
             };
             let ceiling = total * db * c;
