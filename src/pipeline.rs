@@ -222,7 +222,11 @@ pub fn stream(
 ) -> Result<Vec<FrameReport>> {
     let n = seq.frames.len();
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let in_flight = 2 * threads + 2;
+    // Frames in flight: one per decoder and one per renderer would leave no
+    // slack for a slow frame; `threads + 2` keeps every worker busy (measured:
+    // no slower than `2 × threads + 2` on 500 frames at 960×540) and peak
+    // memory ~20 % lower, reached early in a run (docs/bench.md).
+    let in_flight = threads + 2;
     progress.begin(n);
 
     let failure = Failure { cancel: AtomicBool::new(false), first: Mutex::new(None) };
