@@ -618,12 +618,20 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !a.quiet {
                 let secs = started.elapsed().as_secs_f64();
                 let n = report.frames.len();
-                let fallback = report.frames.iter().filter(|f| f.fallback).count();
+                let count = |f: &dyn Fn(&eyetone::report::FrameReport) -> bool| {
+                    report.frames.iter().filter(|r| f(r)).count()
+                };
+                let fallback = count(&|f| f.fallback);
+                let held = count(&|f| f.times.repeat);
                 eprintln!(
-                    "wrote {n} frames to {} in {secs:.2} s ({:.1} frames/s); {fallback} linear fallback(s), {} cut(s)",
+                    "wrote {n} frames to {} in {secs:.2} s ({:.1} frames/s); {fallback} linear fallback(s), {} cut(s), \
+                     {held} held frame(s) not decoded again; glare ran on {}, colour loss on {}, acuity on {} frame(s)",
                     a.output,
                     n as f64 / secs.max(1e-9),
-                    report.cuts.len()
+                    report.cuts.len(),
+                    count(&|f| f.glare.ran),
+                    count(&|f| f.scotopic.ran),
+                    count(&|f| f.acuity.ran),
                 );
             }
             Ok(())
