@@ -301,10 +301,14 @@ pub fn stream(
                         .and_then(|frame| check_size(frame, f, Some(size)));
                     drop(bytes);
                     match decoded {
-                        Ok(frame) => {
+                        Ok(mut frame) => {
                             let decode_ms = ms(t);
                             let t = Instant::now();
                             let stats = analyser.analyse(&frame);
+                            // Only the statistics read the luminance plane (rendering
+                            // takes luminance from the planes it has blurred and
+                            // veiled): a quarter of the frame's memory freed early.
+                            frame.lum_cd_m2 = Vec::new();
                             let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
                             let d = Decoded::Frame {
                                 index,
