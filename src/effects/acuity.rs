@@ -225,7 +225,7 @@ impl Tap {
 
 /// Bilinear tap of a level at the position of a full-resolution pixel,
 /// clamping negatives to 0 (pcond).
-#[inline]
+#[inline(always)]
 fn sample3(l: &Level, cx: Tap, cy: Tap) -> [f32; 3] {
     let (r0, r1) = (cy.i0 as usize * l.w, cy.i1 as usize * l.w);
     let (x0, x1) = (cx.i0 as usize, cx.i1 as usize);
