@@ -76,9 +76,9 @@ fn tone_curves_agree_across_frame_rates() {
                 // one frame apart; outside fades the curves agree to 2e-6 of
                 // the display range (5e-4 of an 8-bit step). Issue 3 asks for
                 // 1e-6: the spread depends on the content (0 to 1.9e-6 as the
-                // lamp moves over five rows; 1.5e-6 here), most likely the
-                // frame-quantised moment a decayed bin is pruned and clamps
-                // the eased range.
+                // lamp moves over five rows; 1.5e-6 here). Not the pruning of
+                // decayed bins (without it: up to 6.9e-6); suspected: the
+                // ceiling loop's discrete trimming passes. Not isolated.
                 if a.2 || b.2 {
                     continue;
                 }
