@@ -93,21 +93,6 @@ impl Quantiser {
         }
         c as u32
     }
-
-    /// 8-bit codes of a run of samples (one guess step, see [`Quantiser::new`]).
-    fn codes_u8(&self, v: &[f32], out: &mut [u8]) {
-        let (guess, edges) = (&self.guess[..], &self.edges[..]);
-        if self.steps != 1 || edges.len() != 256 {
-            out.iter_mut().zip(v).for_each(|(o, &v)| *o = self.code(v) as u8);
-            return;
-        }
-        let (base, shift, last) = (self.base, self.shift, guess.len() - 1);
-        for (o, &v) in out.iter_mut().zip(v) {
-            let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
-            let c = guess[((bits.saturating_sub(base) >> shift) as usize).min(last)] as usize;
-            *o = (c + (edges[c.min(255)] <= v) as usize) as u8;
-        }
-    }
 }
 
 fn quantiser(bits: BitDepth) -> &'static Quantiser {
@@ -153,7 +138,7 @@ pub struct Codes {
 pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
     let q = quantiser(bit_depth);
     match bit_depth {
-        BitDepth::Eight => q.codes_u8(linear, out),
+        BitDepth::Eight => out.iter_mut().zip(linear).for_each(|(o, &v)| *o = q.code(v) as u8),
         BitDepth::Sixteen => {
             for (o, &v) in out.chunks_exact_mut(2).zip(linear) {
                 o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
