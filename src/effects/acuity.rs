@@ -181,29 +181,6 @@ impl Blur {
     }
 }
 
-/// Blurs `rgb` (`width × height`, planar) in place according to the per-cell
-/// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle).
-pub fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-    let Some(b) = Blur::new(rgb, width, height, rate, nx, ny) else {
-        return;
-    };
-    let rows: Vec<Vec<f32>> = (0..height)
-        .into_par_iter()
-        .map(|y| {
-            let mut row = vec![0.0f32; 3 * width];
-            b.row(rgb, y, &mut row);
-            row
-        })
-        .collect();
-    for (y, row) in rows.iter().enumerate() {
-        for (x, px) in row.chunks_exact(3).enumerate() {
-            for k in 0..3 {
-                rgb[k][y * width + x] = px[k];
-            }
-        }
-    }
-}
-
 /// Where a level is tapped along one axis: the two samples and the weight of
 /// the second, extrapolating at the borders.
 #[derive(Debug, Clone, Copy)]
@@ -248,6 +225,24 @@ mod tests {
         assert!((resolvable_cpd(100.0) - 47.5).abs() < 0.1);
         assert!((resolvable_cpd(1.0) - 31.5).abs() < 0.1);
         assert!((resolvable_cpd(0.01) - 5.3).abs() < 0.1);
+    }
+
+    /// The blurred image's planes (the input itself when no pixel needs blurring).
+    fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
+        let Some(b) = Blur::new(rgb, width, height, rate, nx, ny) else {
+            return;
+        };
+        let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
+        let mut row = vec![0.0f32; 3 * width];
+        for y in 0..height {
+            b.row(rgb, y, &mut row);
+            for (x, px) in row.chunks_exact(3).enumerate() {
+                for (plane, v) in out.iter_mut().zip(px) {
+                    plane[y * width + x] = *v;
+                }
+            }
+        }
+        *rgb = out;
     }
 
     #[test]
