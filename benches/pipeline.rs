@@ -3,7 +3,9 @@
 //! with the time per stage from the report. Prints a Markdown table.
 //!
 //! `cargo bench --bench pipeline` (set `EYETONE_BENCH_FRAMES`, default 24;
-//! `EYETONE_BENCH_SIZES`, default `1920x1080`).
+//! `EYETONE_BENCH_SIZES`, default `1920x1080`; `EYETONE_BENCH_ONLY=ZIP,Balanced`
+//! keeps only the inputs and runs whose names contain one of the words, and
+//! skips the error columns and the plot: for a quick look at one change).
 
 mod common;
 
@@ -96,6 +98,10 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
 fn main() {
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(24);
     let sizes = std::env::var("EYETONE_BENCH_SIZES").unwrap_or_else(|_| "1920x1080".into());
+    let only: Vec<String> = std::env::var("EYETONE_BENCH_ONLY")
+        .map(|v| v.split(',').map(str::to_owned).collect())
+        .unwrap_or_default();
+    let keep = |name: &str| only.is_empty() || only.iter().any(|w| name.contains(w.as_str()));
     println!("| size | input | run | frames/s | vs I/O floor | max ΔL* | mean ΔL* | 8-bit identical | decode | analyse | plan | render | encode | write (ms/frame, one core) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // (label, ms per frame, max ΔL*) of each preset for the plot.
@@ -104,11 +110,14 @@ fn main() {
         let (w, h) = size.split_once('x').map(|(a, b)| (a.parse().unwrap(), b.parse().unwrap())).unwrap();
         let mut err: Vec<(String, (f64, f64, f64))> = Vec::new();
         for (cname, comp) in [("ZIP", Compression::ZIP16), ("PIZ", Compression::PIZ)] {
+            if !keep(cname) && only.iter().any(|w| w == "ZIP" || w == "PIZ") {
+                continue;
+            }
             let dir = tempfile::tempdir().unwrap();
             common::make_frames(dir.path(), w, h, n, comp);
             let input = dir.path().join("f.%04d.exr").to_string_lossy().to_string();
             let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
-            if err.is_empty() {
+            if err.is_empty() && only.is_empty() {
                 for (ename, e) in [("off", off), ("auto", Effects::default())] {
                     for (q, max, mean, same) in errors(&input, n, e) {
                         err.push((format!("{q:?}, effects {ename}"), (max, mean, same)));
@@ -133,6 +142,7 @@ fn main() {
             ] {
                 runs.push((format!("Balanced, {name} on"), e, Quality::Balanced));
             }
+            runs.retain(|(name, _, _)| keep(name));
             for (name, effects, quality) in runs {
                 let job = MapJob {
                     input: input.clone(),
@@ -198,6 +208,9 @@ fn main() {
         "",
         &series,
     );
+    if !only.is_empty() {
+        return;
+    }
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/plots/time-vs-error.svg");
     std::fs::write(&path, svg).unwrap();
     eprintln!("wrote {}", path.display());

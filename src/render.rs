@@ -104,7 +104,7 @@ pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &An
     let r = Renderer::new(frame, stats, plan, analyser);
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
-    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| r.row(y, row));
+    out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| r.row(y, row, s));
     DisplayImage { width: w, height: frame.height, rgb: out }
 }
 
@@ -124,13 +124,21 @@ pub fn render_codes(
     let bytes = w * 3 * bit_depth.bytes();
     let mut data = vec![0u8; bytes * frame.height];
     data.par_chunks_mut(bytes).enumerate().for_each_init(
-        || vec![0.0f32; w * 3],
-        |buf, (y, out)| {
-            r.row(y, buf);
+        || (vec![0.0f32; w * 3], RowScratch::default()),
+        |(buf, scratch), (y, out)| {
+            r.row(y, buf, scratch);
             quantise_into(buf, bit_depth, out);
         },
     );
     Codes { width: w, height: frame.height, bit_depth, data }
+}
+
+/// Per-thread working rows of [`Renderer::row`], reused from row to row.
+#[derive(Default)]
+struct RowScratch {
+    blur: acuity::BlurScratch,
+    cells: Vec<f32>,
+    veil: Vec<f32>,
 }
 
 /// Everything a frame's rows need, prepared once: the planes, the acuity
@@ -197,11 +205,14 @@ impl<'a> Renderer<'a> {
     }
 
     /// Display-linear RGB of pixel row `y` into `out` (`3 × width`).
-    fn row(&self, y: usize, out: &mut [f32]) {
+    fn row(&self, y: usize, out: &mut [f32], scratch: &mut RowScratch) {
         let w = self.width;
-        let veil_row = self.veil.as_ref().map(|(v, up)| (up, up.row(v, y)));
+        let veil_row = self.veil.as_ref().map(|(v, up)| {
+            up.fill_row(v, y, &mut scratch.cells, &mut scratch.veil);
+            &scratch.veil[..w]
+        });
         if let Some(b) = &self.blur {
-            b.row(self.planes, y, out);
+            b.row(self.planes, y, out, &mut scratch.blur);
         } else {
             let (pr, pg, pb) = (&self.planes[0][y * w..], &self.planes[1][y * w..], &self.planes[2][y * w..]);
             for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
@@ -211,8 +222,8 @@ impl<'a> Renderer<'a> {
         let y709 = crate::colour::REC709_Y;
         for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
             let mut px = [o[0], o[1], o[2]];
-            if let Some((up, v)) = &veil_row {
-                let lv = self.glare_s * up.at(v, x).max(0.0);
+            if let Some(v) = veil_row {
+                let lv = self.glare_s * v[x].max(0.0);
                 px = [self.keep * px[0] + lv, self.keep * px[1] + lv, self.keep * px[2] + lv];
             }
             let mut lum = y709[0] * px[0] + y709[1] * px[1] + y709[2] * px[2];

@@ -150,35 +150,100 @@ impl Blur {
 
     /// Row `y` of the blurred image, interleaved RGB, into `out` (`3 × width`);
     /// `rgb` must be the planes the blur was prepared from.
-    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: &mut [f32]) {
+    ///
+    /// Separable: each level the row needs is first interpolated vertically
+    /// into a level-resolution row (`scratch`), so a pixel then costs one
+    /// horizontal lerp per level instead of a four-tap gather (4× fewer loads;
+    /// the same bilinear value up to rounding).
+    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: &mut [f32], scratch: &mut BlurScratch) {
         let (w, top) = (self.width, self.top);
         let (pr, pg, pb) =
             (&rgb[0][y * w..(y + 1) * w], &rgb[1][y * w..(y + 1) * w], &rgb[2][y * w..(y + 1) * w]);
-        let rate_row = self.up.row(&self.rate, y);
-        for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
-            let px = [pr[x], pg[x], pb[x]];
-            let r = self.up.at(&rate_row, x);
-            if !(r >= 1.0) {
-                o.copy_from_slice(&px);
-                continue;
-            }
-            // Level e with 2^(e−1) ≤ r < 2^e (the exponent of r, plus one);
-            // level e−1 weighs d.
-            let e = ((((r.min(f32::MAX).to_bits() >> 23) as usize) - 127) + 1).min(top);
-            let pe = (1usize << e) as f32;
-            let d = if e == top && r >= pe { 0.0 } else { ((pe - r) / (pe / 2.0)).clamp(0.0, 1.0) };
-            let hi = sample3(&self.levels[e], self.col_taps[e][x], self.row_taps[e][y]);
-            // Level 0 sampled at a pixel centre is the pixel itself.
-            let lo = if e == 1 {
-                px
-            } else {
-                sample3(&self.levels[e - 1], self.col_taps[e - 1][x], self.row_taps[e - 1][y])
-            };
-            for k in 0..3 {
-                o[k] = d * lo[k] + (1.0 - d) * hi[k];
+        self.up.fill_row(&self.rate, y, &mut scratch.cells, &mut scratch.rate);
+        let rate = &scratch.rate[..w];
+
+        // Each pixel's level e (0: not blurred), and the levels the row taps.
+        scratch.level.clear();
+        scratch.level.extend(rate.iter().map(|&r| if r >= 1.0 { level_of(r, top) as u8 } else { 0 }));
+        let (e_min, e_max) = scratch
+            .level
+            .iter()
+            .filter(|&&e| e > 0)
+            .fold((u8::MAX, 0u8), |(lo, hi), &e| (lo.min(e), hi.max(e)));
+        let rows = &mut scratch.levels;
+        rows.resize_with(top + 1, Vec::new);
+        if e_max > 0 {
+            let first = (e_min as usize - 1).max(1);
+            for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
+                let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
+                let (a, b) = (&l.px[tap.i0 as usize * l.w..][..l.w], &l.px[tap.i1 as usize * l.w..][..l.w]);
+                dst.clear();
+                dst.extend(a.iter().zip(b).map(|(a, b)| {
+                    [a[0] + (b[0] - a[0]) * tap.t, a[1] + (b[1] - a[1]) * tap.t, a[2] + (b[2] - a[2]) * tap.t]
+                }));
             }
         }
+
+        // Runs of one level (the rate is smooth, so runs are long): each run's
+        // loop has its rows and taps fixed.
+        let level = &scratch.level[..w];
+        let mut x0 = 0;
+        while x0 < w {
+            let e = level[x0] as usize;
+            let x1 = x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0);
+            let px = |x: usize| [pr[x], pg[x], pb[x]];
+            let out = &mut out[3 * x0..3 * x1];
+            if e == 0 {
+                for (x, o) in (x0..x1).zip(out.chunks_exact_mut(3)) {
+                    o.copy_from_slice(&px(x));
+                }
+                x0 = x1;
+                continue;
+            }
+            // Level e with 2^(e−1) ≤ r < 2^e; level e−1 weighs
+            // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
+            // which the clamp makes 0 for r ≥ 2^e on the top level.
+            let s = 2.0 / (1usize << e) as f32;
+            let (hi_row, hi_taps) = (&rows[e][..], &self.col_taps[e][x0..x1]);
+            let blend = |o: &mut [f32], lo: [f32; 3], hi: [f32; 3], r: f32| {
+                let d = (2.0 - r * s).clamp(0.0, 1.0);
+                for k in 0..3 {
+                    o[k] = d * lo[k] + (1.0 - d) * hi[k];
+                }
+            };
+            let it = (x0..x1).zip(out.chunks_exact_mut(3)).zip(hi_taps).zip(&rate[x0..x1]);
+            if e == 1 {
+                // Level 0 sampled at a pixel centre is the pixel itself.
+                for (((x, o), &t), &r) in it {
+                    blend(o, px(x), sample_row(hi_row, t), r);
+                }
+            } else {
+                let (lo_row, lo_taps) = (&rows[e - 1][..], &self.col_taps[e - 1][x0..x1]);
+                for ((((_, o), &t), &r), &tl) in it.zip(lo_taps) {
+                    blend(o, sample_row(lo_row, tl), sample_row(hi_row, t), r);
+                }
+            }
+            x0 = x1;
+        }
     }
+}
+
+/// Working rows of [`Blur::row`], one per rendering thread, reused across rows.
+#[derive(Debug, Default)]
+pub struct BlurScratch {
+    cells: Vec<f32>,
+    rate: Vec<f32>,
+    /// Each pixel's level (0: not blurred).
+    level: Vec<u8>,
+    /// `levels[e]`: level e interpolated vertically at the current row.
+    levels: Vec<Vec<[f32; 3]>>,
+}
+
+/// The pyramid level whose blend serves sampling rate `r ≥ 1`: `e` with
+/// `2^(e−1) ≤ r < 2^e` (the float's exponent plus one), at most `top`.
+#[inline(always)]
+fn level_of(r: f32, top: usize) -> usize {
+    ((((r.min(f32::MAX).to_bits() >> 23) as usize) - 127) + 1).min(top)
 }
 
 /// Where a level is tapped along one axis: the two samples and the weight of
@@ -200,20 +265,16 @@ impl Tap {
     }
 }
 
-/// Bilinear tap of a level at the position of a full-resolution pixel,
-/// clamping negatives to 0 (pcond).
+/// Horizontal tap of a vertically interpolated level row at a
+/// full-resolution column, clamping negatives to 0 (pcond).
 #[inline(always)]
-fn sample3(l: &Level, cx: Tap, cy: Tap) -> [f32; 3] {
-    let (r0, r1) = (cy.i0 as usize * l.w, cy.i1 as usize * l.w);
-    let (x0, x1) = (cx.i0 as usize, cx.i1 as usize);
-    let (a, b, c, d) = (l.px[r0 + x0], l.px[r0 + x1], l.px[r1 + x0], l.px[r1 + x1]);
-    let mut o = [0.0; 3];
-    for k in 0..3 {
-        let top = a[k] + (b[k] - a[k]) * cx.t;
-        let bot = c[k] + (d[k] - c[k]) * cx.t;
-        o[k] = (top + (bot - top) * cy.t).max(0.0);
-    }
-    o
+fn sample_row(row: &[[f32; 3]], cx: Tap) -> [f32; 3] {
+    let (a, b) = (row[cx.i0 as usize], row[cx.i1 as usize]);
+    [
+        (a[0] + (b[0] - a[0]) * cx.t).max(0.0),
+        (a[1] + (b[1] - a[1]) * cx.t).max(0.0),
+        (a[2] + (b[2] - a[2]) * cx.t).max(0.0),
+    ]
 }
 
 #[cfg(test)]
@@ -233,9 +294,9 @@ mod tests {
             return;
         };
         let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
-        let mut row = vec![0.0f32; 3 * width];
+        let (mut row, mut scratch) = (vec![0.0f32; 3 * width], BlurScratch::default());
         for y in 0..height {
-            b.row(rgb, y, &mut row);
+            b.row(rgb, y, &mut row, &mut scratch);
             for (x, px) in row.chunks_exact(3).enumerate() {
                 for (plane, v) in out.iter_mut().zip(px) {
                     plane[y * width + x] = *v;

@@ -19,8 +19,8 @@ pub struct CellUpsampler {
     nx: usize,
     ny: usize,
     height: usize,
-    /// Per pixel column: left cell and the weight of the right one.
-    cols: Vec<(u32, f32)>,
+    /// Per pixel column: the two cells it lies between and the weight of the second.
+    cols: Vec<(u32, u32, f32)>,
 }
 
 impl CellUpsampler {
@@ -30,29 +30,27 @@ impl CellUpsampler {
         let cols = (0..width)
             .map(|x| {
                 let (i, t) = cell_coord((x as f32 + 0.5) * sx - 0.5, nx);
-                (i as u32, t)
+                (i as u32, (i + 1).min(nx - 1) as u32, t)
             })
             .collect();
         CellUpsampler { nx, ny, height, cols }
     }
 
-    /// The grid interpolated vertically at pixel row `y`: `nx` values.
-    pub fn row(&self, grid: &[f32], y: usize) -> Vec<f32> {
+    /// The grid interpolated at every pixel of row `y`, into `out` (resized
+    /// to the width); `cells` is working space for the row's `nx` values.
+    /// Reusing both across rows keeps rendering free of per-row allocation.
+    pub fn fill_row(&self, grid: &[f32], y: usize, cells: &mut Vec<f32>, out: &mut Vec<f32>) {
         let (nx, ny) = (self.nx, self.ny);
         let (y0, ty) = cell_coord((y as f32 + 0.5) * (ny as f32 / self.height as f32) - 0.5, ny);
         let y1 = (y0 + 1).min(ny - 1);
         let (a, b) = (&grid[y0 * nx..(y0 + 1) * nx], &grid[y1 * nx..(y1 + 1) * nx]);
-        a.iter().zip(b).map(|(&a, &b)| a + (b - a) * ty).collect()
-    }
-
-    /// The value at pixel column `x` of a row from [`CellUpsampler::row`].
-    #[inline]
-    pub fn at(&self, row: &[f32], x: usize) -> f32 {
-        let (i, t) = self.cols[x];
-        let i = i as usize;
-        let a = row[i];
-        let b = row[(i + 1).min(self.nx - 1)];
-        a + (b - a) * t
+        cells.clear();
+        cells.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * ty));
+        out.clear();
+        out.extend(self.cols.iter().map(|&(i0, i1, t)| {
+            let (a, b) = (cells[i0 as usize], cells[i1 as usize]);
+            a + (b - a) * t
+        }));
     }
 }
 
@@ -67,17 +65,20 @@ mod tests {
         let f = |x: f32, y: f32| 2.0 * x - 0.5 * y + 1.0;
         let grid: Vec<f32> = (0..ny).flat_map(|j| (0..nx).map(move |i| f(i as f32, j as f32))).collect();
         let up = CellUpsampler::new(nx, ny, w, h);
+        let (mut cells, mut row) = (Vec::new(), Vec::new());
         for y in 0..h {
-            let row = up.row(&grid, y);
-            for x in 0..w {
+            up.fill_row(&grid, y, &mut cells, &mut row);
+            assert_eq!(row.len(), w);
+            for (x, v) in row.iter().enumerate() {
                 let (cx, cy) = (
                     (x as f32 + 0.5) * nx as f32 / w as f32 - 0.5,
                     (y as f32 + 0.5) * ny as f32 / h as f32 - 0.5,
                 );
-                assert!((up.at(&row, x) - f(cx, cy)).abs() < 1e-4, "{x} {y}");
+                assert!((v - f(cx, cy)).abs() < 1e-4, "{x} {y}");
             }
         }
         let one = CellUpsampler::new(1, 1, 5, 5);
-        assert_eq!(one.at(&one.row(&[7.0], 3), 4), 7.0);
+        one.fill_row(&[7.0], 3, &mut cells, &mut row);
+        assert_eq!(row, [7.0; 5]);
     }
 }
