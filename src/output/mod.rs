@@ -46,7 +46,9 @@ pub struct EncodeOptions {
 /// curve gives, without a `powf`. A first guess comes from a table indexed by
 /// the float's bits (the code at the lower end of the bit bucket), and is
 /// raised past every edge that is ≤ `v` in a fixed number of branch-free
-/// steps (the most edges any bucket holds: one at 8 bits).
+/// steps (the most edges any bucket holds: one at 8 bits). The first edge is
+/// stored beside the guess, so at 8 bits a sample costs one load and one
+/// compare (no load that waits on another).
 struct Quantiser {
     /// Display-linear lower edge of each code above 0, as the smallest `f32`
     /// at or above the exact (f64) edge, so `v ≥ edge` compares exactly; then +∞.
@@ -54,10 +56,18 @@ struct Quantiser {
     /// Bits of the smallest float the guess table covers.
     base: u32,
     shift: u32,
-    /// Code at the lower end of each bucket, from `base` up to 1.0.
-    guess: Vec<u16>,
+    /// Per bucket from `base` up to 1.0: the code at its lower end and that
+    /// code's upper edge (`edges[code]`).
+    guess: Vec<Bucket>,
     /// The most edges inside one bucket.
     steps: usize,
+}
+
+/// A guess-table entry of [`Quantiser`].
+#[derive(Debug, Clone, Copy)]
+struct Bucket {
+    edge: f32,
+    code: u32,
 }
 
 impl Quantiser {
@@ -79,6 +89,7 @@ impl Quantiser {
         let guess: Vec<u16> = (0..n).map(|k| count(f32::from_bits(base + ((k as u32) << shift)))).collect();
         let steps = guess.windows(2).map(|g| (g[1] - g[0]) as usize).max().unwrap_or(0).max(1);
         edges.push(f32::INFINITY);
+        let guess = guess.into_iter().map(|c| Bucket { edge: edges[c as usize], code: c as u32 }).collect();
         Quantiser { edges, base, shift, guess, steps }
     }
 
@@ -87,8 +98,9 @@ impl Quantiser {
         // NaN and v ≤ 0 go to bucket 0, whose guess is 0 and first edge above
         // them; v ≥ 1 to the last bucket, whose guess is the top code.
         let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
-        let mut c = self.guess[(bits.saturating_sub(self.base) >> self.shift) as usize] as usize;
-        for _ in 0..self.steps {
+        let b = self.guess[(bits.saturating_sub(self.base) >> self.shift) as usize];
+        let mut c = (b.code + (b.edge <= v) as u32) as usize;
+        for _ in 1..self.steps {
             c += (self.edges[c] <= v) as usize;
         }
         c as u32
