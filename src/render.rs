@@ -8,7 +8,7 @@ use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
 use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
-use crate::output::{quantise_into, BitDepth, Codes};
+use crate::output::{quantise_planar_into, BitDepth, Codes};
 use crate::plan::FramePlan;
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::stats::{Analyser, FrameStats};
@@ -104,7 +104,13 @@ pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &An
     let r = Renderer::new(frame, stats, plan, analyser);
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
-    out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| r.row(y, row, s));
+    out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
+        r.row(y, s);
+        let [pr, pg, pb] = &s.rgb;
+        for (((o, &r), &g), &b) in row.chunks_exact_mut(3).zip(pr).zip(pg).zip(pb) {
+            o.copy_from_slice(&[r, g, b]);
+        }
+    });
     DisplayImage { width: w, height: frame.height, rgb: out }
 }
 
@@ -123,19 +129,20 @@ pub fn render_codes(
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
     let mut data = vec![0u8; bytes * frame.height];
-    data.par_chunks_mut(bytes).enumerate().for_each_init(
-        || (vec![0.0f32; w * 3], RowScratch::default()),
-        |(buf, scratch), (y, out)| {
-            r.row(y, buf, scratch);
-            quantise_into(buf, bit_depth, out);
-        },
-    );
+    data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, |scratch, (y, out)| {
+        r.row(y, scratch);
+        quantise_planar_into(&scratch.rgb, bit_depth, out);
+    });
     Codes { width: w, height: frame.height, bit_depth, data }
 }
 
 /// Per-thread working rows of [`Renderer::row`], reused from row to row.
 #[derive(Default)]
 struct RowScratch {
+    /// The row being rendered, planar.
+    rgb: [Vec<f32>; 3],
+    /// Luminance, then the curve's scale, per pixel.
+    lum: Vec<f32>,
     blur: acuity::BlurScratch,
     cells: Vec<f32>,
     veil: Vec<f32>,
@@ -204,41 +211,57 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    /// Display-linear RGB of pixel row `y` into `out` (`3 × width`).
-    fn row(&self, y: usize, out: &mut [f32], scratch: &mut RowScratch) {
+    /// Display-linear RGB of pixel row `y` into `scratch.rgb` (three planar
+    /// rows). Planar so that the veil, luminance, colour-loss and scaling
+    /// loops vectorise; only the curve's table lookup goes pixel by pixel.
+    fn row(&self, y: usize, scratch: &mut RowScratch) {
         let w = self.width;
-        let veil_row = self.veil.as_ref().map(|(v, up)| {
-            up.fill_row(v, y, &mut scratch.cells, &mut scratch.veil);
-            &scratch.veil[..w]
-        });
-        if let Some(b) = &self.blur {
-            b.row(self.planes, y, out, &mut scratch.blur);
-        } else {
-            let (pr, pg, pb) = (&self.planes[0][y * w..], &self.planes[1][y * w..], &self.planes[2][y * w..]);
-            for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
-                o.copy_from_slice(&[pr[x], pg[x], pb[x]]);
+        let s = scratch;
+        for p in s.rgb.iter_mut() {
+            p.resize(w, 0.0);
+        }
+        let [r, g, b] = &mut s.rgb;
+        let (r, g, b) = (&mut r[..w], &mut g[..w], &mut b[..w]);
+        match &self.blur {
+            Some(blur) => blur.row(self.planes, y, [&mut *r, &mut *g, &mut *b], &mut s.blur),
+            None => {
+                let at = y * w..(y + 1) * w;
+                r.copy_from_slice(&self.planes[0][at.clone()]);
+                g.copy_from_slice(&self.planes[1][at.clone()]);
+                b.copy_from_slice(&self.planes[2][at]);
+            }
+        }
+        if let Some((v, up)) = &self.veil {
+            up.fill_row(v, y, &mut s.cells, &mut s.veil);
+            let (keep, gs) = (self.keep, self.glare_s);
+            for (((r, g), b), &v) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.veil[..w]) {
+                let lv = gs * v.max(0.0);
+                *r = keep * *r + lv;
+                *g = keep * *g + lv;
+                *b = keep * *b + lv;
             }
         }
         let y709 = crate::colour::REC709_Y;
-        for (x, o) in out.chunks_exact_mut(3).enumerate().take(w) {
-            let mut px = [o[0], o[1], o[2]];
-            if let Some(v) = veil_row {
-                let lv = self.glare_s * v[x].max(0.0);
-                px = [self.keep * px[0] + lv, self.keep * px[1] + lv, self.keep * px[2] + lv];
+        let luminance = |lum: &mut Vec<f32>, r: &[f32], g: &[f32], b: &[f32]| {
+            lum.clear();
+            lum.extend(r.iter().zip(g).zip(b).map(|((&r, &g), &b)| y709[0] * r + y709[1] * g + y709[2] * b));
+        };
+        luminance(&mut s.lum, r, g, b);
+        if self.scot_s > 0.0 {
+            let (ratio, weights, strength) = (self.ratio, &self.weights, self.scot_s);
+            for (((r, g), b), &lum) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
+                [*r, *g, *b] = scotopic::apply([*r, *g, *b], lum * ratio, weights, strength);
             }
-            let mut lum = y709[0] * px[0] + y709[1] * px[1] + y709[2] * px[2];
-            if self.scot_s > 0.0 {
-                px = scotopic::apply(px, lum * self.ratio, &self.weights, self.scot_s);
-                lum = y709[0] * px[0] + y709[1] * px[1] + y709[2] * px[2];
-            }
-            if lum > 0.0 {
-                let k = self.curve.scale(lum);
-                o[0] = px[0].max(0.0) * k;
-                o[1] = px[1].max(0.0) * k;
-                o[2] = px[2].max(0.0) * k;
-            } else {
-                o.fill(0.0);
-            }
+            luminance(&mut s.lum, r, g, b);
+        }
+        // `v(L)/L` per pixel (0 where there is no light), then the scaling.
+        for k in s.lum.iter_mut() {
+            *k = if *k > 0.0 { self.curve.scale(*k) } else { 0.0 };
+        }
+        for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
+            *r = r.max(0.0) * k;
+            *g = g.max(0.0) * k;
+            *b = b.max(0.0) * k;
         }
     }
 }

@@ -148,14 +148,14 @@ impl Blur {
         })
     }
 
-    /// Row `y` of the blurred image, interleaved RGB, into `out` (`3 × width`);
+    /// Row `y` of the blurred image into the planar rows `out` (`width` each);
     /// `rgb` must be the planes the blur was prepared from.
     ///
     /// Separable: each level the row needs is first interpolated vertically
     /// into a level-resolution row (`scratch`), so a pixel then costs one
     /// horizontal lerp per level instead of a four-tap gather (4× fewer loads;
     /// the same bilinear value up to rounding).
-    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: &mut [f32], scratch: &mut BlurScratch) {
+    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: [&mut [f32]; 3], scratch: &mut BlurScratch) {
         let (w, top) = (self.width, self.top);
         let (pr, pg, pb) =
             (&rgb[0][y * w..(y + 1) * w], &rgb[1][y * w..(y + 1) * w], &rgb[2][y * w..(y + 1) * w]);
@@ -187,16 +187,17 @@ impl Blur {
         // Runs of one level (the rate is smooth, so runs are long): each run's
         // loop has its rows and taps fixed.
         let level = &scratch.level[..w];
+        let [or, og, ob] = out;
         let mut x0 = 0;
         while x0 < w {
             let e = level[x0] as usize;
             let x1 = x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0);
-            let px = |x: usize| [pr[x], pg[x], pb[x]];
-            let out = &mut out[3 * x0..3 * x1];
+            let span = x0..x1;
+            let (or, og, ob) = (&mut or[span.clone()], &mut og[span.clone()], &mut ob[span.clone()]);
             if e == 0 {
-                for (x, o) in (x0..x1).zip(out.chunks_exact_mut(3)) {
-                    o.copy_from_slice(&px(x));
-                }
+                or.copy_from_slice(&pr[span.clone()]);
+                og.copy_from_slice(&pg[span.clone()]);
+                ob.copy_from_slice(&pb[span]);
                 x0 = x1;
                 continue;
             }
@@ -204,23 +205,26 @@ impl Blur {
             // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
             // which the clamp makes 0 for r ≥ 2^e on the top level.
             let s = 2.0 / (1usize << e) as f32;
-            let (hi_row, hi_taps) = (&rows[e][..], &self.col_taps[e][x0..x1]);
-            let blend = |o: &mut [f32], lo: [f32; 3], hi: [f32; 3], r: f32| {
-                let d = (2.0 - r * s).clamp(0.0, 1.0);
-                for k in 0..3 {
-                    o[k] = d * lo[k] + (1.0 - d) * hi[k];
-                }
-            };
-            let it = (x0..x1).zip(out.chunks_exact_mut(3)).zip(hi_taps).zip(&rate[x0..x1]);
+            let (hi_row, hi_taps) = (&rows[e][..], &self.col_taps[e][span.clone()]);
+            let outs = or.iter_mut().zip(og.iter_mut()).zip(ob.iter_mut());
+            let it = outs.zip(hi_taps).zip(&rate[span.clone()]);
+            let blend =
+                |((r, g), b): ((&mut f32, &mut f32), &mut f32), lo: [f32; 3], hi: [f32; 3], rate: f32| {
+                    let d = (2.0 - rate * s).clamp(0.0, 1.0);
+                    *r = d * lo[0] + (1.0 - d) * hi[0];
+                    *g = d * lo[1] + (1.0 - d) * hi[1];
+                    *b = d * lo[2] + (1.0 - d) * hi[2];
+                };
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself.
-                for (((x, o), &t), &r) in it {
-                    blend(o, px(x), sample_row(hi_row, t), r);
+                let px = pr[span.clone()].iter().zip(&pg[span.clone()]).zip(&pb[span]);
+                for (((o, &t), &rate), ((&r, &g), &b)) in it.zip(px) {
+                    blend(o, [r, g, b], sample_row(hi_row, t), rate);
                 }
             } else {
-                let (lo_row, lo_taps) = (&rows[e - 1][..], &self.col_taps[e - 1][x0..x1]);
-                for ((((_, o), &t), &r), &tl) in it.zip(lo_taps) {
-                    blend(o, sample_row(lo_row, tl), sample_row(hi_row, t), r);
+                let (lo_row, lo_taps) = (&rows[e - 1][..], &self.col_taps[e - 1][span]);
+                for (((o, &t), &rate), &tl) in it.zip(lo_taps) {
+                    blend(o, sample_row(lo_row, tl), sample_row(hi_row, t), rate);
                 }
             }
             x0 = x1;
@@ -290,18 +294,15 @@ mod tests {
 
     /// The blurred image's planes (the input itself when no pixel needs blurring).
     fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-        let Some(b) = Blur::new(rgb, width, height, rate, nx, ny) else {
+        let Some(blur) = Blur::new(rgb, width, height, rate, nx, ny) else {
             return;
         };
         let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
-        let (mut row, mut scratch) = (vec![0.0f32; 3 * width], BlurScratch::default());
+        let mut scratch = BlurScratch::default();
         for y in 0..height {
-            b.row(rgb, y, &mut row, &mut scratch);
-            for (x, px) in row.chunks_exact(3).enumerate() {
-                for (plane, v) in out.iter_mut().zip(px) {
-                    plane[y * width + x] = *v;
-                }
-            }
+            let [r, g, b] = &mut out;
+            let at = y * width..(y + 1) * width;
+            blur.row(rgb, y, [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]], &mut scratch);
         }
         *rgb = out;
     }

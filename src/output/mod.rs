@@ -159,6 +159,29 @@ pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
     }
 }
 
+/// [`quantise_into`] from planar rows (`R`, `G`, `B` of equal length), writing
+/// interleaved samples.
+pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
+    let q = quantiser(bit_depth);
+    let [r, g, b] = rgb;
+    let px = r.iter().zip(g).zip(b);
+    match bit_depth {
+        BitDepth::Eight => {
+            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(px) {
+                o.copy_from_slice(&[q.code(r) as u8, q.code(g) as u8, q.code(b) as u8]);
+            }
+        }
+        BitDepth::Sixteen => {
+            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
+                let [r, g, b] = [q.code(r) as u16, q.code(g) as u16, q.code(b) as u16];
+                o[..2].copy_from_slice(&r.to_be_bytes());
+                o[2..4].copy_from_slice(&g.to_be_bytes());
+                o[4..].copy_from_slice(&b.to_be_bytes());
+            }
+        }
+    }
+}
+
 /// Quantises a display-linear image (in parallel).
 pub fn quantise(img: &DisplayImage, bit_depth: BitDepth) -> Codes {
     use rayon::prelude::*;
