@@ -143,10 +143,11 @@ fn main() {
                 runs.push((format!("Balanced, {name} on"), e, Quality::Balanced));
             }
             runs.retain(|(name, _, _)| keep(name));
-            for (name, effects, quality) in runs {
+            for (k, (name, effects, quality)) in runs.into_iter().enumerate() {
+                // A fresh folder per run, as the floor had: every run creates its files.
                 let job = MapJob {
                     input: input.clone(),
-                    output: out.path().join("m.%04d.png").to_string_lossy().to_string(),
+                    output: out.path().join(format!("run{k}/m.%04d.png")).to_string_lossy().to_string(),
                     range: None,
                     allow_gaps: false,
                     config: Config { effects, quality, ..Config::default() },

@@ -40,46 +40,34 @@ pub fn copy_perimeter(rate: &mut [f32], nx: usize, ny: usize) {
     }
 }
 
-/// One pyramid level, interleaved RGB so a bilinear tap touches one cache line.
+/// One pyramid level, planar RGB.
 struct Level {
     w: usize,
     h: usize,
-    px: Vec<[f32; 3]>,
+    px: [Vec<f32>; 3],
 }
 
-fn downsample(l: &Level) -> Level {
-    let (w, h) = ((l.w / 2).max(1), (l.h / 2).max(1));
-    let mut px = vec![[0.0f32; 3]; w * h];
-    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let y0 = (2 * y).min(l.h - 1) * l.w;
-        let y1 = (2 * y + 1).min(l.h - 1) * l.w;
-        for (x, v) in row.iter_mut().enumerate() {
-            let x0 = (2 * x).min(l.w - 1);
-            let x1 = (2 * x + 1).min(l.w - 1);
-            let (a, b, c, d) = (l.px[y0 + x0], l.px[y0 + x1], l.px[y1 + x0], l.px[y1 + x1]);
-            for k in 0..3 {
-                v[k] = 0.25 * (a[k] + b[k] + c[k] + d[k]);
+/// The next pyramid level of planar `src` (`sw × sh`): 2×2 box means
+/// (`⌊sw/2⌋ × ⌊sh/2⌋`, an odd last row or column dropped, a side of 1 repeated). Level 1 comes straight
+/// from the frame's planes (level 0 is never sampled off a pixel centre, so
+/// it is not built).
+fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize) -> Level {
+    let (w, h) = ((sw / 2).max(1), (sh / 2).max(1));
+    let px = std::array::from_fn(|k| {
+        let p = &src[k];
+        let mut out = vec![0.0f32; w * h];
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            let (r0, r1) = (&p[(2 * y).min(sh - 1) * sw..][..sw], &p[(2 * y + 1).min(sh - 1) * sw..][..sw]);
+            if sw == 1 {
+                row[0] = 0.25 * (r0[0] + r0[0] + r1[0] + r1[0]);
+                return;
             }
-        }
-    });
-    Level { w, h, px }
-}
-
-/// Level 1 straight from the planar full-resolution image (level 0 is never
-/// sampled off a pixel centre, so it is not built).
-fn first_level(rgb: &[Vec<f32>; 3], width: usize, height: usize) -> Level {
-    let (w, h) = ((width / 2).max(1), (height / 2).max(1));
-    let mut px = vec![[0.0f32; 3]; w * h];
-    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let y0 = (2 * y).min(height - 1) * width;
-        let y1 = (2 * y + 1).min(height - 1) * width;
-        for (x, v) in row.iter_mut().enumerate() {
-            let x0 = (2 * x).min(width - 1);
-            let x1 = (2 * x + 1).min(width - 1);
-            for (k, p) in rgb.iter().enumerate() {
-                v[k] = 0.25 * (p[y0 + x0] + p[y0 + x1] + p[y1 + x0] + p[y1 + x1]);
+            // w = ⌊sw/2⌋ pairs: column 2x + 1 always exists (an odd last column is dropped).
+            for ((v, a), b) in row.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
+                *v = 0.25 * (a[0] + a[1] + b[0] + b[1]);
             }
-        }
+        });
+        out
     });
     Level { w, h, px }
 }
@@ -90,7 +78,7 @@ fn first_level(rgb: &[Vec<f32>; 3], width: usize, height: usize) -> Level {
 /// re-reading a blurred copy of the frame.
 pub struct Blur {
     width: usize,
-    /// `levels[e]` is pyramid level e; level 0 is a placeholder (see `first_level`).
+    /// `levels[e]` is pyramid level e; level 0 is a placeholder (see [`halve`]).
     levels: Vec<Level>,
     top: usize,
     col_taps: Vec<Vec<Tap>>,
@@ -115,13 +103,14 @@ impl Blur {
         if !(max_rate >= 1.0) || (width < 2 && height < 2) {
             return None; // nothing to blur, or one pixel to blur it with
         }
-        let mut levels = vec![Level { w: width, h: height, px: Vec::new() }, first_level(rgb, width, height)];
+        let placeholder = Level { w: width, h: height, px: Default::default() };
+        let mut levels = vec![placeholder, halve(rgb, width, height)];
         while (1usize << (levels.len() - 1)) as f32 <= max_rate {
             let last = levels.last().expect("level 1");
             if last.w < 2 && last.h < 2 {
                 break;
             }
-            let next = downsample(last);
+            let next = halve(&last.px, last.w, last.h);
             levels.push(next);
         }
         // Where each level is tapped for a full-resolution column and row.
@@ -171,16 +160,25 @@ impl Blur {
             .filter(|&&e| e > 0)
             .fold((u8::MAX, 0u8), |(lo, hi), &e| (lo.min(e), hi.max(e)));
         let rows = &mut scratch.levels;
-        rows.resize_with(top + 1, Vec::new);
+        rows.resize_with(top + 1, Default::default);
         if e_max > 0 {
             let first = (e_min as usize - 1).max(1);
             for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
                 let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
-                let (a, b) = (&l.px[tap.i0 as usize * l.w..][..l.w], &l.px[tap.i1 as usize * l.w..][..l.w]);
-                dst.clear();
-                dst.extend(a.iter().zip(b).map(|(a, b)| {
-                    [a[0] + (b[0] - a[0]) * tap.t, a[1] + (b[1] - a[1]) * tap.t, a[2] + (b[2] - a[2]) * tap.t]
-                }));
+                for (d, p) in dst.iter_mut().zip(&l.px) {
+                    let (a, b) = (&p[tap.i0 as usize * l.w..][..l.w], &p[tap.i1 as usize * l.w..][..l.w]);
+                    d.clear();
+                    d.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * tap.t));
+                }
+            }
+        }
+        // Level 1 at every column, when a run blends it (e = 1 or 2): its
+        // taps repeat with period 2, so it is a contiguous, vectorisable loop.
+        let up1 = &mut scratch.up1;
+        if e_max > 0 && e_min <= 2 {
+            for (u, src) in up1.iter_mut().zip(&rows[1]) {
+                u.resize(w, 0.0);
+                upsample_level1(src, &self.col_taps[1], u);
             }
         }
 
@@ -194,40 +192,72 @@ impl Blur {
             let x1 = x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0);
             let span = x0..x1;
             let (or, og, ob) = (&mut or[span.clone()], &mut og[span.clone()], &mut ob[span.clone()]);
+            x0 = x1;
             if e == 0 {
                 or.copy_from_slice(&pr[span.clone()]);
                 og.copy_from_slice(&pg[span.clone()]);
                 ob.copy_from_slice(&pb[span]);
-                x0 = x1;
                 continue;
             }
             // Level e with 2^(e−1) ≤ r < 2^e; level e−1 weighs
             // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
             // which the clamp makes 0 for r ≥ 2^e on the top level.
             let s = 2.0 / (1usize << e) as f32;
-            let (hi_row, hi_taps) = (&rows[e][..], &self.col_taps[e][span.clone()]);
-            let outs = or.iter_mut().zip(og.iter_mut()).zip(ob.iter_mut());
-            let it = outs.zip(hi_taps).zip(&rate[span.clone()]);
-            let blend =
-                |((r, g), b): ((&mut f32, &mut f32), &mut f32), lo: [f32; 3], hi: [f32; 3], rate: f32| {
-                    let d = (2.0 - rate * s).clamp(0.0, 1.0);
-                    *r = d * lo[0] + (1.0 - d) * hi[0];
-                    *g = d * lo[1] + (1.0 - d) * hi[1];
-                    *b = d * lo[2] + (1.0 - d) * hi[2];
-                };
+            let rate = &rate[span.clone()];
+            let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {
+                for (((o, &lo), &hi), &r) in o.iter_mut().zip(lo).zip(hi).zip(rate) {
+                    let d = (2.0 - r * s).clamp(0.0, 1.0);
+                    *o = d * lo + (1.0 - d) * hi;
+                }
+            };
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself.
-                let px = pr[span.clone()].iter().zip(&pg[span.clone()]).zip(&pb[span]);
-                for (((o, &t), &rate), ((&r, &g), &b)) in it.zip(px) {
-                    blend(o, [r, g, b], sample_row(hi_row, t), rate);
+                blend(or, &pr[span.clone()], &up1[0][span.clone()]);
+                blend(og, &pg[span.clone()], &up1[1][span.clone()]);
+                blend(ob, &pb[span.clone()], &up1[2][span]);
+                continue;
+            }
+            let hi_taps = &self.col_taps[e][span.clone()];
+            for (k, o) in [or, og, ob].into_iter().enumerate() {
+                let hi_row = &rows[e][k][..];
+                // The high level, tapped, into `o`; then blended with the low one.
+                for (o, &t) in o.iter_mut().zip(hi_taps) {
+                    *o = sample_row(hi_row, t);
                 }
-            } else {
-                let (lo_row, lo_taps) = (&rows[e - 1][..], &self.col_taps[e - 1][span]);
-                for (((o, &t), &rate), &tl) in it.zip(lo_taps) {
-                    blend(o, sample_row(lo_row, tl), sample_row(hi_row, t), rate);
+                if e == 2 {
+                    let lo = &up1[k][span.clone()];
+                    for ((o, &lo), &r) in o.iter_mut().zip(lo).zip(rate) {
+                        let d = (2.0 - r * s).clamp(0.0, 1.0);
+                        *o = d * lo + (1.0 - d) * *o;
+                    }
+                } else {
+                    let (lo_row, lo_taps) = (&rows[e - 1][k][..], &self.col_taps[e - 1][span.clone()]);
+                    for ((o, &tl), &r) in o.iter_mut().zip(lo_taps).zip(rate) {
+                        let d = (2.0 - r * s).clamp(0.0, 1.0);
+                        *o = d * sample_row(lo_row, tl) + (1.0 - d) * *o;
+                    }
                 }
             }
-            x0 = x1;
+        }
+    }
+}
+
+/// Level 1's row `src` tapped at every full-resolution column (`taps`, the
+/// level's column taps), clamped at 0 as [`sample_row`]. Inside the row the
+/// taps alternate `(i − 1, i, ¾)` and `(i, i + 1, ¼)`, so that part needs no
+/// tap table; the borders, which extrapolate, take the table.
+fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
+    let (n, w) = (src.len(), out.len());
+    // Pairs (2i, 2i + 1) for 1 ≤ i ≤ n − 2 are interior.
+    let lo = 2;
+    let hi = (2 * n.saturating_sub(1)).max(lo).min(w);
+    for x in (0..lo.min(w)).chain(hi..w) {
+        out[x] = sample_row(src, taps[x]);
+    }
+    if hi > lo {
+        for (o, s) in out[lo..hi].chunks_exact_mut(2).zip(src.windows(3)) {
+            o[0] = (s[0] + (s[1] - s[0]) * 0.75).max(0.0);
+            o[1] = (s[1] + (s[2] - s[1]) * 0.25).max(0.0);
         }
     }
 }
@@ -239,8 +269,10 @@ pub struct BlurScratch {
     rate: Vec<f32>,
     /// Each pixel's level (0: not blurred).
     level: Vec<u8>,
-    /// `levels[e]`: level e interpolated vertically at the current row.
-    levels: Vec<Vec<[f32; 3]>>,
+    /// `levels[e]`: level e interpolated vertically at the current row, planar.
+    levels: Vec<[Vec<f32>; 3]>,
+    /// Level 1 tapped at every column of the current row, planar.
+    up1: [Vec<f32>; 3],
 }
 
 /// The pyramid level whose blend serves sampling rate `r ≥ 1`: `e` with
@@ -269,16 +301,12 @@ impl Tap {
     }
 }
 
-/// Horizontal tap of a vertically interpolated level row at a
+/// Horizontal tap of one channel of a vertically interpolated level row at a
 /// full-resolution column, clamping negatives to 0 (pcond).
 #[inline(always)]
-fn sample_row(row: &[[f32; 3]], cx: Tap) -> [f32; 3] {
+fn sample_row(row: &[f32], cx: Tap) -> f32 {
     let (a, b) = (row[cx.i0 as usize], row[cx.i1 as usize]);
-    [
-        (a[0] + (b[0] - a[0]) * cx.t).max(0.0),
-        (a[1] + (b[1] - a[1]) * cx.t).max(0.0),
-        (a[2] + (b[2] - a[2]) * cx.t).max(0.0),
-    ]
+    (a + (b - a) * cx.t).max(0.0)
 }
 
 #[cfg(test)]
@@ -305,6 +333,21 @@ mod tests {
             blur.row(rgb, y, [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]], &mut scratch);
         }
         *rgb = out;
+    }
+
+    #[test]
+    fn level1_upsampling_equals_its_taps() {
+        // Every width class: tiny, odd, even; values with negatives to clamp.
+        for width in [1usize, 2, 3, 4, 5, 6, 7, 16, 17, 1920] {
+            let n = (width / 2).max(1);
+            let src: Vec<f32> = (0..n).map(|i| ((i * 7919) % 13) as f32 - 3.0).collect();
+            let taps: Vec<Tap> = (0..width).map(|x| Tap::new((x as f32 + 0.5) / 2.0 - 0.5, n)).collect();
+            let mut out = vec![f32::NAN; width];
+            upsample_level1(&src, &taps, &mut out);
+            for (x, (&o, &t)) in out.iter().zip(&taps).enumerate() {
+                assert_eq!(o.to_bits(), sample_row(&src, t).to_bits(), "width {width} x {x}");
+            }
+        }
     }
 
     #[test]
