@@ -32,6 +32,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adapt;
+pub mod buffers;
 pub mod colour;
 pub mod config;
 pub mod curve;

@@ -12,18 +12,20 @@
 //! before (a held frame) is not decoded or analysed again. Work is tagged
 //! with the frame's index and put back in order with small `BTreeMap`s.
 
+use crate::buffers::Recycler;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{decode_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
-use crate::output::{encode_codes, write_atomic, EncodeOptions};
+use crate::input::{decode_frame_with, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
-use crate::render::render_codes;
+use crate::render::render_codes_into;
 use crate::report::{FrameReport, Report, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, RecvTimeoutError};
 use std::collections::BTreeMap;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -206,6 +208,23 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
 /// A plan step: frame index and statistics in, plan out (in frame order).
 pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send + 'a;
 
+/// Returns a frame's planes to `pool` once nobody else holds the frame (the
+/// planner keeps the last one for a held frame that may follow).
+fn recycle(frame: Arc<Frame>, pool: &Recycler<f32>) {
+    if let Ok(frame) = Arc::try_unwrap(frame) {
+        for plane in frame.rgb {
+            pool.give(plane);
+        }
+    }
+}
+
+/// Returns shared file bytes to `pool` once nobody else holds them.
+fn give_back(bytes: Arc<Vec<u8>>, pool: &Recycler<u8>) {
+    if let Ok(b) = Arc::try_unwrap(bytes) {
+        pool.give(b);
+    }
+}
+
 /// Streams `seq` through decode → statistics → `plan` → render → encode →
 /// in-order writing, and returns the per-frame reports.
 #[allow(clippy::too_many_arguments)]
@@ -240,6 +259,11 @@ pub fn stream(
     let mut reports: Vec<FrameReport> = Vec::with_capacity(n);
 
     let (read_tx, read_rx) = bounded::<Read>(in_flight);
+    // Each frame's buffers come back here once it is written (crate::buffers).
+    let planes = Recycler::<f32>::new(4 * in_flight + 4);
+    let (files, codes_pool, pngs) =
+        (Recycler::<u8>::new(in_flight + 2), Recycler::new(in_flight), Recycler::new(in_flight));
+    let (planes, files, codes_pool, pngs) = (&planes, &files, &codes_pool, &pngs);
 
     std::thread::scope(|scope| {
         // Read, in order: one file at a time, compared with the one before.
@@ -259,15 +283,18 @@ pub fn stream(
                         return;
                     }
                     let path = &seq.frames[index].path;
-                    let bytes = match std::fs::read(path) {
-                        Ok(b) => b,
-                        Err(e) => return failure.set(index, Error::io(path, e)),
-                    };
+                    let mut bytes = files.take();
+                    if let Err(e) = std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
+                        return failure.set(index, Error::io(path, e));
+                    }
                     let work = if last.as_ref().is_some_and(|l| **l == bytes) {
+                        files.give(bytes);
                         Read::Repeat { index }
                     } else {
                         let bytes = Arc::new(bytes);
-                        last = Some(bytes.clone());
+                        if let Some(old) = last.replace(bytes.clone()) {
+                            give_back(old, files);
+                        }
                         Read::Bytes { index, bytes }
                     };
                     if read_tx.send(work).is_err() {
@@ -297,9 +324,9 @@ pub fn stream(
                     };
                     let f = &seq.frames[index];
                     let t = Instant::now();
-                    let decoded = decode_frame(&bytes, &f.path, f.number, &config.read)
+                    let decoded = decode_frame_with(&bytes, &f.path, f.number, &config.read, planes)
                         .and_then(|frame| check_size(frame, f, Some(size)));
-                    drop(bytes);
+                    give_back(bytes, files);
                     match decoded {
                         Ok(mut frame) => {
                             let decode_ms = ms(t);
@@ -308,7 +335,7 @@ pub fn stream(
                             // Only the statistics read the luminance plane (rendering
                             // takes luminance from the planes it has blurred and
                             // veiled): a quarter of the frame's memory freed early.
-                            frame.lum_cd_m2 = Vec::new();
+                            planes.give(std::mem::take(&mut frame.lum_cd_m2));
                             let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
                             let d = Decoded::Frame {
                                 index,
@@ -342,13 +369,22 @@ pub fn stream(
                     }
                     let mut times = p.times;
                     let t = Instant::now();
-                    let codes = render_codes(&p.frame, &p.stats, &p.plan, analyser, encode.bit_depth);
+                    let codes = render_codes_into(
+                        &p.frame,
+                        &p.stats,
+                        &p.plan,
+                        analyser,
+                        encode.bit_depth,
+                        codes_pool.take(),
+                    );
                     times.render_ms = ms(t);
-                    drop(p.frame);
+                    recycle(p.frame, planes);
                     let t = Instant::now();
                     let sf = &seq.frames[p.index];
                     let path = out.path(sf.number);
-                    match encode_codes(&codes, encode.compression) {
+                    let encoded = encode_codes_into(&codes, encode.compression, pngs.take());
+                    codes_pool.give(codes.data);
+                    match encoded {
                         Ok(bytes) => {
                             times.encode_ms = ms(t);
                             let report = FrameReport::new(
@@ -394,6 +430,7 @@ pub fn stream(
                             return done;
                         }
                         e.report.times.write_ms = ms(t);
+                        pngs.give(std::mem::take(&mut e.bytes));
                         progress.frame_written(sf.number, &path);
                         done.push(e.report);
                         next_write += 1;
@@ -439,7 +476,9 @@ pub fn stream(
                 };
                 let mut times = times;
                 times.plan_ms = ms(t);
-                last = Some((frame.clone(), stats.clone()));
+                if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
+                    recycle(old, planes);
+                }
                 if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
                     break 'plan;
                 }

@@ -125,10 +125,23 @@ pub fn render_codes(
     analyser: &Analyser,
     bit_depth: BitDepth,
 ) -> Codes {
+    render_codes_into(frame, stats, plan, analyser, bit_depth, Vec::new())
+}
+
+/// [`render_codes`] into the allocation of `data` (whatever it holds is overwritten).
+pub fn render_codes_into(
+    frame: &Frame,
+    stats: &FrameStats,
+    plan: &FramePlan,
+    analyser: &Analyser,
+    bit_depth: BitDepth,
+    mut data: Vec<u8>,
+) -> Codes {
     let r = Renderer::new(frame, stats, plan, analyser);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
-    let mut data = vec![0u8; bytes * frame.height];
+    data.clear();
+    data.resize(bytes * frame.height, 0);
     data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, |scratch, (y, out)| {
         r.row(y, scratch);
         quantise_planar_into(&scratch.rgb, bit_depth, out);

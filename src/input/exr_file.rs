@@ -10,6 +10,7 @@
 //! frames, and the crate's parallel reader would build a thread pool per file.
 
 use super::{Frame, ReadOptions, MAX_PIXELS};
+use crate::buffers::Recycler;
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 use exr::prelude::*;
@@ -103,7 +104,13 @@ fn describe(c: &Candidate) -> String {
 }
 
 /// Decodes an OpenEXR file's `bytes`; `path` and `number` name it in errors.
-pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+pub(super) fn read(
+    bytes: &[u8],
+    path: &Path,
+    number: Option<i64>,
+    opts: &ReadOptions,
+    pool: &Recycler<f32>,
+) -> Result<Frame> {
     let err = |reason: String| Error::decode(path, number, reason);
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| err(format!("not a readable OpenEXR file: {e}")))?;
@@ -177,68 +184,16 @@ pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOp
         .filter(|r| r.1 > 0 && r.0 > 0)
         .map(|r| r.0 as f64 / r.1 as f64);
 
-    let image = exr::prelude::read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .all_layers()
-        .all_attributes()
-        .non_parallel()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .map_err(|e| err(format!("cannot decode pixels: {e}")))?;
-    let layer = image.layer_data.get(cand.part).ok_or_else(|| err("part vanished while decoding".into()))?;
-    let size = layer.size;
-    let origin = layer.attributes.layer_position;
-    let plane = |base: &str| -> Option<(Vec<f32>, Vec2<usize>)> {
-        layer.channel_data.list.iter().find_map(|c| {
-            let n = c.name.to_string();
-            let (p, b) = split_channel(&n);
-            (p == cand.prefix && b == base).then(|| {
-                let v: Vec<f32> = match &c.sample_data {
-                    FlatSamples::F16(v) => {
-                        let t = half_table();
-                        v.iter().map(|h| t[h.to_bits() as usize]).collect()
-                    }
-                    FlatSamples::F32(v) => v.clone(),
-                    FlatSamples::U32(v) => v.iter().map(|&u| u as f32).collect(),
-                };
-                (v, c.sampling)
-            })
-        })
-    };
-    let get = |base: &str| plane(base).ok_or_else(|| err(format!("channel {base} missing")));
-    let full = size.x() * size.y();
-    let check = |v: &Vec<f32>, s: Vec2<usize>, name: &str| -> Result<()> {
-        let expect = size.x().div_ceil(s.x().max(1)) * size.y().div_ceil(s.y().max(1));
-        if v.len() < expect.min(full) || s.x() == 0 || s.y() == 0 {
-            return Err(err(format!("channel {name} has {} samples, expected {expect}", v.len())));
-        }
-        Ok(())
-    };
-    let data: [Vec<f32>; 3] = match cand.kind {
-        Kind::Rgb => {
-            let (r, sr) = get("R")?;
-            let (g, sg) = get("G")?;
-            let (b, sb) = get("B")?;
-            check(&r, sr, "R")?;
-            check(&g, sg, "G")?;
-            check(&b, sb, "B")?;
-            [r, g, b]
-        }
-        Kind::Lum => {
-            let (y, sy) = get("Y")?;
-            check(&y, sy, "Y")?;
-            [y.clone(), y.clone(), y]
-        }
-        Kind::LumChroma => {
-            let (y, sy) = get("Y")?;
-            let (ry, s_ry) = get("RY")?;
-            let (by, s_by) = get("BY")?;
-            check(&y, sy, "Y")?;
-            check(&ry, s_ry, "RY")?;
-            check(&by, s_by, "BY")?;
-            luminance_chroma_to_rgb(&y, &ry, s_ry, &by, s_by, size, &chroma)
-        }
+    // The common files (RGB or Y, half or float, no subsampling) are decoded
+    // block by block straight into the planes; the rest by the crate's
+    // image reader.
+    let (data, size, origin) = match read_blocks(bytes, &cand, header, pool) {
+        Some(planes) => (
+            planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?,
+            header.layer_size,
+            header.own_attributes.layer_position,
+        ),
+        None => read_image(bytes, &cand, &chroma, pool).map_err(err)?,
     };
     // Place the data window inside the display window (usually they coincide
     // and the planes are taken as they are).
@@ -252,7 +207,11 @@ pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOp
     {
         data
     } else {
-        let mut rgb = [vec![0.0f32; dw * dh], vec![0.0f32; dw * dh], vec![0.0f32; dw * dh]];
+        let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| {
+            let mut p = pool.take();
+            p.resize(dw * dh, 0.0);
+            p
+        });
         for y in 0..size.y() {
             let ty = y as i64 + oy;
             if ty < 0 || ty >= dh as i64 {
@@ -269,12 +228,195 @@ pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOp
                 dst[start..start + (x1 - x0)].copy_from_slice(s);
             }
         }
+        for p in data {
+            pool.give(p);
+        }
         rgb
     };
     let nits = opts.nits_per_unit.unwrap_or(1.0);
-    let mut frame = Frame::from_rgb(number, path.to_path_buf(), dw, dh, rgb, &chroma, nits);
+    let mut frame = Frame::from_rgb_in(number, path.to_path_buf(), dw, dh, rgb, &chroma, nits, pool);
     frame.fps = fps;
     Ok(frame)
+}
+
+/// Data-window planes with the data window's size and origin.
+type DataWindow = ([Vec<f32>; 3], Vec2<usize>, Vec2<i32>);
+
+/// The chosen channels of `bytes` as data-window planes, with the data
+/// window's size and origin, by the `exr` crate's image reader (every case
+/// it reads: uint samples, luminance/chroma with subsampled chroma).
+fn read_image(
+    bytes: &[u8],
+    cand: &Candidate,
+    chroma: &Chromaticities,
+    pool: &Recycler<f32>,
+) -> std::result::Result<DataWindow, String> {
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| format!("cannot decode pixels: {e}"))?;
+    let layer = image.layer_data.get(cand.part).ok_or_else(|| "part vanished while decoding".to_string())?;
+    let size = layer.size;
+    let origin = layer.attributes.layer_position;
+    let plane = |base: &str| -> Option<(Vec<f32>, Vec2<usize>)> {
+        layer.channel_data.list.iter().find_map(|c| {
+            let n = c.name.to_string();
+            let (p, b) = split_channel(&n);
+            (p == cand.prefix && b == base).then(|| {
+                let mut out = pool.take();
+                match &c.sample_data {
+                    FlatSamples::F16(v) => {
+                        let t = half_table();
+                        out.extend(v.iter().map(|h| t[h.to_bits() as usize]));
+                    }
+                    FlatSamples::F32(v) => out.extend_from_slice(v),
+                    FlatSamples::U32(v) => out.extend(v.iter().map(|&u| u as f32)),
+                };
+                let v = out;
+                (v, c.sampling)
+            })
+        })
+    };
+    let get = |base: &str| plane(base).ok_or_else(|| format!("channel {base} missing"));
+    let full = size.x() * size.y();
+    let check = |v: &Vec<f32>, s: Vec2<usize>, name: &str| -> std::result::Result<(), String> {
+        let expect = size.x().div_ceil(s.x().max(1)) * size.y().div_ceil(s.y().max(1));
+        if v.len() < expect.min(full) || s.x() == 0 || s.y() == 0 {
+            return Err(format!("channel {name} has {} samples, expected {expect}", v.len()));
+        }
+        Ok(())
+    };
+    let data: [Vec<f32>; 3] = match cand.kind {
+        Kind::Rgb => {
+            let (r, sr) = get("R")?;
+            let (g, sg) = get("G")?;
+            let (b, sb) = get("B")?;
+            check(&r, sr, "R")?;
+            check(&g, sg, "G")?;
+            check(&b, sb, "B")?;
+            [r, g, b]
+        }
+        Kind::Lum => {
+            let (y, sy) = get("Y")?;
+            check(&y, sy, "Y")?;
+            let copy = |y: &[f32]| {
+                let mut c = pool.take();
+                c.extend_from_slice(y);
+                c
+            };
+            [copy(&y), copy(&y), y]
+        }
+        Kind::LumChroma => {
+            let (y, sy) = get("Y")?;
+            let (ry, s_ry) = get("RY")?;
+            let (by, s_by) = get("BY")?;
+            check(&y, sy, "Y")?;
+            check(&ry, s_ry, "RY")?;
+            check(&by, s_by, "BY")?;
+            luminance_chroma_to_rgb(&y, &ry, s_ry, &by, s_by, size, chroma)
+        }
+    };
+    Ok((data, size, origin))
+}
+
+/// The chosen channels of `bytes` as data-window planes, decoded block by
+/// block straight into them (no intermediate image of half samples: one
+/// pass over the pixels fewer, and no frame-sized allocation that the
+/// pipeline cannot recycle). `None` when the channels need [`read_image`]:
+/// luminance/chroma, or uint samples. Blocks of other parts and of smaller
+/// mip levels are skipped unread.
+fn read_blocks(
+    bytes: &[u8],
+    cand: &Candidate,
+    header: &exr::meta::header::Header,
+    pool: &Recycler<f32>,
+) -> Option<std::result::Result<[Vec<f32>; 3], String>> {
+    let bases: &[&str] = match cand.kind {
+        Kind::Rgb => &["R", "G", "B"],
+        Kind::Lum => &["Y"],
+        Kind::LumChroma => return None,
+    };
+    let list = &header.channels.list;
+    // Channel index in the part → plane, and whether its samples are half.
+    let mut target: Vec<Option<(usize, bool)>> = vec![None; list.len()];
+    for (k, base) in bases.iter().enumerate() {
+        let i = list.iter().position(|c| {
+            let n = c.name.to_string();
+            split_channel(&n) == (cand.prefix.as_str(), *base)
+        })?;
+        let half = match list[i].sample_type {
+            SampleType::F16 => true,
+            SampleType::F32 => false,
+            SampleType::U32 => return None,
+        };
+        target[i] = Some((k, half));
+    }
+    let (w, h) = (header.layer_size.x(), header.layer_size.y());
+    let mut planes: Vec<Vec<f32>> = (0..bases.len())
+        .map(|_| {
+            let mut p = pool.take();
+            p.resize(w * h, 0.0);
+            p
+        })
+        .collect();
+    let part = cand.part;
+    let decoded = (|| -> std::result::Result<(), String> {
+        use exr::block::reader::ChunksReader as _;
+        let reader = exr::block::read(std::io::Cursor::new(bytes), false)
+            .and_then(|r| {
+                r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0))
+            })
+            .map_err(|e| e.to_string())?;
+        let table = half_table();
+        let mut blocks = reader.sequential_decompressor(false);
+        while let Some(block) = blocks.decompress_next_block() {
+            let block = block.map_err(|e| e.to_string())?;
+            for line in block.lines(&header.channels) {
+                let Some((k, half)) = target.get(line.location.channel).copied().flatten() else {
+                    continue;
+                };
+                let (x, y, n) =
+                    (line.location.position.x(), line.location.position.y(), line.location.sample_count);
+                let dst = (x + n <= w && y < h).then(|| &mut planes[k][y * w + x..y * w + x + n]);
+                let Some(dst) = dst else {
+                    return Err("a block lies outside the data window".into());
+                };
+                if half {
+                    for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(2)) {
+                        *d = table[u16::from_ne_bytes([b[0], b[1]]) as usize];
+                    }
+                } else {
+                    for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(4)) {
+                        *d = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+                    }
+                }
+            }
+        }
+        Ok(())
+    })();
+    if let Err(e) = decoded {
+        for p in planes {
+            pool.give(p);
+        }
+        return Some(Err(e));
+    }
+    let copy = |y: &[f32]| {
+        let mut c = pool.take();
+        c.extend_from_slice(y);
+        c
+    };
+    Some(Ok(match <[Vec<f32>; 3]>::try_from(planes) {
+        Ok(rgb) => rgb,
+        Err(mut one) => {
+            let y = one.pop().unwrap_or_default();
+            [copy(&y), copy(&y), y]
+        }
+    }))
 }
 
 /// Every half value as f32 (256 KB, built once): exact, and several times
@@ -315,4 +457,62 @@ fn luminance_chroma_to_rgb(
         }
     }
     [r, g, b]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both decoders on one file: the block decoder must give the image
+    /// reader's planes bit for bit, or fail where it fails. `None` when the
+    /// file is not one the block decoder takes.
+    fn compare(bytes: &[u8]) -> Option<bool> {
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).ok()?;
+        let cand = choose(&candidates(&meta), None)?;
+        let header = &meta.headers[cand.part];
+        let pool = Recycler::new(0);
+        let fast = read_blocks(bytes, &cand, header, &pool)?;
+        let general = read_image(bytes, &cand, &Chromaticities::REC709, &pool);
+        Some(match (fast, general) {
+            (Ok(a), Ok((b, size, origin))) => {
+                assert_eq!((size, origin), (header.layer_size, header.own_attributes.layer_position));
+                a.iter().zip(&b).all(|(a, b)| {
+                    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+                })
+            }
+            (Err(_), Err(_)) => true,
+            (a, b) => panic!("one decoder failed: blocks {:?}, image {:?}", a.err(), b.err()),
+        })
+    }
+
+    #[test]
+    fn block_decoder_equals_the_image_reader() {
+        // The shipped sequences always; the shared test corpus (tiled, mip
+        // maps, multi-part, data windows, every compression, damaged files)
+        // where this checkout has it.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut files: Vec<std::path::PathBuf> = Vec::new();
+        let mut walk = vec![root.join("sequences"), root.join("../shared/corpus")];
+        while let Some(dir) = walk.pop() {
+            for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    walk.push(p);
+                } else if p.extension().is_some_and(|x| x == "exr") {
+                    files.push(p);
+                }
+            }
+        }
+        let (mut taken, mut compared) = (0, 0);
+        for f in &files {
+            let bytes = std::fs::read(f).unwrap();
+            compared += 1;
+            if let Some(same) = std::panic::catch_unwind(|| compare(&bytes)).unwrap_or(None) {
+                assert!(same, "{} decodes differently", f.display());
+                taken += 1;
+            }
+        }
+        eprintln!("{taken} of {compared} files took the block decoder and matched");
+        assert!(taken >= 6 && taken * 2 > compared, "{taken} of {compared} files took the block decoder");
+    }
 }

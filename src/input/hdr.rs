@@ -6,12 +6,19 @@
 //! `--nits-per-unit` says otherwise (SCIENCE.md §0).
 
 use super::{Frame, ReadOptions, MAX_PIXELS};
+use crate::buffers::Recycler;
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 use std::path::Path;
 
 /// Decodes a Radiance file's `bytes`; `path` and `number` name it in errors.
-pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+pub(super) fn read(
+    bytes: &[u8],
+    path: &Path,
+    number: Option<i64>,
+    opts: &ReadOptions,
+    pool: &Recycler<f32>,
+) -> Result<Frame> {
     let err = |reason: String| Error::decode(path, number, reason);
     let mut pos = 0usize;
     let mut line = || -> Option<String> {
@@ -110,7 +117,7 @@ pub(super) fn read(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOp
         }
     }
     let nits = opts.nits_per_unit.unwrap_or(179.0);
-    Ok(Frame::from_rgb(number, path.to_path_buf(), w, h, rgb, &primaries, nits))
+    Ok(Frame::from_rgb_in(number, path.to_path_buf(), w, h, rgb, &primaries, nits, pool))
 }
 
 /// Decodes one scanline starting at `p`; returns the position after it.

@@ -12,6 +12,7 @@ pub mod sequence;
 
 pub use sequence::{FrameRange, Sequence, SequenceFrame};
 
+use crate::buffers::Recycler;
 use crate::colour::{self, Chromaticities};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -73,9 +74,24 @@ impl Frame {
         path: PathBuf,
         width: usize,
         height: usize,
+        rgb: [Vec<f32>; 3],
+        primaries: &Chromaticities,
+        nits_per_unit: f64,
+    ) -> Frame {
+        Frame::from_rgb_in(number, path, width, height, rgb, primaries, nits_per_unit, &Recycler::new(0))
+    }
+
+    /// [`Frame::from_rgb`], taking the luminance plane's memory from `pool`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn from_rgb_in(
+        number: Option<i64>,
+        path: PathBuf,
+        width: usize,
+        height: usize,
         mut rgb: [Vec<f32>; 3],
         primaries: &Chromaticities,
         nits_per_unit: f64,
+        pool: &Recycler<f32>,
     ) -> Frame {
         let n = width * height;
         debug_assert!(rgb.iter().all(|p| p.len() == n));
@@ -84,7 +100,8 @@ impl Frame {
         let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
         let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
         let scale = nits_per_unit as f32;
-        let mut lum = vec![0.0f32; n];
+        let mut lum = pool.take();
+        lum.resize(n, 0.0);
         let [r, g, b] = &mut rgb;
         // Most chunks hold only finite, non-negative values that stay finite
         // when calibrated: those take a branch-free loop the compiler
@@ -178,6 +195,18 @@ pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resul
 /// Decodes one frame file already in memory (`path` and `number` name it in
 /// errors); see [`read_frame`].
 pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
+    decode_frame_with(bytes, path, number, opts, &Recycler::new(0))
+}
+
+/// [`decode_frame`], taking the planes' memory from `pool` (which the
+/// pipeline refills with the planes of frames it has written).
+pub fn decode_frame_with(
+    bytes: &[u8],
+    path: &Path,
+    number: Option<i64>,
+    opts: &ReadOptions,
+    pool: &Recycler<f32>,
+) -> Result<Frame> {
     if bytes.len() < 4 {
         return Err(Error::decode(path, number, "file is too short to be an image"));
     }
@@ -187,9 +216,9 @@ pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadO
     let radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
     let result = std::panic::catch_unwind(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
-            exr_file::read(bytes, path, number, opts)
+            exr_file::read(bytes, path, number, opts, pool)
         } else if radiance {
-            hdr::read(bytes, path, number, opts)
+            hdr::read(bytes, path, number, opts, pool)
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
         }

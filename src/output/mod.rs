@@ -201,7 +201,17 @@ pub fn encode_png(img: &DisplayImage, opts: &EncodeOptions) -> std::result::Resu
 
 /// Encodes quantised samples as PNG bytes (sRGB chunk, perceptual intent).
 pub fn encode_codes(codes: &Codes, compression: Compression) -> std::result::Result<Vec<u8>, String> {
-    let mut buf = Vec::with_capacity(codes.data.len() / 2);
+    encode_codes_into(codes, compression, Vec::new())
+}
+
+/// [`encode_codes`] into the allocation of `buf` (cleared first).
+pub fn encode_codes_into(
+    codes: &Codes,
+    compression: Compression,
+    mut buf: Vec<u8>,
+) -> std::result::Result<Vec<u8>, String> {
+    buf.clear();
+    buf.reserve(codes.data.len() / 2);
     {
         let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
         enc.set_color(png::ColorType::Rgb);

@@ -1,0 +1,65 @@
+//! Recycled frame-sized buffers.
+//!
+//! Every frame needs the same buffers (file bytes, planes, codes, PNG
+//! bytes), so the pipeline hands them back here when a frame is done and
+//! the next frame takes them again. The allocator then never sees a frame's
+//! megabytes freed and asked for again: no page faults on fresh memory and
+//! no heap fragmentation that makes peak memory creep with sequence length
+//! (docs/bench.md, "Memory and length").
+
+use std::sync::Mutex;
+
+/// A bounded free list of vectors of one kind.
+#[derive(Debug)]
+pub struct Recycler<T> {
+    free: Mutex<Vec<Vec<T>>>,
+    keep: usize,
+}
+
+impl<T> Recycler<T> {
+    /// A free list holding at most `keep` vectors (0: recycles nothing).
+    pub fn new(keep: usize) -> Recycler<T> {
+        Recycler { free: Mutex::new(Vec::new()), keep }
+    }
+
+    /// An empty vector, with the allocation of a returned one if there is one.
+    pub fn take(&self) -> Vec<T> {
+        let v = self.free.lock().map(|mut f| f.pop()).unwrap_or(None);
+        v.map(|mut v| {
+            v.clear();
+            v
+        })
+        .unwrap_or_default()
+    }
+
+    /// Returns a vector's allocation for reuse (dropped when the list is full).
+    pub fn give(&self, v: Vec<T>) {
+        if v.capacity() == 0 {
+            return;
+        }
+        if let Ok(mut f) = self.free.lock() {
+            if f.len() < self.keep {
+                f.push(v);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reuses_allocations_up_to_its_bound() {
+        let r = Recycler::new(1);
+        let mut a: Vec<f32> = r.take();
+        assert_eq!(a.capacity(), 0, "an empty list gives a fresh vector");
+        a.extend([1.0; 1000]);
+        let ptr = a.as_ptr();
+        r.give(a);
+        r.give(vec![2.0; 10]); // over the bound: dropped
+        let b = r.take();
+        assert!(b.is_empty() && b.capacity() >= 1000 && b.as_ptr() == ptr);
+        assert_eq!(r.take().capacity(), 0, "the second vector was not kept");
+    }
+}
