@@ -639,7 +639,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Fixes glibc's mmap threshold at 1 MiB. By default it rises to the largest
+/// buffer ever freed (a frame's plane, 2–32 MB), after which frame-sized
+/// buffers live in the heap, whose holes fragment: peak memory then crept
+/// with sequence length (960×540: +10 % from 50 to 500 frames, and about
+/// 10 MB more overall). Fixed, buffers of 1 MiB and more are mapped and
+/// returned whole; the pipeline recycles its own (`eyetone::buffers`), so
+/// they are rarely mapped at all and this costs no time (docs/bench.md).
+fn fixed_mmap_threshold() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    fixed_mmap_threshold();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
