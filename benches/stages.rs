@@ -1,6 +1,7 @@
 //! Per-stage benchmarks (criterion) on one 1920×1080 half-float RGB frame,
 //! each stage on one thread: EXR decode (ZIP, PIZ), statistics, plan, render
-//! (effects off and each effect forced on, per quality preset), sRGB
+//! (effects off and each effect forced on, per quality preset; fused with
+//! 8-bit quantisation, as the pipeline runs it, for balanced), sRGB
 //! quantisation and PNG encode (deflate of the quantised samples). The end-to-end table is `benches/pipeline.rs`.
 //!
 //! `cargo bench --bench stages` (`EYETONE_BENCH_SIZE=3840x2160` for 4K).
@@ -51,6 +52,8 @@ fn stages(c: &mut Criterion) {
         ("glare", Effects { glare: EffectMode::On, ..off }),
         ("scotopic", Effects { scotopic: EffectMode::On, ..off }),
         ("acuity", Effects { acuity: EffectMode::On, ..off }),
+        ("glare_acuity", Effects { glare: EffectMode::On, acuity: EffectMode::On, ..off }),
+        ("all", Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On }),
     ];
     for quality in [Quality::Exact, Quality::Balanced, Quality::Fast] {
         for (name, effects) in variants {
@@ -64,9 +67,10 @@ fn stages(c: &mut Criterion) {
             g.bench_function(format!("render_{quality:?}_{name}").to_lowercase(), |b| {
                 b.iter(|| pool.install(|| render(black_box(&frame), &stats, &plan, &analyser)))
             });
-            if name == "off" {
+            if name == "off" || quality == Quality::Balanced {
                 // What the pipeline runs: rendering fused with 8-bit quantisation.
-                g.bench_function(format!("render_codes_{quality:?}").to_lowercase(), |b| {
+                let label = if name == "off" { String::new() } else { format!("_{name}") };
+                g.bench_function(format!("render_codes_{quality:?}{label}").to_lowercase(), |b| {
                     b.iter(|| {
                         pool.install(|| {
                             render_codes(black_box(&frame), &stats, &plan, &analyser, BitDepth::Eight)

@@ -45,6 +45,22 @@ impl<T> Recycler<T> {
     }
 }
 
+impl<T: Clone> Recycler<T> {
+    /// `len` copies of `value`, in a recycled allocation if there is one.
+    pub fn take_filled(&self, len: usize, value: T) -> Vec<T> {
+        let mut v = self.take();
+        v.resize(len, value);
+        v
+    }
+
+    /// A copy of `src`, in a recycled allocation if there is one.
+    pub fn take_copy(&self, src: &[T]) -> Vec<T> {
+        let mut v = self.take();
+        v.extend_from_slice(src);
+        v
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +77,9 @@ mod tests {
         let b = r.take();
         assert!(b.is_empty() && b.capacity() >= 1000 && b.as_ptr() == ptr);
         assert_eq!(r.take().capacity(), 0, "the second vector was not kept");
+        r.give(b);
+        let filled = r.take_filled(3, 1.5);
+        assert!(filled == [1.5; 3] && filled.as_ptr() == ptr, "filled in the recycled allocation");
+        assert_eq!(r.take_copy(&[4.0, 5.0]), [4.0, 5.0]);
     }
 }

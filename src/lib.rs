@@ -10,7 +10,8 @@
 //! [`input`] (sequences, EXR/HDR) → [`stats`] (foveal image, histogram) →
 //! [`plan`] (the sequential fold, using [`adapt`] and [`curve`]) →
 //! [`render`] (with [`effects`]) → [`output`] (PNG); [`metrics`] measures
-//! flicker of what was written; [`pipeline`] runs it all on threads.
+//! flicker of what was written; [`pipeline`] runs it all on threads,
+//! recycling each frame's buffers through [`buffers`].
 //!
 //! ```
 //! use eyetone::curve::{Display, ward97};

@@ -207,11 +207,7 @@ pub(super) fn read(
     {
         data
     } else {
-        let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| {
-            let mut p = pool.take();
-            p.resize(dw * dh, 0.0);
-            p
-        });
+        let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| pool.take_filled(dw * dh, 0.0));
         for y in 0..size.y() {
             let ty = y as i64 + oy;
             if ty < 0 || ty >= dh as i64 {
@@ -304,12 +300,7 @@ fn read_image(
         Kind::Lum => {
             let (y, sy) = get("Y")?;
             check(&y, sy, "Y")?;
-            let copy = |y: &[f32]| {
-                let mut c = pool.take();
-                c.extend_from_slice(y);
-                c
-            };
-            [copy(&y), copy(&y), y]
+            [pool.take_copy(&y), pool.take_copy(&y), y]
         }
         Kind::LumChroma => {
             let (y, sy) = get("Y")?;
@@ -357,13 +348,7 @@ fn read_blocks(
         target[i] = Some((k, half));
     }
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
-    let mut planes: Vec<Vec<f32>> = (0..bases.len())
-        .map(|_| {
-            let mut p = pool.take();
-            p.resize(w * h, 0.0);
-            p
-        })
-        .collect();
+    let mut planes: Vec<Vec<f32>> = (0..bases.len()).map(|_| pool.take_filled(w * h, 0.0)).collect();
     let part = cand.part;
     let decoded = (|| -> std::result::Result<(), String> {
         use exr::block::reader::ChunksReader as _;
@@ -405,16 +390,11 @@ fn read_blocks(
         }
         return Some(Err(e));
     }
-    let copy = |y: &[f32]| {
-        let mut c = pool.take();
-        c.extend_from_slice(y);
-        c
-    };
     Some(Ok(match <[Vec<f32>; 3]>::try_from(planes) {
         Ok(rgb) => rgb,
         Err(mut one) => {
             let y = one.pop().unwrap_or_default();
-            [copy(&y), copy(&y), y]
+            [pool.take_copy(&y), pool.take_copy(&y), y]
         }
     }))
 }

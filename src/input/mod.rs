@@ -100,8 +100,7 @@ impl Frame {
         let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
         let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
         let scale = nits_per_unit as f32;
-        let mut lum = pool.take();
-        lum.resize(n, 0.0);
+        let mut lum = pool.take_filled(n, 0.0);
         let [r, g, b] = &mut rgb;
         // Most chunks hold only finite, non-negative values that stay finite
         // when calibrated: those take a branch-free loop the compiler
