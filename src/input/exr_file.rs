@@ -465,6 +465,110 @@ mod tests {
         })
     }
 
+    /// An EXR file in memory: `channels` (name, half?) with values that differ
+    /// per channel, row and column (a NaN and a negative among them).
+    fn exr_bytes(
+        (w, h): (usize, usize),
+        channels: &[(&str, bool)],
+        blocks: Blocks,
+        compression: Compression,
+        origin: Vec2<i32>,
+        mip: bool,
+    ) -> Vec<u8> {
+        let samples = |k: usize, (lw, lh): (usize, usize), half: bool| {
+            let v = (0..lw * lh).map(move |i| match (i * 7 + k * 13) % 101 {
+                0 => f32::NAN,
+                1 => -2.5,
+                m => (m as f32 * 0.37 + k as f32).exp2() / 64.0,
+            });
+            if half {
+                FlatSamples::F16(v.map(f16::from_f32).collect())
+            } else {
+                FlatSamples::F32(v.collect())
+            }
+        };
+        let list: SmallVec<[AnyChannel<Levels<FlatSamples>>; 4]> = channels
+            .iter()
+            .enumerate()
+            .map(|(k, &(name, half))| {
+                let levels = if mip {
+                    let n = (w.max(h) as f64).log2().floor() as usize + 1;
+                    let sizes = (0..n).map(|l| ((w >> l).max(1), (h >> l).max(1)));
+                    Levels::Mip {
+                        rounding_mode: exr::math::RoundingMode::Down,
+                        level_data: sizes.map(|sz| samples(k, sz, half)).collect(),
+                    }
+                } else {
+                    Levels::Singular(samples(k, (w, h), half))
+                };
+                AnyChannel::new(name, levels)
+            })
+            .collect();
+        let enc = Encoding { compression, blocks, line_order: LineOrder::Increasing };
+        let attrs = LayerAttributes { layer_position: origin, ..LayerAttributes::default() };
+        let layer = Layer::new(Vec2(w, h), attrs, enc, AnyChannels::sort(list));
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        Image::from_layer(layer).write().to_buffered(&mut bytes).expect("write test EXR");
+        bytes.into_inner()
+    }
+
+    #[test]
+    fn block_decoder_handles_tiles_mip_maps_data_windows_and_sample_types() {
+        let rgb = [("R", true), ("G", true), ("B", true)];
+        let rgba_float = [("A", false), ("B", false), ("G", false), ("R", false)];
+        let layered = [("diffuse.B", true), ("diffuse.G", false), ("diffuse.R", true), ("Z", false)];
+        let tiles = Blocks::Tiles(Vec2(16, 16));
+        let cases: [(&str, Vec<u8>); 6] = [
+            (
+                "scanlines ZIP",
+                exr_bytes((37, 21), &rgb, Blocks::ScanLines, Compression::ZIP16, Vec2(0, 0), false),
+            ),
+            (
+                "float RGBA, RLE",
+                exr_bytes((33, 9), &rgba_float, Blocks::ScanLines, Compression::RLE, Vec2(0, 0), false),
+            ),
+            (
+                "tiles, PIZ, data window",
+                exr_bytes((70, 45), &rgb, tiles, Compression::PIZ, Vec2(5, -3), false),
+            ),
+            ("tiles with mip maps", exr_bytes((40, 23), &rgb, tiles, Compression::ZIP1, Vec2(0, 0), true)),
+            (
+                "luminance only",
+                exr_bytes(
+                    (17, 11),
+                    &[("Y", false)],
+                    Blocks::ScanLines,
+                    Compression::Uncompressed,
+                    Vec2(0, 0),
+                    false,
+                ),
+            ),
+            (
+                "prefixed layer, mixed types",
+                exr_bytes((19, 7), &layered, Blocks::ScanLines, Compression::ZIP16, Vec2(0, 0), false),
+            ),
+        ];
+        for (what, bytes) in &cases {
+            assert_eq!(compare(bytes), Some(true), "{what}");
+            let frame = super::super::decode_frame(bytes, Path::new(what), None, &ReadOptions::default());
+            assert!(frame.is_ok_and(|f| f.width > 0), "{what} decodes");
+        }
+        // Uint samples are the image reader's alone.
+        let uint = {
+            let ch = AnyChannel::new("Y", FlatSamples::U32(vec![7; 12]));
+            let layer = Layer::new(
+                Vec2(4, 3),
+                LayerAttributes::default(),
+                Encoding::UNCOMPRESSED,
+                AnyChannels::sort(SmallVec::from_vec(vec![ch])),
+            );
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            Image::from_layer(layer).write().to_buffered(&mut bytes).unwrap();
+            bytes.into_inner()
+        };
+        assert_eq!(compare(&uint), None);
+    }
+
     #[test]
     fn block_decoder_equals_the_image_reader() {
         // The shipped sequences always; the shared test corpus (tiled, mip
