@@ -53,6 +53,16 @@ impl<T: Clone> Recycler<T> {
         v
     }
 
+    /// `len` elements for a caller that overwrites every one of them: a
+    /// recycled vector keeps its old contents (so nothing is written here, a
+    /// frame-sized memset saved), a fresh one is filled with `fill`.
+    pub fn take_overwritten(&self, len: usize, fill: T) -> Vec<T> {
+        let mut v = self.free.lock().map(|mut f| f.pop()).unwrap_or(None).unwrap_or_default();
+        v.truncate(len);
+        v.resize(len, fill);
+        v
+    }
+
     /// A copy of `src`, in a recycled allocation if there is one.
     pub fn take_copy(&self, src: &[T]) -> Vec<T> {
         let mut v = self.take();

@@ -375,7 +375,7 @@ pub fn stream(
                         &p.plan,
                         analyser,
                         encode.bit_depth,
-                        codes_pool.take(),
+                        codes_pool.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
                     );
                     times.render_ms = ms(t);
                     recycle(p.frame, planes);

@@ -140,7 +140,8 @@ pub fn render_codes_into(
     let r = Renderer::new(frame, stats, plan, analyser);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
-    data.clear();
+    // Every byte is written below, so a recycled buffer's old bytes are left.
+    data.truncate(bytes * frame.height);
     data.resize(bytes * frame.height, 0);
     data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, |scratch, (y, out)| {
         r.row(y, scratch);

@@ -348,7 +348,14 @@ fn read_blocks(
         target[i] = Some((k, half));
     }
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
-    let mut planes: Vec<Vec<f32>> = (0..bases.len()).map(|_| pool.take_filled(w * h, 0.0)).collect();
+    // Pixels no block covers are black. Scanline blocks write whole rows, so
+    // there the rows nobody wrote are zeroed afterwards instead of the whole
+    // planes before (a frame-sized memset saved); tiles are zeroed first.
+    let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
+    let mut planes: Vec<Vec<f32>> = (0..bases.len())
+        .map(|_| if scanlines { pool.take_overwritten(w * h, 0.0) } else { pool.take_filled(w * h, 0.0) })
+        .collect();
+    let mut written = vec![false; if scanlines { bases.len() * h } else { 0 }];
     let part = cand.part;
     let decoded = (|| -> std::result::Result<(), String> {
         use exr::block::reader::ChunksReader as _;
@@ -371,6 +378,12 @@ fn read_blocks(
                 let Some(dst) = dst else {
                     return Err("a block lies outside the data window".into());
                 };
+                if scanlines {
+                    if x != 0 || n != w {
+                        return Err("a scanline block holds a partial row".into());
+                    }
+                    written[k * h + y] = true;
+                }
                 if half {
                     for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(2)) {
                         *d = table[u16::from_ne_bytes([b[0], b[1]]) as usize];
@@ -389,6 +402,11 @@ fn read_blocks(
             pool.give(p);
         }
         return Some(Err(e));
+    }
+    for (plane, written) in planes.iter_mut().zip(written.chunks_exact(h.max(1))) {
+        for (row, _) in plane.chunks_exact_mut(w.max(1)).zip(written).filter(|(_, &done)| !done) {
+            row.fill(0.0);
+        }
     }
     Some(Ok(match <[Vec<f32>; 3]>::try_from(planes) {
         Ok(rgb) => rgb,
@@ -567,6 +585,44 @@ mod tests {
             bytes.into_inner()
         };
         assert_eq!(compare(&uint), None);
+    }
+
+    #[test]
+    fn recycled_planes_never_leak_old_pixels() {
+        // A pool full of NaN planes: every pixel must come from the file or
+        // be black, never from the buffer's last frame. Row 1 of this file is
+        // missing: its offset-table entry points at row 0's chunk.
+        let (w, h) = (9, 4);
+        let mut bytes = exr_bytes(
+            (w, h),
+            &[("Y", false)],
+            Blocks::ScanLines,
+            Compression::Uncompressed,
+            Vec2(0, 0),
+            false,
+        );
+        let u64_at = |b: &[u8], p: usize| u64::from_le_bytes(b[p..p + 8].try_into().unwrap());
+        let table = (0..bytes.len() - 8 * h)
+            .find(|&p| u64_at(&bytes, p) == (p + 8 * h) as u64)
+            .expect("offset table");
+        let first = bytes[table..table + 8].to_vec();
+        bytes[table + 8..table + 16].copy_from_slice(&first);
+        let decode = |pool: &Recycler<f32>| {
+            let meta =
+                exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false).unwrap();
+            let cand = choose(&candidates(&meta), None).unwrap();
+            read_blocks(&bytes, &cand, &meta.headers[cand.part], pool).unwrap().unwrap()
+        };
+        let dirty = Recycler::new(8);
+        for _ in 0..8 {
+            dirty.give(vec![f32::NAN; w * h]);
+        }
+        let (fresh, recycled) = (decode(&Recycler::new(0)), decode(&dirty));
+        assert!(fresh[0][w..2 * w].iter().all(|&v| v == 0.0), "the missing row is black");
+        assert!(fresh[0][..w].iter().any(|&v| v != 0.0), "the other rows are the file's");
+        for (a, b) in fresh.iter().zip(&recycled) {
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
     }
 
     #[test]
