@@ -259,7 +259,9 @@ pub fn stream(
     let mut reports: Vec<FrameReport> = Vec::with_capacity(n);
 
     let (read_tx, read_rx) = bounded::<Read>(in_flight);
-    // Each frame's buffers come back here once it is written (crate::buffers).
+    // Each frame's buffers come back here once it is written (crate::buffers):
+    // at most four planes per frame in flight, plus the planner's held frame;
+    // one file, codes and PNG buffer per frame in flight.
     let planes = Recycler::<f32>::new(4 * in_flight + 4);
     let (files, codes_pool, pngs) =
         (Recycler::<u8>::new(in_flight + 2), Recycler::new(in_flight), Recycler::new(in_flight));
@@ -334,7 +336,7 @@ pub fn stream(
                             let stats = analyser.analyse(&frame);
                             // Only the statistics read the luminance plane (rendering
                             // takes luminance from the planes it has blurred and
-                            // veiled): a quarter of the frame's memory freed early.
+                            // veiled): a quarter of the frame's memory back to the pool early.
                             planes.give(std::mem::take(&mut frame.lum_cd_m2));
                             let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
                             let d = Decoded::Frame {
