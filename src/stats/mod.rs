@@ -81,6 +81,25 @@ pub struct Analyser {
     veil: Option<VeilWeights>,
 }
 
+/// Smallest and largest of `v` (∞ and 0 when empty), over eight independent
+/// lanes so the compiler can vectorise it (the luminance is finite and ≥ 0,
+/// so lane order does not change the result).
+fn min_max(v: &[f32]) -> (f32, f32) {
+    const LANES: usize = 8;
+    let (mut lo, mut hi) = ([f32::INFINITY; LANES], [0.0f32; LANES]);
+    let chunks = v.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..LANES {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let fold = |(a, b): (f32, f32), &x: &f32| (a.min(x), b.max(x));
+    let (a, b) = tail.iter().fold((f32::INFINITY, 0.0f32), fold);
+    (lo.iter().fold(a, |m, &x| m.min(x)), hi.iter().fold(b, |m, &x| m.max(x)))
+}
+
 impl Analyser {
     /// An analyser for `width × height` frames with horizontal field
     /// `fov_x_deg`; `glare` precomputes the veil weights.
@@ -120,8 +139,7 @@ impl Analyser {
         for (&i, &w) in self.samples.index.iter().zip(&self.samples.weight) {
             samples.add(frame.lum_cd_m2[i as usize] as f64, w);
         }
-        let (lum_min, lum_max) =
-            frame.lum_cd_m2.iter().fold((f32::INFINITY, 0.0f32), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lum_min, lum_max) = min_max(&frame.lum_cd_m2);
         FrameStats {
             number: frame.number,
             width: frame.width,
@@ -135,5 +153,22 @@ impl Analyser {
             lum_max_cd_m2: lum_max,
             bad: frame.bad,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::min_max;
+
+    #[test]
+    fn min_max_over_lanes_and_tail() {
+        assert_eq!(min_max(&[]), (f32::INFINITY, 0.0));
+        // The extremes in a lane, in the tail, and at the first element.
+        let mut v: Vec<f32> = (0..21).map(|i| 1.0 + (i * 7 % 11) as f32).collect();
+        v[5] = 0.25;
+        v[20] = 1e9;
+        assert_eq!(min_max(&v), (0.25, 1e9));
+        v[0] = 1e-10;
+        assert_eq!(min_max(&v[..3]), (1e-10, v[1].max(v[2])));
     }
 }
