@@ -22,14 +22,16 @@ impl<T> Recycler<T> {
         Recycler { free: Mutex::new(Vec::new()), keep }
     }
 
+    /// A returned vector as it was given back, or a fresh empty one.
+    fn pop(&self) -> Vec<T> {
+        self.free.lock().map(|mut f| f.pop()).unwrap_or(None).unwrap_or_default()
+    }
+
     /// An empty vector, with the allocation of a returned one if there is one.
     pub fn take(&self) -> Vec<T> {
-        let v = self.free.lock().map(|mut f| f.pop()).unwrap_or(None);
-        v.map(|mut v| {
-            v.clear();
-            v
-        })
-        .unwrap_or_default()
+        let mut v = self.pop();
+        v.clear();
+        v
     }
 
     /// Returns a vector's allocation for reuse (dropped when the list is full).
@@ -57,7 +59,7 @@ impl<T: Clone> Recycler<T> {
     /// recycled vector keeps its old contents (so nothing is written here, a
     /// frame-sized memset saved), a fresh one is filled with `fill`.
     pub fn take_overwritten(&self, len: usize, fill: T) -> Vec<T> {
-        let mut v = self.free.lock().map(|mut f| f.pop()).unwrap_or(None).unwrap_or_default();
+        let mut v = self.pop();
         v.truncate(len);
         v.resize(len, fill);
         v

@@ -9,12 +9,11 @@
 //! on the calling thread (`non_parallel`): the pipeline parallelises across
 //! frames, and the crate's parallel reader would build a thread pool per file.
 
-use super::{Frame, ReadOptions, MAX_PIXELS};
+use super::{FileBytes, Frame, MAX_PIXELS};
 use crate::buffers::Recycler;
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 use exr::prelude::*;
-use std::path::Path;
 
 /// A readable set of channels inside one part: `prefix` + `R`,`G`,`B` or `Y`.
 #[derive(Debug, Clone)]
@@ -103,14 +102,9 @@ fn describe(c: &Candidate) -> String {
     }
 }
 
-/// Decodes an OpenEXR file's `bytes`; `path` and `number` name it in errors.
-pub(super) fn read(
-    bytes: &[u8],
-    path: &Path,
-    number: Option<i64>,
-    opts: &ReadOptions,
-    pool: &Recycler<f32>,
-) -> Result<Frame> {
+/// Decodes an OpenEXR file.
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+    let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| err(format!("not a readable OpenEXR file: {e}")))?;
@@ -273,8 +267,7 @@ fn read_image(
                     FlatSamples::F32(v) => out.extend_from_slice(v),
                     FlatSamples::U32(v) => out.extend(v.iter().map(|&u| u as f32)),
                 };
-                let v = out;
-                (v, c.sampling)
+                (out, c.sampling)
             })
         })
     };
@@ -460,6 +453,8 @@ fn luminance_chroma_to_rgb(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::input::ReadOptions;
+    use std::path::Path;
 
     /// Both decoders on one file: the block decoder must give the image
     /// reader's planes bit for bit, or fail where it fails. `None` when the

@@ -5,20 +5,13 @@
 //! flipped resolution strings. Luminance is `179 · Y` unless
 //! `--nits-per-unit` says otherwise (SCIENCE.md §0).
 
-use super::{Frame, ReadOptions, MAX_PIXELS};
-use crate::buffers::Recycler;
+use super::{FileBytes, Frame, MAX_PIXELS};
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
-use std::path::Path;
 
-/// Decodes a Radiance file's `bytes`; `path` and `number` name it in errors.
-pub(super) fn read(
-    bytes: &[u8],
-    path: &Path,
-    number: Option<i64>,
-    opts: &ReadOptions,
-    pool: &Recycler<f32>,
-) -> Result<Frame> {
+/// Decodes a Radiance file.
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+    let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let mut pos = 0usize;
     let mut line = || -> Option<String> {

@@ -100,7 +100,8 @@ impl Frame {
         let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
         let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
         let scale = nits_per_unit as f32;
-        let mut lum = pool.take_filled(n, 0.0);
+        // Every path below writes every pixel's luminance.
+        let mut lum = pool.take_overwritten(n, 0.0);
         let [r, g, b] = &mut rgb;
         // Most chunks hold only finite, non-negative values that stay finite
         // when calibrated: those take a branch-free loop the compiler
@@ -197,6 +198,17 @@ pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadO
     decode_frame_with(bytes, path, number, opts, &Recycler::new(0))
 }
 
+/// A frame file in memory as the decoders take it: `path` and `number` name
+/// it in errors, `pool` lends the planes' memory.
+#[derive(Clone, Copy)]
+struct FileBytes<'a> {
+    bytes: &'a [u8],
+    path: &'a Path,
+    number: Option<i64>,
+    opts: &'a ReadOptions,
+    pool: &'a Recycler<f32>,
+}
+
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
 /// pipeline refills with the planes of frames it has written).
 pub fn decode_frame_with(
@@ -213,11 +225,12 @@ pub fn decode_frame_with(
     let magic = [head[0], head[1], head[2], head[3]];
     // Some Radiance writers omit the "#?" line; their header still names the format.
     let radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
+    let file = FileBytes { bytes, path, number, opts, pool };
     let result = std::panic::catch_unwind(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
-            exr_file::read(bytes, path, number, opts, pool)
+            exr_file::read(&file)
         } else if radiance {
-            hdr::read(bytes, path, number, opts, pool)
+            hdr::read(&file)
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
         }
