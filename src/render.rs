@@ -183,6 +183,7 @@ impl<'a> Renderer<'a> {
         let view = &analyser.view;
         let (nx, ny) = (view.cells_x, view.cells_y);
         let glare_s = if plan.glare.ran { plan.glare.strength as f32 } else { 0.0 };
+        let keep = 1.0 - glare_s * glare::VEIL_K;
         let veil = if glare_s > 0.0 { analyser.veil(&stats.fovea_cd_m2) } else { None };
 
         // Acuity: blur at rates from the veiled foveal image as the eye sees it.
@@ -195,7 +196,7 @@ impl<'a> Renderer<'a> {
                     let i = cy * nx + cx;
                     let mut l = stats.fovea_cd_m2[i];
                     if let Some(v) = &veil {
-                        l = (1.0 - glare_s * glare::VEIL_K) * l + glare_s * v[i];
+                        l = keep * l + glare_s * v[i];
                     }
                     let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
                         / acuity::resolvable_cpd(l as f64 * ratio)) as f32;
@@ -217,7 +218,7 @@ impl<'a> Renderer<'a> {
             blur,
             veil: veil.map(|v| (v, CellUpsampler::new(nx, ny, w, h))),
             glare_s,
-            keep: 1.0 - glare_s * glare::VEIL_K,
+            keep,
             scot_s: if plan.scotopic.ran { plan.scotopic.strength as f32 } else { 0.0 },
             ratio: plan.adaptation_ratio as f32,
             weights: frame.scotopic_weights,

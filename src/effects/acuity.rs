@@ -203,11 +203,14 @@ impl Blur {
             // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
             // which the clamp makes 0 for r ≥ 2^e on the top level.
             let s = 2.0 / (1usize << e) as f32;
+            let mix = |lo: f32, hi: f32, r: f32| {
+                let d = (2.0 - r * s).clamp(0.0, 1.0);
+                d * lo + (1.0 - d) * hi
+            };
             let rate = &rate[span.clone()];
             let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {
                 for (((o, &lo), &hi), &r) in o.iter_mut().zip(lo).zip(hi).zip(rate) {
-                    let d = (2.0 - r * s).clamp(0.0, 1.0);
-                    *o = d * lo + (1.0 - d) * hi;
+                    *o = mix(lo, hi, r);
                 }
             };
             if e == 1 {
@@ -227,14 +230,12 @@ impl Blur {
                 if e == 2 {
                     let lo = &up1[k][span.clone()];
                     for ((o, &lo), &r) in o.iter_mut().zip(lo).zip(rate) {
-                        let d = (2.0 - r * s).clamp(0.0, 1.0);
-                        *o = d * lo + (1.0 - d) * *o;
+                        *o = mix(lo, *o, r);
                     }
                 } else {
                     let (lo_row, lo_taps) = (&rows[e - 1][k][..], &self.col_taps[e - 1][span.clone()]);
                     for ((o, &tl), &r) in o.iter_mut().zip(lo_taps).zip(rate) {
-                        let d = (2.0 - r * s).clamp(0.0, 1.0);
-                        *o = d * sample_row(lo_row, tl) + (1.0 - d) * *o;
+                        *o = mix(sample_row(lo_row, tl), *o, r);
                     }
                 }
             }
