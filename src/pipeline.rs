@@ -208,20 +208,13 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
 /// A plan step: frame index and statistics in, plan out (in frame order).
 pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send + 'a;
 
-/// Returns a frame's planes to `pool` once nobody else holds the frame (the
-/// planner keeps the last one for a held frame that may follow).
+/// Returns a frame's planes to `pool` when the last holder lets go (the
+/// planner keeps the last frame for a held frame that may follow);
+/// `Arc::into_inner` hands the frame to exactly one of two holders dropping
+/// at once.
 fn recycle(frame: Arc<Frame>, pool: &Recycler<f32>) {
-    if let Ok(frame) = Arc::try_unwrap(frame) {
-        for plane in frame.rgb {
-            pool.give(plane);
-        }
-    }
-}
-
-/// Returns shared file bytes to `pool` once nobody else holds them.
-fn give_back(bytes: Arc<Vec<u8>>, pool: &Recycler<u8>) {
-    if let Ok(b) = Arc::try_unwrap(bytes) {
-        pool.give(b);
+    for plane in Arc::into_inner(frame).into_iter().flat_map(|f| f.rgb) {
+        pool.give(plane);
     }
 }
 
@@ -294,8 +287,8 @@ pub fn stream(
                         Read::Repeat { index }
                     } else {
                         let bytes = Arc::new(bytes);
-                        if let Some(old) = last.replace(bytes.clone()) {
-                            give_back(old, files);
+                        if let Some(old) = last.replace(bytes.clone()).and_then(Arc::into_inner) {
+                            files.give(old);
                         }
                         Read::Bytes { index, bytes }
                     };
@@ -328,7 +321,9 @@ pub fn stream(
                     let t = Instant::now();
                     let decoded = decode_frame_with(&bytes, &f.path, f.number, &config.read, planes)
                         .and_then(|frame| check_size(frame, f, Some(size)));
-                    give_back(bytes, files);
+                    if let Some(b) = Arc::into_inner(bytes) {
+                        files.give(b);
+                    }
                     match decoded {
                         Ok(mut frame) => {
                             let decode_ms = ms(t);
