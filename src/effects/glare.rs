@@ -95,24 +95,8 @@ impl VeilWeights {
                 })
                 .collect();
         }
-        (0..n).map(|j| dot(&self.w[j * n..(j + 1) * n], &fovea_cd_m2[..n]) as f32).collect()
+        (0..n).map(|j| crate::stats::dot_f64(&self.w[j * n..(j + 1) * n], &fovea_cd_m2[..n]) as f32).collect()
     }
-}
-
-/// `Σ w·l` accumulated in f64 over eight independent lanes, so the compiler
-/// can vectorise it (a single running sum is one long dependency chain: the
-/// veil of a 1080p frame's 920 cells took 1.5 ms that way).
-fn dot(w: &[f32], l: &[f32]) -> f64 {
-    const LANES: usize = 8;
-    let mut acc = [0.0f64; LANES];
-    let (wc, lc) = (w.chunks_exact(LANES), l.chunks_exact(LANES));
-    let tail: f64 = wc.remainder().iter().zip(lc.remainder()).map(|(&w, &l)| w as f64 * l as f64).sum();
-    for (w, l) in wc.zip(lc) {
-        for k in 0..LANES {
-            acc[k] += w[k] as f64 * l[k] as f64;
-        }
-    }
-    acc.iter().sum::<f64>() + tail
 }
 
 #[cfg(test)]

@@ -166,22 +166,6 @@ impl SamplePattern {
 /// Box-filters `lum` (cd/m², row-major `view.width × view.height`) into the
 /// foveal grid: each cell is the mean of the pixels it contains.
 pub fn foveal_image(lum: &[f32], view: &View) -> Vec<f32> {
-    /// `Σ v` in f64 over eight independent lanes, which the compiler can
-    /// vectorise (one running sum is a chain of dependent adds: about 3 ms
-    /// of a 1080p frame's 4.3 ms of statistics).
-    fn sum_f64(v: &[f32]) -> f64 {
-        const LANES: usize = 8;
-        let mut acc = [0.0f64; LANES];
-        let chunks = v.chunks_exact(LANES);
-        let tail: f64 = chunks.remainder().iter().map(|&x| x as f64).sum();
-        for c in chunks {
-            for k in 0..LANES {
-                acc[k] += c[k] as f64;
-            }
-        }
-        acc.iter().sum::<f64>() + tail
-    }
-
     use rayon::prelude::*;
     (0..view.cells_y)
         .into_par_iter()
@@ -192,7 +176,7 @@ pub fn foveal_image(lum: &[f32], view: &View) -> Vec<f32> {
                 let mut sum = 0.0f64;
                 for y in y0..y1 {
                     let row = &lum[y * view.width + x0..y * view.width + x1];
-                    sum += sum_f64(row);
+                    sum += super::sum_f64(row);
                 }
                 (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
             })

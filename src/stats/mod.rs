@@ -81,6 +81,38 @@ pub struct Analyser {
     veil: Option<VeilWeights>,
 }
 
+/// `Σ term(chunk, k)` over eight-wide chunks, accumulated in f64 over eight
+/// independent lanes so the compiler can vectorise it: one running sum is a
+/// chain of dependent adds (the foveal image of a 1080p frame took 3 ms of
+/// its 4.3 ms of statistics that way, the veil of its 966 cells 1.28 ms
+/// instead of 0.29).
+#[inline(always)]
+fn lane_sum<I: Iterator>(chunks: I, term: impl Fn(&I::Item, usize) -> f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    for c in chunks {
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += term(&c, k);
+        }
+    }
+    acc.iter().sum()
+}
+
+/// `Σ v` in f64 ([`lane_sum`]).
+#[inline]
+pub(crate) fn sum_f64(v: &[f32]) -> f64 {
+    let c = v.chunks_exact(8);
+    let tail: f64 = c.remainder().iter().map(|&x| x as f64).sum();
+    lane_sum(c, |c, k| c[k] as f64) + tail
+}
+
+/// `Σ a·b` in f64 ([`lane_sum`]).
+#[inline]
+pub(crate) fn dot_f64(a: &[f32], b: &[f32]) -> f64 {
+    let (ac, bc) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ac.remainder().iter().zip(bc.remainder()).map(|(&x, &y)| x as f64 * y as f64).sum();
+    lane_sum(ac.zip(bc), |(x, y), k| x[k] as f64 * y[k] as f64) + tail
+}
+
 /// Smallest and largest of `v` (∞ and 0 when empty), over eight independent
 /// lanes so the compiler can vectorise it (the luminance is finite and ≥ 0,
 /// so lane order does not change the result).
