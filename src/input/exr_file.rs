@@ -457,15 +457,24 @@ mod tests {
     use std::path::Path;
 
     /// Both decoders on one file: the block decoder must give the image
-    /// reader's planes bit for bit, or fail where it fails. `None` when the
-    /// file is not one the block decoder takes.
+    /// reader's planes bit for bit, or fail where it fails (a decoder panic,
+    /// which `decode_frame` catches, counts as failing). `None` when the file
+    /// is not one the block decoder takes.
     fn compare(bytes: &[u8]) -> Option<bool> {
-        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).ok()?;
+        use std::panic::{catch_unwind, AssertUnwindSafe};
+        let meta =
+            catch_unwind(|| exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false))
+                .ok()?
+                .ok()?;
         let cand = choose(&candidates(&meta), None)?;
         let header = &meta.headers[cand.part];
         let pool = Recycler::new(0);
-        let fast = read_blocks(bytes, &cand, header, &pool)?;
-        let general = read_image(bytes, &cand, &Chromaticities::REC709, &pool);
+        let panicked = || "decoder panicked".to_string();
+        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, &pool)))
+            .unwrap_or_else(|_| Some(Err(panicked())))?;
+        let general =
+            catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, &pool)))
+                .unwrap_or_else(|_| Err(panicked()));
         Some(match (fast, general) {
             (Ok(a), Ok((b, size, origin))) => {
                 assert_eq!((size, origin), (header.layer_size, header.own_attributes.layer_position));
@@ -642,7 +651,7 @@ mod tests {
         for f in &files {
             let bytes = std::fs::read(f).unwrap();
             compared += 1;
-            if let Some(same) = std::panic::catch_unwind(|| compare(&bytes)).unwrap_or(None) {
+            if let Some(same) = compare(&bytes) {
                 assert!(same, "{} decodes differently", f.display());
                 taken += 1;
             }
