@@ -27,6 +27,25 @@ impl<T> Recycler<T> {
         self.free.lock().map(|mut f| f.pop()).unwrap_or(None).unwrap_or_default()
     }
 
+    /// The returned vector that best fits `len` elements: the smallest that
+    /// holds them, else the largest (so one pool can serve buffers of several
+    /// sizes, as an acuity pyramid's levels, without growing any of them).
+    fn pop_fit(&self, len: usize) -> Vec<T> {
+        let Ok(mut f) = self.free.lock() else {
+            return Vec::new();
+        };
+        let fits = |v: &Vec<T>| v.capacity() >= len;
+        let best = (0..f.len()).min_by_key(|&i| {
+            let c = f[i].capacity();
+            if fits(&f[i]) {
+                (0, c)
+            } else {
+                (1, usize::MAX - c)
+            }
+        });
+        best.map(|i| f.swap_remove(i)).unwrap_or_default()
+    }
+
     /// An empty vector, with the allocation of a returned one if there is one.
     pub fn take(&self) -> Vec<T> {
         let mut v = self.pop();
@@ -59,7 +78,7 @@ impl<T: Clone> Recycler<T> {
     /// recycled vector keeps its old contents (so nothing is written here, a
     /// frame-sized memset saved), a fresh one is filled with `fill`.
     pub fn take_overwritten(&self, len: usize, fill: T) -> Vec<T> {
-        let mut v = self.pop();
+        let mut v = self.pop_fit(len);
         v.truncate(len);
         v.resize(len, fill);
         v
@@ -93,5 +112,16 @@ mod tests {
         let filled = r.take_filled(3, 1.5);
         assert!(filled == [1.5; 3] && filled.as_ptr() == ptr, "filled in the recycled allocation");
         assert_eq!(r.take_copy(&[4.0, 5.0]), [4.0, 5.0]);
+    }
+
+    #[test]
+    fn overwritten_buffers_take_the_best_fit() {
+        let r = Recycler::new(4);
+        for n in [100usize, 10, 1000] {
+            r.give(Vec::<u8>::with_capacity(n));
+        }
+        assert_eq!(r.take_overwritten(50, 0).capacity(), 100, "smallest that holds 50");
+        assert_eq!(r.take_overwritten(5000, 0).len(), 5000, "none holds it: the largest grows");
+        assert_eq!(r.take_overwritten(1, 0).capacity(), 10, "the 1000 was taken above");
     }
 }

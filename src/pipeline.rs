@@ -258,7 +258,9 @@ pub fn stream(
     let planes = Recycler::<f32>::new(4 * in_flight + 4);
     let (files, codes_pool, pngs) =
         (Recycler::<u8>::new(in_flight + 2), Recycler::new(in_flight), Recycler::new(in_flight));
-    let (planes, files, codes_pool, pngs) = (&planes, &files, &codes_pool, &pngs);
+    // The acuity pyramid: three planes a level, up to a dozen levels, per renderer.
+    let pyramid = Recycler::<f32>::new(36 * threads);
+    let (planes, files, codes_pool, pngs, pyramid) = (&planes, &files, &codes_pool, &pngs, &pyramid);
 
     std::thread::scope(|scope| {
         // Read, in order: one file at a time, compared with the one before.
@@ -373,6 +375,7 @@ pub fn stream(
                         analyser,
                         encode.bit_depth,
                         codes_pool.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
+                        pyramid,
                     );
                     times.render_ms = ms(t);
                     recycle(p.frame, planes);

@@ -3,6 +3,7 @@
 //! A pure function of the frame, its statistics and its plan, so any frame
 //! can be rendered alone and gives the same bytes (docs/ARCHITECTURE.md).
 
+use crate::buffers::Recycler;
 use crate::config::Quality;
 use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
@@ -101,7 +102,7 @@ pub struct DisplayImage {
 
 /// Renders `frame` with `plan`; `stats` must be the frame's own statistics.
 pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &Analyser) -> DisplayImage {
-    let r = Renderer::new(frame, stats, plan, analyser);
+    let r = Renderer::new(frame, stats, plan, analyser, &Recycler::new(0));
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
@@ -125,10 +126,12 @@ pub fn render_codes(
     analyser: &Analyser,
     bit_depth: BitDepth,
 ) -> Codes {
-    render_codes_into(frame, stats, plan, analyser, bit_depth, Vec::new())
+    render_codes_into(frame, stats, plan, analyser, bit_depth, Vec::new(), &Recycler::new(0))
 }
 
-/// [`render_codes`] into the allocation of `data` (whatever it holds is overwritten).
+/// [`render_codes`] into the allocation of `data` (whatever it holds is
+/// overwritten), with the acuity pyramid's planes taken from and given back
+/// to `pyramid`.
 pub fn render_codes_into(
     frame: &Frame,
     stats: &FrameStats,
@@ -136,8 +139,9 @@ pub fn render_codes_into(
     analyser: &Analyser,
     bit_depth: BitDepth,
     mut data: Vec<u8>,
+    pyramid: &Recycler<f32>,
 ) -> Codes {
-    let r = Renderer::new(frame, stats, plan, analyser);
+    let r = Renderer::new(frame, stats, plan, analyser, pyramid);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
     // Every byte is written below, so a recycled buffer's old bytes are left.
@@ -147,6 +151,9 @@ pub fn render_codes_into(
         r.row(y, scratch);
         quantise_planar_into(&scratch.rgb, bit_depth, out);
     });
+    if let Some(blur) = r.blur {
+        blur.recycle(pyramid);
+    }
     Codes { width: w, height: frame.height, bit_depth, data }
 }
 
@@ -178,7 +185,13 @@ struct Renderer<'a> {
 }
 
 impl<'a> Renderer<'a> {
-    fn new(frame: &'a Frame, stats: &FrameStats, plan: &'a FramePlan, analyser: &Analyser) -> Renderer<'a> {
+    fn new(
+        frame: &'a Frame,
+        stats: &FrameStats,
+        plan: &'a FramePlan,
+        analyser: &Analyser,
+        pyramid: &Recycler<f32>,
+    ) -> Renderer<'a> {
         let (w, h) = (frame.width, frame.height);
         let view = &analyser.view;
         let (nx, ny) = (view.cells_x, view.cells_y);
@@ -208,7 +221,7 @@ impl<'a> Renderer<'a> {
                 })
                 .collect();
             acuity::copy_perimeter(&mut rate, nx, ny);
-            acuity::Blur::new(&frame.rgb, w, h, &rate, nx, ny)
+            acuity::Blur::new(&frame.rgb, w, h, &rate, (nx, ny), pyramid)
         } else {
             None
         };

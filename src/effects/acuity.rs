@@ -14,6 +14,7 @@
 //! takes the rates of its inner neighbours ([`copy_perimeter`]).
 
 use super::cells::CellUpsampler;
+use crate::buffers::Recycler;
 use rayon::prelude::*;
 
 /// Highest resolvable spatial frequency, cycles/degree, at adaptation `la_cd_m2`
@@ -50,12 +51,12 @@ struct Level {
 /// The next pyramid level of planar `src` (`sw × sh`): 2×2 box means
 /// (`⌊sw/2⌋ × ⌊sh/2⌋`, an odd last row or column dropped, a side of 1 repeated). Level 1 comes straight
 /// from the frame's planes (level 0 is never sampled off a pixel centre, so
-/// it is not built).
-fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize) -> Level {
+/// it is not built). Its planes come from `pool` (every sample is written).
+fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>) -> Level {
     let (w, h) = ((sw / 2).max(1), (sh / 2).max(1));
     let px = std::array::from_fn(|k| {
         let p = &src[k];
-        let mut out = vec![0.0f32; w * h];
+        let mut out = pool.take_overwritten(w * h, 0.0);
         out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             let (r0, r1) = (&p[(2 * y).min(sh - 1) * sw..][..sw], &p[(2 * y + 1).min(sh - 1) * sw..][..sw]);
             if sw == 1 {
@@ -90,27 +91,29 @@ pub struct Blur {
 impl Blur {
     /// Prepares the blur of `rgb` (`width × height`, planar) at the per-cell
     /// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle);
-    /// `None` when no pixel needs it.
+    /// `None` when no pixel needs it. The pyramid's planes come from `pool`
+    /// and go back with [`Blur::recycle`]: at 1080p they are 8 MB a frame,
+    /// and fresh pages cost about 2 µs each to fault in here (docs/bench.md).
     pub fn new(
         rgb: &[Vec<f32>; 3],
         width: usize,
         height: usize,
         rate: &[f32],
-        nx: usize,
-        ny: usize,
+        (nx, ny): (usize, usize),
+        pool: &Recycler<f32>,
     ) -> Option<Blur> {
         let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
         if !(max_rate >= 1.0) || (width < 2 && height < 2) {
             return None; // nothing to blur, or one pixel to blur it with
         }
         let placeholder = Level { w: width, h: height, px: Default::default() };
-        let mut levels = vec![placeholder, halve(rgb, width, height)];
+        let mut levels = vec![placeholder, halve(rgb, width, height, pool)];
         while (1usize << (levels.len() - 1)) as f32 <= max_rate {
             let last = levels.last().expect("level 1");
             if last.w < 2 && last.h < 2 {
                 break;
             }
-            let next = halve(&last.px, last.w, last.h);
+            let next = halve(&last.px, last.w, last.h, pool);
             levels.push(next);
         }
         // Where each level is tapped for a full-resolution column and row.
@@ -135,6 +138,13 @@ impl Blur {
             up: CellUpsampler::new(nx, ny, width, height),
             rate: rate.to_vec(),
         })
+    }
+
+    /// Hands the pyramid's planes back to `pool`.
+    pub fn recycle(self, pool: &Recycler<f32>) {
+        for plane in self.levels.into_iter().flat_map(|l| l.px) {
+            pool.give(plane);
+        }
     }
 
     /// Row `y` of the blurred image into the planar rows `out` (`width` each);
@@ -323,7 +333,7 @@ mod tests {
 
     /// The blurred image's planes (the input itself when no pixel needs blurring).
     fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-        let Some(blur) = Blur::new(rgb, width, height, rate, nx, ny) else {
+        let Some(blur) = Blur::new(rgb, width, height, rate, (nx, ny), &Recycler::new(0)) else {
             return;
         };
         let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
