@@ -11,7 +11,7 @@
 use crate::config::{Config, EffectMode};
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{read_frame, FrameRange, Sequence};
+use crate::input::{probe_frame, FrameRange, Sequence};
 use crate::output::EncodeOptions;
 use crate::pipeline::{analyse_frames, stream, Progress};
 use crate::plan::{frame_time_s, FramePlan, Planner};
@@ -93,7 +93,7 @@ pub fn analyze(
 ) -> Result<StatsFile> {
     config.validate()?;
     let seq = Sequence::discover(input, range, allow_gaps)?;
-    let first = read_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
+    let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
     let analyser =
         Analyser::new(first.width, first.height, config.fov_deg, config.effects.glare != EffectMode::Off);
     let frames = analyse_frames(&seq.frames, config, &analyser)?;

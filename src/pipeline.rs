@@ -16,7 +16,7 @@ use crate::buffers::Recycler;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{decode_frame_with, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::input::{decode_frame_with, probe_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::render_codes_into;
@@ -171,7 +171,9 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     let out = OutputPattern::parse(&job.output, seq.frames.len())?;
     out.check_against(&seq)?;
     let n = seq.frames.len();
-    let first = decode(&seq.frames[0], config, None)?;
+    // The header is enough to set up: every frame, the first included, is
+    // decoded once, in parallel, by the pipeline.
+    let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
     let dt_s = frame_time_s(config.fps, first.fps);
     let analyser = Analyser::new(
         first.width,
@@ -180,7 +182,6 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         config.effects.glare != crate::config::EffectMode::Off,
     );
     let size = (first.width, first.height);
-    drop(first);
     let mut planner = Planner::new(config, analyser.view.clone());
     if config.adaptation.model == crate::adapt::Model::Shot {
         planner.prime(&analyse_frames(&seq.frames, config, &analyser)?);

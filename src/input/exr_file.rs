@@ -102,9 +102,26 @@ fn describe(c: &Candidate) -> String {
     }
 }
 
-/// Decodes an OpenEXR file.
-pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
-    let FileBytes { bytes, path, number, opts, pool } = *file;
+/// An OpenEXR file's header, read and checked: the part and channels to
+/// decode, and what the frame will be.
+struct Header {
+    meta: exr::meta::MetaData,
+    cand: Candidate,
+    /// The display window's size, which is the frame's.
+    size: (usize, usize),
+    chroma: Chromaticities,
+    fps: Option<f64>,
+}
+
+/// The frame an OpenEXR file holds, from its header alone.
+pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
+    let h = header(file)?;
+    Ok(super::FrameInfo { width: h.size.0, height: h.size.1, fps: h.fps })
+}
+
+/// Reads and checks an OpenEXR file's header.
+fn header(file: &FileBytes<'_>) -> Result<Header> {
+    let FileBytes { bytes, path, number, opts, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(|e| err(format!("not a readable OpenEXR file: {e}")))?;
@@ -177,6 +194,16 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
         .frames_per_second
         .filter(|r| r.1 > 0 && r.0 > 0)
         .map(|r| r.0 as f64 / r.1 as f64);
+    Ok(Header { size: (dw, dh), chroma, fps, cand, meta })
+}
+
+/// Decodes an OpenEXR file.
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+    let FileBytes { bytes, path, number, opts, pool } = *file;
+    let err = |reason: String| Error::decode(path, number, reason);
+    let Header { meta, cand, size: (dw, dh), chroma, fps } = header(file)?;
+    let header = &meta.headers[cand.part];
+    let display = header.shared_attributes.display_window;
 
     // The common files (RGB or Y, half or float, no subsampling) are decoded
     // block by block straight into the planes; the rest by the crate's

@@ -9,9 +9,28 @@ use super::{FileBytes, Frame, MAX_PIXELS};
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 
-/// Decodes a Radiance file.
-pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
-    let FileBytes { bytes, path, number, opts, pool } = *file;
+/// A Radiance file's header, read and checked.
+struct Header {
+    /// Where the pixel data starts.
+    data_at: usize,
+    width: usize,
+    height: usize,
+    flip_x: bool,
+    flip_y: bool,
+    exposure: f64,
+    primaries: Chromaticities,
+    xyze: bool,
+}
+
+/// The frame a Radiance file holds, from its header alone.
+pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
+    let h = header(file)?;
+    Ok(super::FrameInfo { width: h.width, height: h.height, fps: None })
+}
+
+/// Reads and checks a Radiance file's header.
+fn header(file: &FileBytes<'_>) -> Result<Header> {
+    let FileBytes { bytes, path, number, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let mut pos = 0usize;
     let mut line = || -> Option<String> {
@@ -74,7 +93,15 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
     if w == 0 || h == 0 || w.checked_mul(h).is_none_or(|n| n > MAX_PIXELS) {
         return Err(err(format!("picture of {w} x {h} pixels is empty or too large")));
     }
-    let data = &bytes[pos..];
+    Ok(Header { data_at: pos, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze })
+}
+
+/// Decodes a Radiance file.
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+    let FileBytes { bytes, path, number, opts, pool } = *file;
+    let err = |reason: String| Error::decode(path, number, reason);
+    let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze } = header(file)?;
+    let data = &bytes[data_at..];
     let mut scan = vec![[0u8; 4]; w];
     let mut rgb = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
     let mut p = 0usize;

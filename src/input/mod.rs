@@ -218,19 +218,50 @@ pub fn decode_frame_with(
     opts: &ReadOptions,
     pool: &Recycler<f32>,
 ) -> Result<Frame> {
+    let file = FileBytes { bytes, path, number, opts, pool };
+    by_format(&file, exr_file::read, hdr::read)
+}
+
+/// What a frame file holds, from its header alone: the size and frame rate
+/// the whole sequence is set up with, without decoding a frame's pixels
+/// (which the pipeline then decodes in parallel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameInfo {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// The file's `framesPerSecond` attribute, if it has one.
+    pub fps: Option<f64>,
+}
+
+/// Reads one frame file's header (the checks of [`read_frame`] that need no pixels).
+pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<FrameInfo> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let file = FileBytes { bytes: &bytes, path, number, opts, pool: &Recycler::new(0) };
+    by_format(&file, exr_file::probe, hdr::probe)
+}
+
+/// Runs the OpenEXR or the Radiance reader on `file`, chosen by its first
+/// bytes, turning a decoder panic into an error that names the file.
+fn by_format<T>(
+    file: &FileBytes<'_>,
+    exr: fn(&FileBytes<'_>) -> Result<T>,
+    radiance: fn(&FileBytes<'_>) -> Result<T>,
+) -> Result<T> {
+    let (bytes, path, number) = (file.bytes, file.path, file.number);
     if bytes.len() < 4 {
         return Err(Error::decode(path, number, "file is too short to be an image"));
     }
     let head = &bytes[..bytes.len().min(512)];
     let magic = [head[0], head[1], head[2], head[3]];
     // Some Radiance writers omit the "#?" line; their header still names the format.
-    let radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
-    let file = FileBytes { bytes, path, number, opts, pool };
+    let is_radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
     let result = std::panic::catch_unwind(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
-            exr_file::read(&file)
-        } else if radiance {
-            hdr::read(&file)
+            exr(file)
+        } else if is_radiance {
+            radiance(file)
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
         }
