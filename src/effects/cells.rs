@@ -19,26 +19,36 @@ pub struct CellUpsampler {
     nx: usize,
     ny: usize,
     height: usize,
-    /// Per pixel column: the two cells it lies between and the weight of the second.
-    cols: Vec<(u32, u32, f32)>,
+    /// Per pixel column: the weight of the second of the two cells it lies between.
+    col_t: Vec<f32>,
+    /// Runs of columns between the same two cells: `(first cell, second
+    /// cell, end column)`, in order, so a run is one contiguous lerp.
+    runs: Vec<(u32, u32, u32)>,
 }
 
 impl CellUpsampler {
     /// An upsampler for `nx × ny` cells over a `width × height` image.
     pub fn new(nx: usize, ny: usize, width: usize, height: usize) -> CellUpsampler {
         let sx = nx as f32 / width as f32;
-        let cols = (0..width)
-            .map(|x| {
-                let (i, t) = cell_coord((x as f32 + 0.5) * sx - 0.5, nx);
-                (i as u32, (i + 1).min(nx - 1) as u32, t)
-            })
-            .collect();
-        CellUpsampler { nx, ny, height, cols }
+        let mut col_t = Vec::with_capacity(width);
+        let mut runs: Vec<(u32, u32, u32)> = Vec::new();
+        for x in 0..width {
+            let (i, t) = cell_coord((x as f32 + 0.5) * sx - 0.5, nx);
+            let (i0, i1) = (i as u32, (i + 1).min(nx - 1) as u32);
+            col_t.push(t);
+            match runs.last_mut() {
+                Some(r) if (r.0, r.1) == (i0, i1) => r.2 = x as u32 + 1,
+                _ => runs.push((i0, i1, x as u32 + 1)),
+            }
+        }
+        CellUpsampler { nx, ny, height, col_t, runs }
     }
 
     /// The grid interpolated at every pixel of row `y`, into `out` (resized
     /// to the width); `cells` is working space for the row's `nx` values.
     /// Reusing both across rows keeps rendering free of per-row allocation.
+    /// Column runs between the same two cells make the horizontal lerp a
+    /// contiguous loop the compiler vectorises (no gather per pixel).
     pub fn fill_row(&self, grid: &[f32], y: usize, cells: &mut Vec<f32>, out: &mut Vec<f32>) {
         let (nx, ny) = (self.nx, self.ny);
         let (y0, ty) = cell_coord((y as f32 + 0.5) * (ny as f32 / self.height as f32) - 0.5, ny);
@@ -46,11 +56,15 @@ impl CellUpsampler {
         let (a, b) = (&grid[y0 * nx..(y0 + 1) * nx], &grid[y1 * nx..(y1 + 1) * nx]);
         cells.clear();
         cells.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * ty));
-        out.clear();
-        out.extend(self.cols.iter().map(|&(i0, i1, t)| {
-            let (a, b) = (cells[i0 as usize], cells[i1 as usize]);
-            a + (b - a) * t
-        }));
+        out.resize(self.col_t.len(), 0.0);
+        let mut x0 = 0;
+        for &(i0, i1, end) in &self.runs {
+            let (a, b, end) = (cells[i0 as usize], cells[i1 as usize], end as usize);
+            for (o, &t) in out[x0..end].iter_mut().zip(&self.col_t[x0..end]) {
+                *o = a + (b - a) * t;
+            }
+            x0 = end;
+        }
     }
 }
 
@@ -80,5 +94,24 @@ mod tests {
         let one = CellUpsampler::new(1, 1, 5, 5);
         one.fill_row(&[7.0], 3, &mut cells, &mut row);
         assert_eq!(row, [7.0; 5]);
+    }
+
+    #[test]
+    fn runs_give_the_per_pixel_lerp_bit_for_bit() {
+        // Grids narrower and wider than the image, odd sizes, one column.
+        for (nx, ny, w, h) in [(42, 23, 1920, 1080), (5, 3, 7, 4), (1, 2, 9, 3), (8, 8, 3, 3), (2, 2, 1, 1)] {
+            let grid: Vec<f32> = (0..nx * ny).map(|i| ((i * 7919) % 101) as f32 * 0.37 - 9.0).collect();
+            let up = CellUpsampler::new(nx, ny, w, h);
+            let (mut cells, mut row) = (Vec::new(), Vec::new());
+            for y in 0..h {
+                up.fill_row(&grid, y, &mut cells, &mut row);
+                assert_eq!(row.len(), w);
+                for (x, v) in row.iter().enumerate() {
+                    let (i, t) = cell_coord((x as f32 + 0.5) * (nx as f32 / w as f32) - 0.5, nx);
+                    let (a, b) = (cells[i], cells[(i + 1).min(nx - 1)]);
+                    assert_eq!(v.to_bits(), (a + (b - a) * t).to_bits(), "{nx}x{ny} over {w}x{h} at {x},{y}");
+                }
+            }
+        }
     }
 }
