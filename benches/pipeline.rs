@@ -2,24 +2,88 @@
 //! floor (EXR decode + PNG encode and nothing else) measured in the same run,
 //! with the time per stage from the report. Prints a Markdown table.
 //!
+//! The runs are the `eyetone` binary itself, one process each (so with its
+//! allocator settings, src/main.rs), timed from start to exit; the floor runs
+//! in this process with the allocator's defaults.
+//!
 //! `cargo bench --bench pipeline` (set `EYETONE_BENCH_FRAMES`, default 24;
 //! `EYETONE_BENCH_SIZES`, default `1920x1080`; `EYETONE_BENCH_ONLY=ZIP,Balanced`
 //! keeps only the inputs and runs whose names contain one of the words, and
-//! skips the error columns and the plot: for a quick look at one change).
+//! skips the error columns and the plot: for a quick look at one change;
+//! `EYETONE_BENCH_ROUNDS`, default 3: rounds of the floor and every run,
+//! interleaved, of which the medians are reported).
 
 mod common;
 
 use exr::prelude::*;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions, Sequence};
-use eyetone::output::{encode_codes, quantise, write_atomic, BitDepth, Codes, EncodeOptions};
-use eyetone::pipeline::{map, MapJob, NoProgress};
+use eyetone::output::{encode_codes, quantise, write_atomic, BitDepth, Codes};
 use eyetone::plan::Planner;
 use eyetone::render::{render, DisplayImage};
 use eyetone::stats::Analyser;
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
+
+/// The command-line word for a preset.
+fn quality_arg(q: Quality) -> &'static str {
+    match q {
+        Quality::Exact => "exact",
+        Quality::Balanced => "balanced",
+        Quality::Fast => "fast",
+    }
+}
+
+/// The command-line word for an effect setting.
+fn mode_arg(m: EffectMode) -> &'static str {
+    match m {
+        EffectMode::Auto => "auto",
+        EffectMode::On => "on",
+        EffectMode::Off => "off",
+    }
+}
+
+/// The median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// Runs `eyetone map` on `input` into the fresh folder `dir` (every run
+/// creates its files, as the floor does); frames per second from start to
+/// exit, and the run's report (stage times).
+fn run_map(
+    input: &str,
+    dir: &Path,
+    effects: Effects,
+    quality: Quality,
+    n: usize,
+) -> (f64, eyetone::report::Report) {
+    let report_path = dir.with_extension("json");
+    let t = Instant::now();
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+        .arg("map")
+        .arg(input)
+        .arg("-o")
+        .arg(dir.join("m.%04d.png"))
+        .args(["--quality", quality_arg(quality), "--glare", mode_arg(effects.glare)])
+        .args(["--scotopic", mode_arg(effects.scotopic), "--acuity", mode_arg(effects.acuity)])
+        .arg("--report")
+        .arg(&report_path)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .expect("run eyetone");
+    let fps = n as f64 / t.elapsed().as_secs_f64();
+    assert!(status.success(), "eyetone map failed on {input}");
+    let report = serde_json::from_slice(&std::fs::read(&report_path).expect("report")).expect("report JSON");
+    (fps, report)
+}
 
 /// Decode every frame and encode a PNG of its clipped values (a plain
 /// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames.
@@ -97,6 +161,8 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
 
 fn main() {
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(24);
+    let rounds: usize =
+        std::env::var("EYETONE_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
     let sizes = std::env::var("EYETONE_BENCH_SIZES").unwrap_or_else(|_| "1920x1080".into());
     let only: Vec<String> = std::env::var("EYETONE_BENCH_ONLY")
         .map(|v| v.split(',').map(str::to_owned).collect())
@@ -125,8 +191,6 @@ fn main() {
                 }
             }
             let out = tempfile::tempdir().unwrap();
-            let floor = io_floor(&input, out.path());
-            println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | | | | |");
             let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
             let mut runs: Vec<(String, Effects, Quality)> = Vec::new();
             for q in [Quality::Exact, Quality::Balanced, Quality::Fast] {
@@ -143,25 +207,29 @@ fn main() {
                 runs.push((format!("Balanced, {name} on"), e, Quality::Balanced));
             }
             runs.retain(|(name, _, _)| keep(name));
-            for (k, (name, effects, quality)) in runs.into_iter().enumerate() {
-                // A fresh folder per run, as the floor had: every run creates its files.
-                let job = MapJob {
-                    input: input.clone(),
-                    output: out.path().join(format!("run{k}/m.%04d.png")).to_string_lossy().to_string(),
-                    range: None,
-                    allow_gaps: false,
-                    config: Config { effects, quality, ..Config::default() },
-                    encode: EncodeOptions::default(),
-                    threads: None,
-                    resume: false,
-                };
-                let t = Instant::now();
-                let report = map(&job, &NoProgress).unwrap();
-                let fps = n as f64 / t.elapsed().as_secs_f64();
+            // Rounds of the floor and every run, interleaved, so a slow spell
+            // of this shared machine hits all of them; medians are reported.
+            let mut floor_fps = Vec::new();
+            let mut run_fps = vec![Vec::new(); runs.len()];
+            let mut reports = vec![None; runs.len()];
+            for round in 0..rounds {
+                floor_fps.push(io_floor(&input, &out.path().join(format!("floor{round}"))));
+                for (k, (_, effects, quality)) in runs.iter().enumerate() {
+                    let (fps, report) =
+                        run_map(&input, &out.path().join(format!("run{round}.{k}")), *effects, *quality, n);
+                    run_fps[k].push(fps);
+                    reports[k] = Some(report);
+                }
+            }
+            let floor = median(&mut floor_fps);
+            println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | | | | |");
+            for (k, (name, _, _)) in runs.iter().enumerate() {
+                let fps = median(&mut run_fps[k]);
+                let report = reports[k].take().expect("at least one round");
                 let avg = |f: &dyn Fn(&eyetone::report::StageTimes) -> f64| {
                     report.frames.iter().map(|r| f(&r.times)).sum::<f64>() / n as f64
                 };
-                let e = err.iter().find(|(k, _)| *k == name).map(|(_, e)| *e);
+                let e = err.iter().find(|(k, _)| k == name).map(|(_, e)| *e);
                 let cell = |f: &dyn Fn((f64, f64, f64)) -> String| e.map(f).unwrap_or_default();
                 if let (Some((max, _, _)), "ZIP") = (e, cname) {
                     plot_points.push((format!("{size} {name}"), 1e3 / fps, max));
