@@ -57,21 +57,27 @@ fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>) -> Lev
     let px = std::array::from_fn(|k| {
         let p = &src[k];
         let mut out = pool.take_overwritten(w * h, 0.0);
-        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            let (r0, r1) = (&p[(2 * y).min(sh - 1) * sw..][..sw], &p[(2 * y + 1).min(sh - 1) * sw..][..sw]);
-            if sw == 1 {
-                row[0] = 0.25 * (r0[0] + r0[0] + r1[0] + r1[0]);
-                return;
-            }
-            // w = ⌊sw/2⌋ pairs: column 2x + 1 always exists (an odd last column is dropped).
-            for ((v, a), b) in row.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
-                *v = 0.25 * (a[0] + a[1] + b[0] + b[1]);
-            }
-        });
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
         out
     });
     Level { w, h, px }
 }
+
+/// Row `y` of the next level of one plane `p` (`sw × sh`) into `row` (see [`halve`]).
+#[inline]
+fn halve_row(p: &[f32], sw: usize, sh: usize, y: usize, row: &mut [f32]) {
+    let (r0, r1) = (&p[(2 * y).min(sh - 1) * sw..][..sw], &p[(2 * y + 1).min(sh - 1) * sw..][..sw]);
+    if sw == 1 {
+        row[0] = 0.25 * (r0[0] + r0[0] + r1[0] + r1[0]);
+        return;
+    }
+    // w = ⌊sw/2⌋ pairs: column 2x + 1 always exists (an odd last column is dropped).
+    for ((v, a), b) in row.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
+        *v = 0.25 * (a[0] + a[1] + b[0] + b[1]);
+    }
+}
+
+static NEXT_BLUR_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// The acuity blur of one frame, prepared: the pyramid and where each level
 /// is tapped. Rows are produced on demand ([`Blur::row`]), so rendering can
@@ -81,6 +87,12 @@ pub struct Blur {
     width: usize,
     /// `levels[e]` is pyramid level e; level 0 is a placeholder (see [`halve`]).
     levels: Vec<Level>,
+    /// Only level 1 is tapped (every rate below 2): it is not built, its rows
+    /// are made from the planes as rendering reaches them ([`Level1Rows`]),
+    /// which saves a pass over the frame and a quarter frame of memory.
+    banded: bool,
+    /// Tells one blur's made rows from another's in a reused [`BlurScratch`].
+    id: u64,
     top: usize,
     col_taps: Vec<Vec<Tap>>,
     row_taps: Vec<Vec<Tap>>,
@@ -99,16 +111,36 @@ impl Blur {
         width: usize,
         height: usize,
         rate: &[f32],
+        cells: (usize, usize),
+        pool: &Recycler<f32>,
+    ) -> Option<Blur> {
+        Blur::build(rgb, width, height, rate, cells, pool, true)
+    }
+
+    /// [`Blur::new`]; `may_band`: level 1 may be left unbuilt when it is the
+    /// only level tapped (false in tests, as the reference).
+    fn build(
+        rgb: &[Vec<f32>; 3],
+        width: usize,
+        height: usize,
+        rate: &[f32],
         (nx, ny): (usize, usize),
         pool: &Recycler<f32>,
+        may_band: bool,
     ) -> Option<Blur> {
         let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
         if !(max_rate >= 1.0) || (width < 2 && height < 2) {
             return None; // nothing to blur, or one pixel to blur it with
         }
         let placeholder = Level { w: width, h: height, px: Default::default() };
-        let mut levels = vec![placeholder, halve(rgb, width, height, pool)];
-        while (1usize << (levels.len() - 1)) as f32 <= max_rate {
+        let banded = may_band && max_rate < 2.0;
+        let level1 = if banded {
+            Level { w: (width / 2).max(1), h: (height / 2).max(1), px: Default::default() }
+        } else {
+            halve(rgb, width, height, pool)
+        };
+        let mut levels = vec![placeholder, level1];
+        while !banded && (1usize << (levels.len() - 1)) as f32 <= max_rate {
             let last = levels.last().expect("level 1");
             if last.w < 2 && last.h < 2 {
                 break;
@@ -133,6 +165,8 @@ impl Blur {
             width,
             top: levels.len() - 1,
             levels,
+            banded,
+            id: NEXT_BLUR_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             col_taps,
             row_taps,
             up: CellUpsampler::new(nx, ny, width, height),
@@ -175,10 +209,29 @@ impl Blur {
             let first = (e_min as usize - 1).max(1);
             for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
                 let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
-                for (d, p) in dst.iter_mut().zip(&l.px) {
-                    let (a, b) = (&p[tap.i0 as usize * l.w..][..l.w], &p[tap.i1 as usize * l.w..][..l.w]);
+                let (i0, i1) = (tap.i0 as usize, tap.i1 as usize);
+                let lerp = |d: &mut Vec<f32>, a: &[f32], b: &[f32]| {
                     d.clear();
                     d.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * tap.t));
+                };
+                if self.banded {
+                    let made = &mut scratch.made;
+                    if made.blur != Some(self.id) {
+                        *made = Level1Rows { blur: Some(self.id), ..Default::default() };
+                    }
+                    let [s0, s1] = made.ensure([i0, i1], |j, out| {
+                        for (o, p) in out.iter_mut().zip(rgb) {
+                            o.resize(l.w, 0.0);
+                            halve_row(p, w, self.levels[0].h, j, o);
+                        }
+                    });
+                    for (k, d) in dst.iter_mut().enumerate() {
+                        lerp(d, &made.rows[s0].1[k], &made.rows[s1].1[k]);
+                    }
+                } else {
+                    for (d, p) in dst.iter_mut().zip(&l.px) {
+                        lerp(d, &p[i0 * l.w..][..l.w], &p[i1 * l.w..][..l.w]);
+                    }
                 }
             }
         }
@@ -273,9 +326,44 @@ fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
     }
 }
 
+/// Level-1 rows made from the planes on demand (a banded [`Blur`]): the two
+/// a full-resolution row interpolates between. Consecutive rows share one or
+/// both, so each is made about once per thread's run of rows.
+#[derive(Debug, Default)]
+struct Level1Rows {
+    /// The [`Blur`] the rows belong to.
+    blur: Option<u64>,
+    /// (level-1 row index, its planar samples) per slot; `None`: empty.
+    rows: [(Option<usize>, [Vec<f32>; 3]); 2],
+}
+
+impl Level1Rows {
+    /// Makes sure rows `want` are held (made with `make` if not); their slots.
+    fn ensure(&mut self, want: [usize; 2], make: impl Fn(usize, &mut [Vec<f32>; 3])) -> [usize; 2] {
+        let slot_of =
+            |rows: &[(Option<usize>, [Vec<f32>; 3]); 2], j: usize| rows.iter().position(|r| r.0 == Some(j));
+        let mut slots = [usize::MAX; 2];
+        for (k, &j) in want.iter().enumerate() {
+            if let Some(s) = slot_of(&self.rows, j) {
+                slots[k] = s;
+                continue;
+            }
+            // A slot the other wanted row does not occupy.
+            let other = if k == 0 { slot_of(&self.rows, want[1]) } else { Some(slots[0]) };
+            let s = if other == Some(0) { 1 } else { 0 };
+            make(j, &mut self.rows[s].1);
+            self.rows[s].0 = Some(j);
+            slots[k] = s;
+        }
+        slots
+    }
+}
+
 /// Working rows of [`Blur::row`], one per rendering thread, reused across rows.
 #[derive(Debug, Default)]
 pub struct BlurScratch {
+    /// Level 1's rows when the blur is banded.
+    made: Level1Rows,
     cells: Vec<f32>,
     rate: Vec<f32>,
     /// Each pixel's level (0: not blurred).
@@ -344,6 +432,43 @@ mod tests {
             blur.row(rgb, y, [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]], &mut scratch);
         }
         *rgb = out;
+    }
+
+    #[test]
+    fn banded_level1_equals_the_built_pyramid() {
+        // Rates in [1, 2) tap level 1 only: the banded blur must give the
+        // built pyramid's rows bit for bit, in any row order.
+        for (w, h) in [(64usize, 48usize), (37, 21), (1, 9), (9, 1), (2, 2)] {
+            let plane = |k: usize| -> Vec<f32> {
+                (0..w * h).map(|i| ((i * 7919 + k * 104729) % 997) as f32 * 0.01).collect()
+            };
+            let rgb = [plane(0), plane(1), plane(2)];
+            let (nx, ny) = (4, 3);
+            let rate: Vec<f32> = (0..nx * ny).map(|i| 0.8 + 0.1 * i as f32).collect(); // 0.8 … 1.9
+            let pool = Recycler::new(0);
+            let banded = Blur::build(&rgb, w, h, &rate, (nx, ny), &pool, true).expect("rates ≥ 1");
+            let built = Blur::build(&rgb, w, h, &rate, (nx, ny), &pool, false).expect("rates ≥ 1");
+            assert!(banded.banded && !built.banded);
+            let mut order: Vec<usize> = (0..h).collect();
+            order.extend((0..h).rev());
+            order.extend((0..h).map(|i| (i * 7) % h));
+            let (mut sa, mut sb) = (BlurScratch::default(), BlurScratch::default());
+            for y in order {
+                let mut a = [vec![0.0; w], vec![0.0; w], vec![0.0; w]];
+                let mut b = a.clone();
+                let [a0, a1, a2] = &mut a;
+                banded.row(&rgb, y, [a0, a1, a2], &mut sa);
+                let [b0, b1, b2] = &mut b;
+                built.row(&rgb, y, [b0, b1, b2], &mut sb);
+                for k in 0..3 {
+                    let (x, y2): (Vec<u32>, Vec<u32>) = (
+                        a[k].iter().map(|v| v.to_bits()).collect(),
+                        b[k].iter().map(|v| v.to_bits()).collect(),
+                    );
+                    assert_eq!(x, y2, "{w}x{h} row {y} channel {k}");
+                }
+            }
+        }
     }
 
     #[test]
