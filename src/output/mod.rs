@@ -93,6 +93,16 @@ impl Quantiser {
         Quantiser { edges, base, shift, guess, steps }
     }
 
+    /// [`Quantiser::code`] for a table whose buckets hold at most one edge
+    /// (8 bits): no stepping loop, one load and one compare.
+    #[inline(always)]
+    fn code_one_step(&self, v: f32) -> u32 {
+        debug_assert_eq!(self.steps, 1);
+        let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
+        let b = self.guess[(bits.saturating_sub(self.base) >> self.shift) as usize];
+        b.code + (b.edge <= v) as u32
+    }
+
     #[inline]
     fn code(&self, v: f32) -> u32 {
         // NaN and v ≤ 0 go to bucket 0, whose guess is 0 and first edge above
@@ -168,7 +178,11 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
     match bit_depth {
         BitDepth::Eight => {
             for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(px) {
-                o.copy_from_slice(&[q.code(r) as u8, q.code(g) as u8, q.code(b) as u8]);
+                o.copy_from_slice(&[
+                    q.code_one_step(r) as u8,
+                    q.code_one_step(g) as u8,
+                    q.code_one_step(b) as u8,
+                ]);
             }
         }
         BitDepth::Sixteen => {
