@@ -309,8 +309,12 @@ mod tests {
                 let v = f32::from_bits(b);
                 let want = exact.partition_point(|&e| e <= v as f64) as u32;
                 assert_eq!(q.code(v), want, "{v:e} at {bits:?}");
+                if bits == BitDepth::Eight {
+                    assert_eq!(q.code_one_step(v), want, "{v:e}, one step");
+                }
             }
         }
+        assert_eq!(quantiser(BitDepth::Eight).steps, 1, "the 8-bit planar path takes one step");
         assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
         assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);
     }
