@@ -51,7 +51,8 @@ pub struct EncodeOptions {
 /// compare (no load that waits on another).
 struct Quantiser {
     /// Display-linear lower edge of each code above 0, as the smallest `f32`
-    /// at or above the exact (f64) edge, so `v ≥ edge` compares exactly; then +∞.
+    /// at or above the exact (f64) edge, so `v ≥ edge` compares exactly; then
+    /// NaN above the top code, which no sample passes (+∞ would let +∞ through).
     edges: Vec<f32>,
     /// Bits of the smallest float the guess table covers.
     base: u32,
@@ -71,7 +72,10 @@ struct Bucket {
 }
 
 impl Quantiser {
-    fn new(max_code: u32, shift: u32) -> Quantiser {
+    /// A quantiser to `max_code` with buckets of `2^shift` float steps from
+    /// `base` (the bits of a float at or below the first edge, whose low
+    /// `shift` bits are 0; `None`: the first edge's bucket).
+    fn new(max_code: u32, shift: u32, base: Option<u32>) -> Quantiser {
         let mut edges: Vec<f32> = (1..=max_code)
             .map(|k| {
                 let e = crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64);
@@ -84,23 +88,19 @@ impl Quantiser {
             })
             .collect();
         let count = |v: f32| edges.partition_point(|&e| e <= v) as u16;
-        let base = edges[0].to_bits() & !((1u32 << shift) - 1);
+        let base = base.unwrap_or(edges[0].to_bits() & !((1u32 << shift) - 1));
+        assert!(base <= edges[0].to_bits() && base.trailing_zeros() >= shift, "guess table base");
         let n = ((1.0f32.to_bits() - base) >> shift) as usize + 1;
         let guess: Vec<u16> = (0..n).map(|k| count(f32::from_bits(base + ((k as u32) << shift)))).collect();
         let steps = guess.windows(2).map(|g| (g[1] - g[0]) as usize).max().unwrap_or(0).max(1);
-        edges.push(f32::INFINITY);
+        edges.push(f32::NAN);
         let guess = guess.into_iter().map(|c| Bucket { edge: edges[c as usize], code: c as u32 }).collect();
         Quantiser { edges, base, shift, guess, steps }
     }
 
-    /// [`Quantiser::code`] for a table whose buckets hold at most one edge
-    /// (8 bits): no stepping loop, one load and one compare.
-    #[inline(always)]
-    fn code_one_step(&self, v: f32) -> u32 {
-        debug_assert_eq!(self.steps, 1);
-        let bits = if v > 0.0 { v.to_bits().min(1.0f32.to_bits()) } else { 0 };
-        let b = self.guess[(bits.saturating_sub(self.base) >> self.shift) as usize];
-        b.code + (b.edge <= v) as u32
+    /// The 8-bit guess table as a fixed-size array (see [`Q8_BUCKETS`]).
+    fn buckets8(&self) -> &[Bucket; Q8_BUCKETS] {
+        self.guess[..].try_into().expect("the 8-bit table has Q8_BUCKETS buckets")
     }
 
     #[inline]
@@ -117,12 +117,28 @@ impl Quantiser {
     }
 }
 
+/// The 8-bit table's first bucket: 2⁻¹⁵ (below the first edge, 1.5e-4), so
+/// its size is a constant and an index clamped to it needs no bounds check.
+const Q8_BASE: u32 = 0x3800_0000;
+/// Buckets of 2¹⁵ float steps from [`Q8_BASE`] up to 1.0.
+const Q8_BUCKETS: usize = ((0x3F80_0000 - Q8_BASE) >> 15) as usize + 1;
+
+/// [`Quantiser::code`] at 8 bits, where a bucket holds at most one edge: one
+/// load (never out of bounds, so never checked) and one compare.
+#[inline(always)]
+fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
+    // NaN and v ≤ 0 take bucket 0; v ≥ 1 the last, whose code is 255.
+    let bits = if v > 0.0 { v.to_bits() } else { 0 };
+    let b = buckets[((bits.saturating_sub(Q8_BASE) >> 15) as usize).min(Q8_BUCKETS - 1)];
+    b.code + (b.edge <= v) as u32
+}
+
 fn quantiser(bits: BitDepth) -> &'static Quantiser {
     static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     match bits {
-        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15)),
-        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11)),
+        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15, Some(Q8_BASE))),
+        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11, None)),
     }
 }
 
@@ -160,7 +176,10 @@ pub struct Codes {
 pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
     let q = quantiser(bit_depth);
     match bit_depth {
-        BitDepth::Eight => out.iter_mut().zip(linear).for_each(|(o, &v)| *o = q.code(v) as u8),
+        BitDepth::Eight => {
+            let buckets = q.buckets8();
+            out.iter_mut().zip(linear).for_each(|(o, &v)| *o = code8(buckets, v) as u8)
+        }
         BitDepth::Sixteen => {
             for (o, &v) in out.chunks_exact_mut(2).zip(linear) {
                 o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
@@ -177,11 +196,12 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
     let px = r.iter().zip(g).zip(b);
     match bit_depth {
         BitDepth::Eight => {
+            let buckets = q.buckets8();
             for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(px) {
                 o.copy_from_slice(&[
-                    q.code_one_step(r) as u8,
-                    q.code_one_step(g) as u8,
-                    q.code_one_step(b) as u8,
+                    code8(buckets, r) as u8,
+                    code8(buckets, g) as u8,
+                    code8(buckets, b) as u8,
                 ]);
             }
         }
@@ -310,12 +330,20 @@ mod tests {
                 let want = exact.partition_point(|&e| e <= v as f64) as u32;
                 assert_eq!(q.code(v), want, "{v:e} at {bits:?}");
                 if bits == BitDepth::Eight {
-                    assert_eq!(q.code_one_step(v), want, "{v:e}, one step");
+                    assert_eq!(code8(q.buckets8(), v), want, "{v:e}, one step");
                 }
             }
         }
         assert_eq!(quantiser(BitDepth::Eight).steps, 1, "the 8-bit planar path takes one step");
-        assert_eq!(quantiser(BitDepth::Eight).code(f32::NAN), 0);
-        assert_eq!(quantiser(BitDepth::Eight).code(5.0), 255);
+        let b8 = quantiser(BitDepth::Eight).buckets8();
+        assert_eq!(
+            (code8(b8, f32::NAN), code8(b8, -0.0), code8(b8, 5.0), code8(b8, f32::INFINITY)),
+            (0, 0, 255, 255)
+        );
+        for (bits, max) in [(BitDepth::Eight, 255), (BitDepth::Sixteen, 65535)] {
+            let q = quantiser(bits);
+            let codes = [f32::NAN, -0.0, -1.0, 5.0, f32::MAX, f32::INFINITY].map(|v| q.code(v));
+            assert_eq!(codes, [0, 0, 0, max, max, max], "{bits:?}");
+        }
     }
 }
