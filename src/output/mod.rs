@@ -73,9 +73,9 @@ struct Bucket {
 
 impl Quantiser {
     /// A quantiser to `max_code` with buckets of `2^shift` float steps from
-    /// `base` (the bits of a float at or below the first edge, whose low
-    /// `shift` bits are 0; `None`: the first edge's bucket).
-    fn new(max_code: u32, shift: u32, base: Option<u32>) -> Quantiser {
+    /// the first edge's bucket up to 1.0, or (`whole`) from 0 over every
+    /// non-negative float up to +∞ and beyond.
+    fn new(max_code: u32, shift: u32, whole: bool) -> Quantiser {
         let mut edges: Vec<f32> = (1..=max_code)
             .map(|k| {
                 let e = crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64);
@@ -88,17 +88,23 @@ impl Quantiser {
             })
             .collect();
         let count = |v: f32| edges.partition_point(|&e| e <= v) as u16;
-        let base = base.unwrap_or(edges[0].to_bits() & !((1u32 << shift) - 1));
-        assert!(base <= edges[0].to_bits() && base.trailing_zeros() >= shift, "guess table base");
-        let n = ((1.0f32.to_bits() - base) >> shift) as usize + 1;
-        let guess: Vec<u16> = (0..n).map(|k| count(f32::from_bits(base + ((k as u32) << shift)))).collect();
+        let (base, n) = if whole {
+            (0, (1usize << 31) >> shift)
+        } else {
+            let base = edges[0].to_bits() & !((1u32 << shift) - 1);
+            (base, ((1.0f32.to_bits() - base) >> shift) as usize + 1)
+        };
+        // A bucket's lower end; the NaN buckets of a whole table (never
+        // indexed: NaN goes to bucket 0) count as +∞.
+        let lower = |k: usize| f32::from_bits((base + ((k as u32) << shift)).min(f32::INFINITY.to_bits()));
+        let guess: Vec<u16> = (0..n).map(|k| count(lower(k))).collect();
         let steps = guess.windows(2).map(|g| (g[1] - g[0]) as usize).max().unwrap_or(0).max(1);
         edges.push(f32::NAN);
         let guess = guess.into_iter().map(|c| Bucket { edge: edges[c as usize], code: c as u32 }).collect();
         Quantiser { edges, base, shift, guess, steps }
     }
 
-    /// The 8-bit guess table as a fixed-size array (see [`Q8_BUCKETS`]).
+    /// The 8-bit guess table as a fixed-size array (see [`code8`]).
     fn buckets8(&self) -> &[Bucket; Q8_BUCKETS] {
         self.guess[..].try_into().expect("the 8-bit table has Q8_BUCKETS buckets")
     }
@@ -117,19 +123,18 @@ impl Quantiser {
     }
 }
 
-/// The 8-bit table's first bucket: 2⁻¹⁵ (below the first edge, 1.5e-4), so
-/// its size is a constant and an index clamped to it needs no bounds check.
-const Q8_BASE: u32 = 0x3800_0000;
-/// Buckets of 2¹⁵ float steps from [`Q8_BASE`] up to 1.0.
-const Q8_BUCKETS: usize = ((0x3F80_0000 - Q8_BASE) >> 15) as usize + 1;
+/// Buckets of the 8-bit table: every non-negative float's bits shifted by
+/// 15 (512 KiB, of which images touch the 30 KiB from 1.5e-4 to 1.0).
+const Q8_BUCKETS: usize = 1 << 16;
 
-/// [`Quantiser::code`] at 8 bits, where a bucket holds at most one edge: one
-/// load (never out of bounds, so never checked) and one compare.
+/// [`Quantiser::code`] at 8 bits, where a bucket holds at most one edge: the
+/// bucket is the float's bits shifted (no clamp, no offset, no bounds check),
+/// then one compare.
 #[inline(always)]
 fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
-    // NaN and v ≤ 0 take bucket 0; v ≥ 1 the last, whose code is 255.
+    // NaN and v ≤ 0 take bucket 0; v ≥ 1 a bucket whose code is 255.
     let bits = if v > 0.0 { v.to_bits() } else { 0 };
-    let b = buckets[((bits.saturating_sub(Q8_BASE) >> 15) as usize).min(Q8_BUCKETS - 1)];
+    let b = buckets[((bits >> 15) & 0xFFFF) as usize];
     b.code + (b.edge <= v) as u32
 }
 
@@ -137,8 +142,8 @@ fn quantiser(bits: BitDepth) -> &'static Quantiser {
     static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     match bits {
-        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15, Some(Q8_BASE))),
-        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11, None)),
+        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15, true)),
+        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11, false)),
     }
 }
 
