@@ -196,13 +196,20 @@ impl Blur {
         let rate = &scratch.rate[..w];
 
         // Each pixel's level e (0: not blurred), and the levels the row taps.
+        // A row whose rates all lie in [1, 2) (the usual case of a dim frame,
+        // the rate being smooth) is one run of level 1: no per-pixel levels.
+        let all_level1 = rate.iter().fold(true, |all, r| all & (1.0..2.0).contains(r));
         scratch.level.clear();
-        scratch.level.extend(rate.iter().map(|&r| if r >= 1.0 { level_of(r, top) as u8 } else { 0 }));
-        let (e_min, e_max) = scratch
-            .level
-            .iter()
-            .filter(|&&e| e > 0)
-            .fold((u8::MAX, 0u8), |(lo, hi), &e| (lo.min(e), hi.max(e)));
+        let (e_min, e_max) = if all_level1 {
+            (1, 1)
+        } else {
+            scratch.level.extend(rate.iter().map(|&r| if r >= 1.0 { level_of(r, top) as u8 } else { 0 }));
+            scratch
+                .level
+                .iter()
+                .filter(|&&e| e > 0)
+                .fold((u8::MAX, 0u8), |(lo, hi), &e| (lo.min(e), hi.max(e)))
+        };
         let rows = &mut scratch.levels;
         rows.resize_with(top + 1, Default::default);
         if e_max > 0 {
@@ -247,12 +254,16 @@ impl Blur {
 
         // Runs of one level (the rate is smooth, so runs are long): each run's
         // loop has its rows and taps fixed.
-        let level = &scratch.level[..w];
+        let level = &scratch.level[..];
         let [or, og, ob] = out;
         let mut x0 = 0;
         while x0 < w {
-            let e = level[x0] as usize;
-            let x1 = x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0);
+            let (e, x1) = if all_level1 {
+                (1, w)
+            } else {
+                let e = level[x0] as usize;
+                (e, x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0))
+            };
             let span = x0..x1;
             let (or, og, ob) = (&mut or[span.clone()], &mut og[span.clone()], &mut ob[span.clone()]);
             x0 = x1;
@@ -271,13 +282,17 @@ impl Blur {
                 d * lo + (1.0 - d) * hi
             };
             let rate = &rate[span.clone()];
-            let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {
-                for (((o, &lo), &hi), &r) in o.iter_mut().zip(lo).zip(hi).zip(rate) {
-                    *o = mix(lo, hi, r);
-                }
-            };
             if e == 1 {
-                // Level 0 sampled at a pixel centre is the pixel itself.
+                // Level 0 sampled at a pixel centre is the pixel itself. The
+                // weight is worked out once for the three channels (same bits).
+                let d = &mut scratch.weight;
+                d.clear();
+                d.extend(rate.iter().map(|&r| (2.0 - r * s).clamp(0.0, 1.0)));
+                let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {
+                    for (((o, &lo), &hi), &d) in o.iter_mut().zip(lo).zip(hi).zip(d.iter()) {
+                        *o = d * lo + (1.0 - d) * hi;
+                    }
+                };
                 blend(or, &pr[span.clone()], &up1[0][span.clone()]);
                 blend(og, &pg[span.clone()], &up1[1][span.clone()]);
                 blend(ob, &pb[span.clone()], &up1[2][span]);
@@ -372,6 +387,8 @@ pub struct BlurScratch {
     levels: Vec<[Vec<f32>; 3]>,
     /// Level 1 tapped at every column of the current row, planar.
     up1: [Vec<f32>; 3],
+    /// A level-1 run's blend weight of the pixel itself, per pixel.
+    weight: Vec<f32>,
 }
 
 /// The pyramid level whose blend serves sampling rate `r ≥ 1`: `e` with
