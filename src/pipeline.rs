@@ -16,7 +16,9 @@ use crate::buffers::Recycler;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{decode_frame_with, probe_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::input::{
+    decode_frame_streamed, probe_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame,
+};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::render_codes_into;
@@ -322,20 +324,28 @@ pub fn stream(
                     };
                     let f = &seq.frames[index];
                     let t = Instant::now();
-                    let decoded = decode_frame_with(&bytes, &f.path, f.number, &config.read, planes)
-                        .and_then(|frame| check_size(frame, f, Some(size)));
+                    // The statistics are taken row by row as the frame is
+                    // calibrated, so its luminance plane never exists (only
+                    // the statistics read it; rendering takes luminance from
+                    // the planes it has blurred and veiled).
+                    let mut rows = analyser.rows();
+                    let decoded = decode_frame_streamed(
+                        &bytes,
+                        &f.path,
+                        f.number,
+                        &config.read,
+                        planes,
+                        &mut |y, l| rows.row(y, l),
+                    )
+                    .and_then(|frame| check_size(frame, f, Some(size)));
                     if let Some(b) = Arc::into_inner(bytes) {
                         files.give(b);
                     }
                     match decoded {
-                        Ok(mut frame) => {
+                        Ok(frame) => {
                             let decode_ms = ms(t);
                             let t = Instant::now();
-                            let stats = analyser.analyse(&frame);
-                            // Only the statistics read the luminance plane (rendering
-                            // takes luminance from the planes it has blurred and
-                            // veiled): a quarter of the frame's memory back to the pool early.
-                            planes.give(std::mem::take(&mut frame.lum_cd_m2));
+                            let stats = rows.finish(&frame);
                             let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
                             let d = Decoded::Frame {
                                 index,

@@ -17,9 +17,11 @@ pub const CURVE_STEP_LN: f64 = 0.25;
 /// Milliseconds spent per stage on one frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimes {
-    /// Decoding the input file.
+    /// Decoding the input file, with the per-row statistics that `map`
+    /// takes while the rows are in cache (the luminance sums and samples).
     pub decode_ms: f64,
-    /// Statistics.
+    /// Statistics: what is left once every row is in (the foveal image's
+    /// histograms, the veil).
     pub analyse_ms: f64,
     /// The plan step.
     pub plan_ms: f64,

@@ -9,7 +9,7 @@
 //! on the calling thread (`non_parallel`): the pipeline parallelises across
 //! frames, and the crate's parallel reader would build a thread pool per file.
 
-use super::{FileBytes, Frame, MAX_PIXELS};
+use super::{FileBytes, Pixels, MAX_PIXELS};
 use crate::buffers::Recycler;
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
@@ -198,7 +198,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
 }
 
 /// Decodes an OpenEXR file.
-pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { meta, cand, size: (dw, dh), chroma, fps } = header(file)?;
@@ -250,10 +250,8 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
         }
         rgb
     };
-    let nits = opts.nits_per_unit.unwrap_or(1.0);
-    let mut frame = Frame::from_rgb_in(number, path.to_path_buf(), dw, dh, rgb, &chroma, nits, pool);
-    frame.fps = fps;
-    Ok(frame)
+    let nits_per_unit = opts.nits_per_unit.unwrap_or(1.0);
+    Ok(Pixels { width: dw, height: dh, rgb, primaries: chroma, nits_per_unit, fps })
 }
 
 /// Data-window planes with the data window's size and origin.

@@ -5,7 +5,7 @@
 //! flipped resolution strings. Luminance is `179 · Y` unless
 //! `--nits-per-unit` says otherwise (SCIENCE.md §0).
 
-use super::{FileBytes, Frame, MAX_PIXELS};
+use super::{FileBytes, Pixels, MAX_PIXELS};
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 
@@ -97,13 +97,14 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
 }
 
 /// Decodes a Radiance file.
-pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
+pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze } = header(file)?;
     let data = &bytes[data_at..];
     let mut scan = vec![[0u8; 4]; w];
-    let mut rgb = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
+    // Pixels with a zero exponent are black: the planes start zeroed.
+    let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| pool.take_filled(w * h, 0.0));
     let mut p = 0usize;
     for row in 0..h {
         p = read_scanline(data, p, &mut scan)
@@ -136,8 +137,8 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Frame> {
             (*r, *g, *b) = (v[0] as f32, v[1] as f32, v[2] as f32);
         }
     }
-    let nits = opts.nits_per_unit.unwrap_or(179.0);
-    Ok(Frame::from_rgb_in(number, path.to_path_buf(), w, h, rgb, &primaries, nits, pool))
+    let nits_per_unit = opts.nits_per_unit.unwrap_or(179.0);
+    Ok(Pixels { width: w, height: h, rgb, primaries, nits_per_unit, fps: None })
 }
 
 /// Decodes one scanline starting at `p`; returns the position after it.

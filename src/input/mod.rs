@@ -56,7 +56,9 @@ pub struct Frame {
     pub height: usize,
     /// Red, green and blue planes: scene-linear Rec.709, cd/m², finite and ≥ 0.
     pub rgb: [Vec<f32>; 3],
-    /// Photopic luminance, cd/m², finite and ≥ 0 (from the file's own primaries).
+    /// Photopic luminance, cd/m², finite and ≥ 0 (from the file's own
+    /// primaries); empty when it went row by row to a [`RowSink`]
+    /// ([`decode_frame_streamed`]).
     pub lum_cd_m2: Vec<f32>,
     /// Weights giving normalised scotopic luminance from the Rec.709 planes.
     pub scotopic_weights: [f32; 3],
@@ -78,10 +80,21 @@ impl Frame {
         primaries: &Chromaticities,
         nits_per_unit: f64,
     ) -> Frame {
-        Frame::from_rgb_in(number, path, width, height, rgb, primaries, nits_per_unit, &Recycler::new(0))
+        Frame::from_rgb_in(
+            number,
+            path,
+            width,
+            height,
+            rgb,
+            primaries,
+            nits_per_unit,
+            &Recycler::new(0),
+            None,
+        )
     }
 
-    /// [`Frame::from_rgb`], taking the luminance plane's memory from `pool`.
+    /// [`Frame::from_rgb`], taking the luminance plane's memory from `pool`,
+    /// or handing each row of luminance to `rows` and keeping no plane.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_rgb_in(
         number: Option<i64>,
@@ -92,6 +105,7 @@ impl Frame {
         primaries: &Chromaticities,
         nits_per_unit: f64,
         pool: &Recycler<f32>,
+        mut rows: Option<RowSink<'_>>,
     ) -> Frame {
         let n = width * height;
         debug_assert!(rgb.iter().all(|p| p.len() == n));
@@ -100,74 +114,78 @@ impl Frame {
         let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
         let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
         let scale = nits_per_unit as f32;
-        // Every path below writes every pixel's luminance.
-        let mut lum = pool.take_overwritten(n, 0.0);
+        // Every path below writes every pixel's luminance: into the plane,
+        // or into one row handed to `rows`.
+        let mut lum = if rows.is_some() { vec![0.0; width] } else { pool.take_overwritten(n, 0.0) };
         let [r, g, b] = &mut rgb;
-        // Most chunks hold only finite, non-negative values that stay finite
-        // when calibrated: those take a branch-free loop the compiler
-        // vectorises; the rest go pixel by pixel.
-        const CHUNK: usize = 4096;
-        for start in (0..n).step_by(CHUNK) {
-            let end = (start + CHUNK).min(n);
-            let max_bits = [&r[start..end], &g[start..end], &b[start..end]]
+        // Row by row. Most rows hold only finite, non-negative values that
+        // stay finite when calibrated: those take a branch-free loop the
+        // compiler vectorises; the rest go pixel by pixel.
+        for y in 0..height {
+            let (start, end) = (y * width, (y + 1) * width);
+            let lum_row = if rows.is_some() { &mut lum[..] } else { &mut lum[start..end] };
+            let (r, g, b) = (&mut r[start..end], &mut g[start..end], &mut b[start..end]);
+            let max_bits = [&*r, &*g, &*b]
                 .iter()
                 .map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits())))
                 .max()
                 .unwrap_or(0);
             // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
             let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
-            if clean && to709.is_none() {
-                let (r, g, b, lum) =
-                    (&mut r[start..end], &mut g[start..end], &mut b[start..end], &mut lum[start..end]);
-                if scale == 1.0 {
-                    // Nothing to write back: a pass over the planes saved.
-                    for i in 0..end - start {
-                        lum[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
-                    }
-                    continue;
+            if clean && to709.is_none() && scale == 1.0 {
+                // Nothing to write back: a pass over the planes saved.
+                for i in 0..width {
+                    lum_row[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
                 }
-                for i in 0..end - start {
+            } else if clean && to709.is_none() {
+                for i in 0..width {
                     let px = [r[i] * scale, g[i] * scale, b[i] * scale];
-                    lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+                    lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
                     r[i] = px[0];
                     g[i] = px[1];
                     b[i] = px[2];
                 }
-                continue;
-            }
-            for i in start..end {
-                let mut px = [r[i], g[i], b[i]];
-                let (mut nan, mut inf, mut neg) = (false, false, false);
-                for c in px.iter_mut() {
-                    if c.is_nan() {
-                        nan = true;
-                        *c = 0.0;
-                    } else if c.is_infinite() {
-                        inf = true;
-                        *c = 0.0;
-                    } else if *c < 0.0 {
-                        neg = true;
-                        *c = 0.0;
+            } else {
+                for i in 0..width {
+                    let mut px = [r[i], g[i], b[i]];
+                    let (mut nan, mut inf, mut neg) = (false, false, false);
+                    for c in px.iter_mut() {
+                        if c.is_nan() {
+                            nan = true;
+                            *c = 0.0;
+                        } else if c.is_infinite() {
+                            inf = true;
+                            *c = 0.0;
+                        } else if *c < 0.0 {
+                            neg = true;
+                            *c = 0.0;
+                        }
+                        *c *= scale;
+                        if !c.is_finite() {
+                            // A huge finite value times the calibration overflowed.
+                            inf = true;
+                            *c = 0.0;
+                        }
                     }
-                    *c *= scale;
-                    if !c.is_finite() {
-                        // A huge finite value times the calibration overflowed.
-                        inf = true;
-                        *c = 0.0;
+                    bad.nan += nan as u64;
+                    bad.inf += inf as u64;
+                    bad.negative += neg as u64;
+                    lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+                    if let Some(m) = &to709 {
+                        let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
+                        px = [v[0] as f32, v[1] as f32, v[2] as f32];
                     }
+                    r[i] = px[0];
+                    g[i] = px[1];
+                    b[i] = px[2];
                 }
-                bad.nan += nan as u64;
-                bad.inf += inf as u64;
-                bad.negative += neg as u64;
-                lum[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-                if let Some(m) = &to709 {
-                    let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
-                    px = [v[0] as f32, v[1] as f32, v[2] as f32];
-                }
-                r[i] = px[0];
-                g[i] = px[1];
-                b[i] = px[2];
             }
+            if let Some(sink) = rows.as_mut() {
+                sink(y, lum_row);
+            }
+        }
+        if rows.is_some() {
+            lum = Vec::new();
         }
         Frame {
             number,
@@ -218,8 +236,61 @@ pub fn decode_frame_with(
     opts: &ReadOptions,
     pool: &Recycler<f32>,
 ) -> Result<Frame> {
+    decode(bytes, path, number, opts, pool, None)
+}
+
+/// [`decode_frame_with`], handing each row of luminance (cd/m²) to `rows`
+/// in order instead of keeping it: the frame's `lum_cd_m2` is left empty.
+/// The pipeline takes its statistics this way
+/// ([`crate::stats::Analyser::rows`]), while each row is in cache.
+pub fn decode_frame_streamed(
+    bytes: &[u8],
+    path: &Path,
+    number: Option<i64>,
+    opts: &ReadOptions,
+    pool: &Recycler<f32>,
+    rows: RowSink<'_>,
+) -> Result<Frame> {
+    decode(bytes, path, number, opts, pool, Some(rows))
+}
+
+fn decode(
+    bytes: &[u8],
+    path: &Path,
+    number: Option<i64>,
+    opts: &ReadOptions,
+    pool: &Recycler<f32>,
+    rows: Option<RowSink<'_>>,
+) -> Result<Frame> {
     let file = FileBytes { bytes, path, number, opts, pool };
-    by_format(&file, exr_file::read, hdr::read)
+    let px = by_format(&file, exr_file::read, hdr::read)?;
+    let mut frame = Frame::from_rgb_in(
+        number,
+        path.to_path_buf(),
+        px.width,
+        px.height,
+        px.rgb,
+        &px.primaries,
+        px.nits_per_unit,
+        pool,
+        rows,
+    );
+    frame.fps = px.fps;
+    Ok(frame)
+}
+
+/// Takes each row of a frame's luminance, cd/m², in order: `(row, values)`.
+pub type RowSink<'a> = &'a mut dyn FnMut(usize, &[f32]);
+
+/// A decoder's output: linear RGB planes in the file's primaries and units.
+pub(crate) struct Pixels {
+    width: usize,
+    height: usize,
+    rgb: [Vec<f32>; 3],
+    primaries: Chromaticities,
+    /// cd/m² per unit of the file's values.
+    nits_per_unit: f64,
+    fps: Option<f64>,
 }
 
 /// What a frame file holds, from its header alone: the size and frame rate

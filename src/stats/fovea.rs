@@ -113,6 +113,9 @@ pub struct SamplePattern {
     pub index: Vec<u32>,
     /// Weight of each sample (a foveal cell weighs 1; the samples of a cell sum to 1).
     pub weight: Vec<f64>,
+    /// `(pixel index, position in the pattern)` of each sample, by pixel
+    /// index: the order a frame's rows reach them.
+    pub by_index: Vec<(u32, u32)>,
 }
 
 fn splitmix64(mut z: u64) -> u64 {
@@ -159,7 +162,9 @@ impl SamplePattern {
                 }
             }
         }
-        SamplePattern { index, weight }
+        let mut by_index: Vec<(u32, u32)> = index.iter().enumerate().map(|(k, &i)| (i, k as u32)).collect();
+        by_index.sort_unstable();
+        SamplePattern { index, weight, by_index }
     }
 }
 

@@ -150,9 +150,42 @@ impl Analyser {
         self.veil.as_ref().map(|v| v.veil(fovea_cd_m2))
     }
 
-    /// Statistics of one frame (which must match the analyser's size).
+    /// Statistics of one frame (which must match the analyser's size), from
+    /// its luminance plane.
     pub fn analyse(&self, frame: &Frame) -> FrameStats {
-        let fov = fovea::foveal_image(&frame.lum_cd_m2, &self.view);
+        let w = self.view.width;
+        let mut rows = self.rows();
+        for (y, row) in frame.lum_cd_m2.chunks_exact(w.max(1)).enumerate() {
+            rows.row(y, row);
+        }
+        rows.finish(frame)
+    }
+
+    /// An accumulator of a frame's statistics that takes its luminance a row
+    /// at a time, in order, as a decoder produces it
+    /// ([`crate::input::decode_frame_streamed`]): the luminance plane then
+    /// never has to exist (8 MB a 1080p frame written and read back).
+    pub fn rows(&self) -> RowStats<'_> {
+        RowStats {
+            analyser: self,
+            cells: vec![0.0; self.view.cells()],
+            first_cell_row: 0,
+            values: vec![0.0; self.samples.index.len()],
+            next_sample: 0,
+            next_row: 0,
+            lo: f32::INFINITY,
+            hi: 0.0,
+        }
+    }
+
+    /// Statistics from the foveal image `fov` and the accumulated parts.
+    fn stats_from(
+        &self,
+        fov: Vec<f32>,
+        values: &[f32],
+        (lum_min, lum_max): (f32, f32),
+        frame: &Frame,
+    ) -> FrameStats {
         let mut fovea = HistPart::default();
         let mut sum_ln = 0.0f64;
         for &l in &fov {
@@ -168,10 +201,9 @@ impl Analyser {
             part
         });
         let mut samples = HistPart::default();
-        for (&i, &w) in self.samples.index.iter().zip(&self.samples.weight) {
-            samples.add(frame.lum_cd_m2[i as usize] as f64, w);
+        for (&v, &w) in values.iter().zip(&self.samples.weight) {
+            samples.add(v as f64, w);
         }
-        let (lum_min, lum_max) = min_max(&frame.lum_cd_m2);
         FrameStats {
             number: frame.number,
             width: frame.width,
@@ -188,9 +220,112 @@ impl Analyser {
     }
 }
 
+/// A frame's statistics taken row by row ([`Analyser::rows`]); the same
+/// values as [`Analyser::analyse`], which is built on it: each cell sums
+/// its rows in order, and the samples are added in the pattern's order.
+#[derive(Debug)]
+pub struct RowStats<'a> {
+    analyser: &'a Analyser,
+    /// Per foveal cell, the sum of its pixels so far.
+    cells: Vec<f64>,
+    /// The first cell row whose pixel rows are not all in yet.
+    first_cell_row: usize,
+    /// Each histogram sample's luminance, in the pattern's order.
+    values: Vec<f32>,
+    /// The next sample of [`SamplePattern::by_index`] to take.
+    next_sample: usize,
+    next_row: usize,
+    lo: f32,
+    hi: f32,
+}
+
+impl RowStats<'_> {
+    /// Takes luminance row `y` (cd/m², finite and ≥ 0); rows come in order.
+    /// A row out of order or of another width than the view's is ignored (a
+    /// frame of the wrong size, which its caller rejects: see [`RowStats::complete`]).
+    pub fn row(&mut self, y: usize, lum: &[f32]) {
+        let view = &self.analyser.view;
+        let w = view.width;
+        if y != self.next_row || lum.len() != w || y >= view.height {
+            self.next_row = usize::MAX;
+            return;
+        }
+        self.next_row = y + 1;
+        while self.first_cell_row < view.cells_y && view.cell_rows(self.first_cell_row).1 <= y {
+            self.first_cell_row += 1;
+        }
+        for cy in self.first_cell_row..view.cells_y {
+            if view.cell_rows(cy).0 > y {
+                break;
+            }
+            for cx in 0..view.cells_x {
+                let (x0, x1) = view.cell_cols(cx);
+                self.cells[cy * view.cells_x + cx] += sum_f64(&lum[x0..x1]);
+            }
+        }
+        let pattern = &self.analyser.samples;
+        let row_start = (y * w) as u32;
+        while let Some(&(i, k)) = pattern.by_index.get(self.next_sample) {
+            if i >= row_start + w as u32 {
+                break;
+            }
+            self.values[k as usize] = lum[(i - row_start) as usize];
+            self.next_sample += 1;
+        }
+        let (lo, hi) = min_max(lum);
+        (self.lo, self.hi) = (self.lo.min(lo), self.hi.max(hi));
+    }
+
+    /// Whether every row of the view has been taken, in order.
+    pub fn complete(&self) -> bool {
+        self.next_row == self.analyser.view.height
+    }
+
+    /// The statistics of `frame`, whose every row should have been taken
+    /// ([`RowStats::complete`]; rows not taken count as black). Its number,
+    /// size and sanitised-pixel counts come from `frame`.
+    pub fn finish(self, frame: &Frame) -> FrameStats {
+        debug_assert!(self.complete(), "every row of the view taken");
+        let view = &self.analyser.view;
+        let fov = (0..view.cells())
+            .map(|i| {
+                let ((x0, x1), (y0, y1)) =
+                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+                (self.cells[i] / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
+            })
+            .collect();
+        self.analyser.stats_from(fov, &self.values, (self.lo, self.hi), frame)
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::min_max;
+    use super::*;
+
+    #[test]
+    fn rows_give_the_whole_plane_statistics() {
+        // The reference: the foveal image box-filtered from the whole plane
+        // and the samples read off it in the pattern's order.
+        for (w, h, fov_deg) in [(320usize, 180usize, 40.0), (97, 61, 30.0), (8, 3, 60.0), (1, 5, 10.0)] {
+            let lum: Vec<f32> =
+                (0..w * h).map(|i| ((i * 7919) % 1009) as f32 * 0.37 + (i % 3) as f32 * 1e3).collect();
+            let frame = Frame::from_rgb(
+                None,
+                "t".into(),
+                w,
+                h,
+                [lum.clone(), lum.clone(), lum.clone()],
+                &crate::colour::Chromaticities::REC709,
+                1.0,
+            );
+            let an = Analyser::new(w, h, fov_deg, true);
+            let stats = an.analyse(&frame);
+            let fov = fovea::foveal_image(&frame.lum_cd_m2, &an.view);
+            let values: Vec<f32> = an.samples.index.iter().map(|&i| frame.lum_cd_m2[i as usize]).collect();
+            let want = an.stats_from(fov, &values, min_max(&frame.lum_cd_m2), &frame);
+            assert_eq!(stats, want, "{w}x{h}");
+        }
+    }
 
     #[test]
     fn min_max_over_lanes_and_tail() {
