@@ -197,7 +197,11 @@ impl<'a> Renderer<'a> {
         let (nx, ny) = (view.cells_x, view.cells_y);
         let glare_s = if plan.glare.ran { plan.glare.strength as f32 } else { 0.0 };
         let keep = 1.0 - glare_s * glare::VEIL_K;
-        let veil = if glare_s > 0.0 { analyser.veil(&stats.fovea_cd_m2) } else { None };
+        let veil = match (glare_s > 0.0, &stats.veil_cd_m2) {
+            (false, _) => None,
+            (true, Some(v)) => Some(v.clone()),
+            (true, None) => analyser.veil(&stats.fovea_cd_m2),
+        };
 
         // Acuity: blur at rates from the veiled foveal image as the eye sees it.
         let blur = if plan.acuity.ran {

@@ -60,6 +60,11 @@ pub struct FrameStats {
     pub fovea: HistPart,
     /// Histogram part of the veiled foveal cells (`0.92 Lf + Lv`), when glare may run.
     pub fovea_veiled: Option<HistPart>,
+    /// The veil `Lv` of each foveal cell, cd/m², when glare may run, kept for
+    /// rendering. Not written to statistics files: it follows from the
+    /// foveal image, and rendering works it out again when it is missing.
+    #[serde(skip)]
+    pub veil_cd_m2: Option<Vec<f32>>,
     /// Histogram part of the full-resolution samples (never veiled, as in pcond).
     pub samples: HistPart,
     /// Geometric mean of the foveal cells (floored at 1e-7), cd/m².
@@ -192,10 +197,10 @@ impl Analyser {
             fovea.add(l as f64, 1.0);
             sum_ln += (l as f64).max(LUM_MIN_CD_M2).ln();
         }
-        let fovea_veiled = self.veil.as_ref().map(|vw| {
-            let v = vw.veil(&fov);
+        let veil_cd_m2 = self.veil(&fov);
+        let fovea_veiled = veil_cd_m2.as_ref().map(|v| {
             let mut part = HistPart::default();
-            for (&l, &lv) in fov.iter().zip(&v) {
+            for (&l, &lv) in fov.iter().zip(v) {
                 part.add((VEIL_KEEP * l + lv) as f64, 1.0);
             }
             part
@@ -212,6 +217,7 @@ impl Analyser {
             fovea_cd_m2: fov,
             fovea,
             fovea_veiled,
+            veil_cd_m2,
             samples,
             lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
             lum_max_cd_m2: lum_max,
