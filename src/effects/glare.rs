@@ -53,9 +53,10 @@ impl VeilWeights {
         if n > MAX_PRECOMPUTED_CELLS {
             return VeilWeights { cells: n, w: Vec::new(), dirs };
         }
+        // Rows in parallel (4.7 ms on one core at 1080p, before the first frame).
+        use rayon::prelude::*;
         let mut w = vec![0.0f32; n * n];
-        for j in 0..n {
-            let row = &mut w[j * n..(j + 1) * n];
+        w.par_chunks_mut(n.max(1)).enumerate().for_each(|(j, row)| {
             let mut sum = 0.0f64;
             let mut tmp = vec![0.0f64; n];
             for i in 0..n {
@@ -69,7 +70,7 @@ impl VeilWeights {
                     *r = (VEIL_K as f64 * t / sum) as f32;
                 }
             }
-        }
+        });
         VeilWeights { cells: n, w, dirs: Vec::new() }
     }
 
