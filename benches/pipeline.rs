@@ -3,8 +3,9 @@
 //! with the time per stage from the report. Prints a Markdown table.
 //!
 //! The runs are the `eyetone` binary itself, one process each (so with its
-//! allocator settings, src/main.rs), timed from start to exit; the floor runs
-//! in this process with the allocator's defaults.
+//! allocator settings, src/main.rs), timed from start to exit; so is the
+//! floor (this bench re-run as a child process, allocator defaults), which
+//! has the pipeline's I/O: the same decoder, recycled buffers.
 //!
 //! `cargo bench --bench pipeline` (set `EYETONE_BENCH_FRAMES`, default 24;
 //! `EYETONE_BENCH_SIZES`, default `1920x1080`; `EYETONE_BENCH_ONLY=ZIP,Balanced`
@@ -17,8 +18,8 @@ mod common;
 
 use exr::prelude::*;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
-use eyetone::input::{read_frame, ReadOptions, Sequence};
-use eyetone::output::{encode_codes, quantise, write_atomic, BitDepth, Codes};
+use eyetone::input::{decode_frame_streamed, read_frame, ReadOptions, Sequence};
+use eyetone::output::{encode_codes_into, quantise, write_atomic, BitDepth, Codes};
 use eyetone::plan::Planner;
 use eyetone::render::{render, DisplayImage};
 use eyetone::stats::Analyser;
@@ -86,21 +87,39 @@ fn run_map(
 }
 
 /// Decode every frame and encode a PNG of its clipped values (a plain
-/// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames.
+/// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames,
+/// with the I/O that `map` has: file bytes, planes, codes and PNG buffers
+/// recycled, and no luminance plane kept. (Without recycling, the floor
+/// spent about a quarter of its time faulting fresh pages in, and `map`
+/// beat it at PIZ.)
 fn io_floor(input: &str, out: &Path) -> f64 {
+    use eyetone::buffers::Recycler;
+    use std::io::Read as _;
     let seq = Sequence::discover(input, None, false).unwrap();
+    let (files, planes, codes, pngs) =
+        (Recycler::new(8), Recycler::new(32), Recycler::new(8), Recycler::new(8));
     let t = Instant::now();
     seq.frames.par_iter().for_each(|f| {
-        let fr = read_frame(&f.path, f.number, &ReadOptions::default()).unwrap();
-        let mut data = vec![0u8; fr.width * fr.height * 3];
+        let mut bytes = files.take();
+        std::fs::File::open(&f.path).unwrap().read_to_end(&mut bytes).unwrap();
+        let opts = ReadOptions::default();
+        let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts, &planes, &mut |_, _| {}).unwrap();
+        files.give(bytes);
+        let mut data = codes.take_overwritten(fr.width * fr.height * 3, 0);
         for (i, px) in data.chunks_exact_mut(3).enumerate() {
             for (o, plane) in px.iter_mut().zip(&fr.rgb) {
                 *o = (plane[i] * 2.55).clamp(0.0, 255.0) as u8;
             }
         }
-        let codes = Codes { width: fr.width, height: fr.height, bit_depth: BitDepth::Eight, data };
-        let bytes = encode_codes(&codes, eyetone::output::Compression::Fast).unwrap();
-        write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &bytes, f.number).unwrap();
+        let (width, height) = (fr.width, fr.height);
+        for p in fr.rgb {
+            planes.give(p);
+        }
+        let c = Codes { width, height, bit_depth: BitDepth::Eight, data };
+        let png = encode_codes_into(&c, eyetone::output::Compression::Fast, pngs.take()).unwrap();
+        codes.give(c.data);
+        write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &png, f.number).unwrap();
+        pngs.give(png);
     });
     seq.frames.len() as f64 / t.elapsed().as_secs_f64()
 }
@@ -159,7 +178,25 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
         .collect()
 }
 
+/// The floor timed as `map` is: a process of its own (this bench run again
+/// with `EYETONE_BENCH_FLOOR=input|folder`), from start to exit.
+fn floor_process(input: &str, out: &Path, n: usize) -> f64 {
+    let t = Instant::now();
+    let status = std::process::Command::new(std::env::current_exe().expect("bench executable"))
+        .env("EYETONE_BENCH_FLOOR", format!("{input}|{}", out.display()))
+        .stdout(std::process::Stdio::null())
+        .status()
+        .expect("run the floor");
+    assert!(status.success(), "the floor failed on {input}");
+    n as f64 / t.elapsed().as_secs_f64()
+}
+
 fn main() {
+    if let Ok(job) = std::env::var("EYETONE_BENCH_FLOOR") {
+        let (input, out) = job.split_once('|').expect("EYETONE_BENCH_FLOOR is input|folder");
+        io_floor(input, Path::new(out));
+        return;
+    }
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(24);
     let rounds: usize =
         std::env::var("EYETONE_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
@@ -213,7 +250,7 @@ fn main() {
             let mut run_fps = vec![Vec::new(); runs.len()];
             let mut reports = vec![None; runs.len()];
             for round in 0..rounds {
-                floor_fps.push(io_floor(&input, &out.path().join(format!("floor{round}"))));
+                floor_fps.push(floor_process(&input, &out.path().join(format!("floor{round}")), n));
                 for (k, (_, effects, quality)) in runs.iter().enumerate() {
                     let (fps, report) =
                         run_map(&input, &out.path().join(format!("run{round}.{k}")), *effects, *quality, n);
