@@ -72,28 +72,40 @@ impl CellUpsampler {
 mod tests {
     use super::*;
 
+    /// Calls `f(x, y, value, the row's cells)` for every pixel of the
+    /// `w × h` upsampling of the `nx × ny` `grid`.
+    fn each_pixel(
+        nx: usize,
+        ny: usize,
+        (w, h): (usize, usize),
+        grid: &[f32],
+        mut f: impl FnMut(usize, usize, f32, &[f32]),
+    ) {
+        let up = CellUpsampler::new(nx, ny, w, h);
+        let (mut cells, mut row) = (Vec::new(), Vec::new());
+        for y in 0..h {
+            up.fill_row(grid, y, &mut cells, &mut row);
+            assert_eq!(row.len(), w);
+            for (x, &v) in row.iter().enumerate() {
+                f(x, y, v, &cells);
+            }
+        }
+    }
+
     #[test]
     fn reproduces_a_linear_ramp_and_extrapolates_it() {
         // A grid linear in both axes upsamples to the same plane, edges included.
         let (nx, ny, w, h) = (4, 3, 40, 30);
         let f = |x: f32, y: f32| 2.0 * x - 0.5 * y + 1.0;
         let grid: Vec<f32> = (0..ny).flat_map(|j| (0..nx).map(move |i| f(i as f32, j as f32))).collect();
-        let up = CellUpsampler::new(nx, ny, w, h);
-        let (mut cells, mut row) = (Vec::new(), Vec::new());
-        for y in 0..h {
-            up.fill_row(&grid, y, &mut cells, &mut row);
-            assert_eq!(row.len(), w);
-            for (x, v) in row.iter().enumerate() {
-                let (cx, cy) = (
-                    (x as f32 + 0.5) * nx as f32 / w as f32 - 0.5,
-                    (y as f32 + 0.5) * ny as f32 / h as f32 - 0.5,
-                );
-                assert!((v - f(cx, cy)).abs() < 1e-4, "{x} {y}");
-            }
-        }
-        let one = CellUpsampler::new(1, 1, 5, 5);
-        one.fill_row(&[7.0], 3, &mut cells, &mut row);
-        assert_eq!(row, [7.0; 5]);
+        each_pixel(nx, ny, (w, h), &grid, |x, y, v, _| {
+            let (cx, cy) = (
+                (x as f32 + 0.5) * nx as f32 / w as f32 - 0.5,
+                (y as f32 + 0.5) * ny as f32 / h as f32 - 0.5,
+            );
+            assert!((v - f(cx, cy)).abs() < 1e-4, "{x} {y}");
+        });
+        each_pixel(1, 1, (5, 5), &[7.0], |_, _, v, _| assert_eq!(v, 7.0));
     }
 
     #[test]
@@ -101,17 +113,11 @@ mod tests {
         // Grids narrower and wider than the image, odd sizes, one column.
         for (nx, ny, w, h) in [(42, 23, 1920, 1080), (5, 3, 7, 4), (1, 2, 9, 3), (8, 8, 3, 3), (2, 2, 1, 1)] {
             let grid: Vec<f32> = (0..nx * ny).map(|i| ((i * 7919) % 101) as f32 * 0.37 - 9.0).collect();
-            let up = CellUpsampler::new(nx, ny, w, h);
-            let (mut cells, mut row) = (Vec::new(), Vec::new());
-            for y in 0..h {
-                up.fill_row(&grid, y, &mut cells, &mut row);
-                assert_eq!(row.len(), w);
-                for (x, v) in row.iter().enumerate() {
-                    let (i, t) = cell_coord((x as f32 + 0.5) * (nx as f32 / w as f32) - 0.5, nx);
-                    let (a, b) = (cells[i], cells[(i + 1).min(nx - 1)]);
-                    assert_eq!(v.to_bits(), (a + (b - a) * t).to_bits(), "{nx}x{ny} over {w}x{h} at {x},{y}");
-                }
-            }
+            each_pixel(nx, ny, (w, h), &grid, |x, y, v, cells| {
+                let (i, t) = cell_coord((x as f32 + 0.5) * (nx as f32 / w as f32) - 0.5, nx);
+                let (a, b) = (cells[i], cells[(i + 1).min(nx - 1)]);
+                assert_eq!(v.to_bits(), (a + (b - a) * t).to_bits(), "{nx}x{ny} over {w}x{h} at {x},{y}");
+            });
         }
     }
 }
