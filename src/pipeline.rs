@@ -256,9 +256,10 @@ pub fn stream(
 
     let (read_tx, read_rx) = bounded::<Read>(in_flight);
     // Each frame's buffers come back here once it is written (crate::buffers):
-    // at most four planes per frame in flight, plus the planner's held frame;
+    // three planes per frame in flight (the luminance plane is never made:
+    // the statistics take it row by row), plus the planner's held frame;
     // one file, codes and PNG buffer per frame in flight.
-    let planes = Recycler::<f32>::new(4 * in_flight + 4);
+    let planes = Recycler::<f32>::new(3 * in_flight + 3);
     let (files, codes_pool, pngs) =
         (Recycler::<u8>::new(in_flight + 2), Recycler::new(in_flight), Recycler::new(in_flight));
     // The acuity pyramid: three planes a level, up to a dozen levels, per renderer.
