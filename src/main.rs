@@ -676,8 +676,15 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("eyetone: error: {e}");
+            // A cause the message already quotes (an I/O error's text after
+            // the file's name) is not said twice.
+            let mut said = e.to_string();
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                let text = cause.to_string();
+                if !said.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                }
+                said = text;
             }
             let usage = e.downcast_ref::<eyetone::Error>().is_some_and(|e| e.is_usage());
             ExitCode::from(if usage { 2 } else { 1 })
