@@ -16,9 +16,7 @@ use crate::buffers::Recycler;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
-use crate::input::{
-    decode_frame_streamed, probe_frame, read_frame, Frame, FrameRange, Sequence, SequenceFrame,
-};
+use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::render_codes_into;
@@ -106,22 +104,34 @@ struct Encoded {
     report: FrameReport,
 }
 
-/// Decodes a frame and checks it has the sequence's size.
-fn decode(f: &SequenceFrame, config: &Config, size: Option<(usize, usize)>) -> Result<Frame> {
-    check_size(read_frame(&f.path, f.number, &config.read)?, f, size)
-}
-
-fn check_size(frame: Frame, f: &SequenceFrame, size: Option<(usize, usize)>) -> Result<Frame> {
-    if let Some((w, h)) = size {
-        if (frame.width, frame.height) != (w, h) {
-            return Err(Error::decode(
-                &f.path,
-                f.number,
-                format!("frame is {} x {} but the sequence is {w} x {h}", frame.width, frame.height),
-            ));
-        }
+/// Decodes a frame's `bytes` into planes from `planes`, checks it has the
+/// sequence's size, and takes its statistics row by row as it is calibrated,
+/// so its luminance plane never exists (only the statistics read it;
+/// rendering takes luminance from the planes it has blurred and veiled).
+/// The times are decode (with the per-row statistics) and the rest of the analysis.
+fn decode_and_analyse(
+    bytes: &[u8],
+    f: &SequenceFrame,
+    config: &Config,
+    analyser: &Analyser,
+    planes: &Recycler<f32>,
+) -> Result<(Frame, FrameStats, StageTimes)> {
+    let t = Instant::now();
+    let mut rows = analyser.rows();
+    let frame =
+        decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l| rows.row(y, l))?;
+    let (w, h) = (analyser.view.width, analyser.view.height);
+    if (frame.width, frame.height) != (w, h) {
+        return Err(Error::decode(
+            &f.path,
+            f.number,
+            format!("frame is {} x {} but the sequence is {w} x {h}", frame.width, frame.height),
+        ));
     }
-    Ok(frame)
+    let decode_ms = ms(t);
+    let t = Instant::now();
+    let stats = rows.finish(&frame);
+    Ok((frame, stats, StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() }))
 }
 
 /// Keeps the error of the earliest frame and tells every stage to stop.
@@ -161,8 +171,18 @@ pub fn analyse_frames(
     analyser: &Analyser,
 ) -> Result<Vec<FrameStats>> {
     use rayon::prelude::*;
-    let size = Some((analyser.view.width, analyser.view.height));
-    frames.par_iter().map(|f| decode(f, config, size).map(|fr| analyser.analyse(&fr))).collect()
+    let planes = Recycler::new(3 * rayon::current_num_threads());
+    frames
+        .par_iter()
+        .map(|f| {
+            let bytes = std::fs::read(&f.path).map_err(|e| Error::io(&f.path, e))?;
+            let (frame, stats, _) = decode_and_analyse(&bytes, f, config, analyser, &planes)?;
+            for plane in frame.rgb {
+                planes.give(plane);
+            }
+            Ok(stats)
+        })
+        .collect()
 }
 
 /// Tone maps a sequence and writes numbered PNGs; returns the report.
@@ -323,31 +343,12 @@ pub fn stream(
                         }
                         Read::Bytes { index, bytes } => (index, bytes),
                     };
-                    let f = &seq.frames[index];
-                    let t = Instant::now();
-                    // The statistics are taken row by row as the frame is
-                    // calibrated, so its luminance plane never exists (only
-                    // the statistics read it; rendering takes luminance from
-                    // the planes it has blurred and veiled).
-                    let mut rows = analyser.rows();
-                    let decoded = decode_frame_streamed(
-                        &bytes,
-                        &f.path,
-                        f.number,
-                        &config.read,
-                        planes,
-                        &mut |y, l| rows.row(y, l),
-                    )
-                    .and_then(|frame| check_size(frame, f, Some(size)));
+                    let decoded = decode_and_analyse(&bytes, &seq.frames[index], config, analyser, planes);
                     if let Some(b) = Arc::into_inner(bytes) {
                         files.give(b);
                     }
                     match decoded {
-                        Ok(frame) => {
-                            let decode_ms = ms(t);
-                            let t = Instant::now();
-                            let stats = rows.finish(&frame);
-                            let times = StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() };
+                        Ok((frame, stats, times)) => {
                             let d = Decoded::Frame {
                                 index,
                                 frame: Arc::new(frame),

@@ -213,7 +213,7 @@ pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resul
 /// Decodes one frame file already in memory (`path` and `number` name it in
 /// errors); see [`read_frame`].
 pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
-    decode_frame_with(bytes, path, number, opts, &Recycler::new(0))
+    decode(bytes, path, number, opts, &Recycler::new(0), None)
 }
 
 /// A frame file in memory as the decoders take it: `path` and `number` name
@@ -228,19 +228,9 @@ struct FileBytes<'a> {
 }
 
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
-/// pipeline refills with the planes of frames it has written).
-pub fn decode_frame_with(
-    bytes: &[u8],
-    path: &Path,
-    number: Option<i64>,
-    opts: &ReadOptions,
-    pool: &Recycler<f32>,
-) -> Result<Frame> {
-    decode(bytes, path, number, opts, pool, None)
-}
-
-/// [`decode_frame_with`], handing each row of luminance (cd/m²) to `rows`
-/// in order instead of keeping it: the frame's `lum_cd_m2` is left empty.
+/// pipeline refills with the planes of frames it has written) and handing
+/// each row of luminance (cd/m²) to `rows` in order instead of keeping it:
+/// the frame's `lum_cd_m2` is left empty.
 /// The pipeline takes its statistics this way
 /// ([`crate::stats::Analyser::rows`]), while each row is in cache.
 pub fn decode_frame_streamed(
