@@ -168,27 +168,6 @@ impl SamplePattern {
     }
 }
 
-/// Box-filters `lum` (cd/m², row-major `view.width × view.height`) into the
-/// foveal grid: each cell is the mean of the pixels it contains.
-pub fn foveal_image(lum: &[f32], view: &View) -> Vec<f32> {
-    use rayon::prelude::*;
-    (0..view.cells_y)
-        .into_par_iter()
-        .flat_map_iter(|cy| {
-            let (y0, y1) = view.cell_rows(cy);
-            (0..view.cells_x).map(move |cx| {
-                let (x0, x1) = view.cell_cols(cx);
-                let mut sum = 0.0f64;
-                for y in y0..y1 {
-                    let row = &lum[y * view.width + x0..y * view.width + x1];
-                    sum += super::sum_f64(row);
-                }
-                (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
-            })
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -308,6 +308,22 @@ impl RowStats<'_> {
 mod tests {
     use super::*;
 
+    /// The reference foveal image: each cell the mean of the pixels of the
+    /// whole plane `lum` it contains, summed row by row.
+    fn foveal_image(lum: &[f32], view: &View) -> Vec<f32> {
+        (0..view.cells())
+            .map(|i| {
+                let ((x0, x1), (y0, y1)) =
+                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+                let mut sum = 0.0f64;
+                for y in y0..y1 {
+                    sum += sum_f64(&lum[y * view.width + x0..y * view.width + x1]);
+                }
+                (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
+            })
+            .collect()
+    }
+
     #[test]
     fn rows_give_the_whole_plane_statistics() {
         // The reference: the foveal image box-filtered from the whole plane
@@ -326,7 +342,7 @@ mod tests {
             );
             let an = Analyser::new(w, h, fov_deg, true);
             let stats = an.analyse(&frame);
-            let fov = fovea::foveal_image(&frame.lum_cd_m2, &an.view);
+            let fov = foveal_image(&frame.lum_cd_m2, &an.view);
             let values: Vec<f32> = an.samples.index.iter().map(|&i| frame.lum_cd_m2[i as usize]).collect();
             let want = an.stats_from(fov, &values, min_max(&frame.lum_cd_m2), &frame);
             assert_eq!(stats, want, "{w}x{h}");
