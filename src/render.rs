@@ -254,52 +254,31 @@ impl<'a> Renderer<'a> {
         }
         let [r, g, b] = &mut s.rgb;
         let (r, g, b) = (&mut r[..w], &mut g[..w], &mut b[..w]);
-        let at = y * w..(y + 1) * w;
-        let (pr, pg, pb) = (&self.planes[0][at.clone()], &self.planes[1][at.clone()], &self.planes[2][at]);
-        // Whether the working rows hold the row yet. Until an effect writes
-        // them, the planes are read directly (no copy of the row).
-        let mut staged = false;
-        if let Some(blur) = &self.blur {
-            blur.row(self.planes, y, [&mut *r, &mut *g, &mut *b], &mut s.blur);
-            staged = true;
+        match &self.blur {
+            Some(blur) => blur.row(self.planes, y, [&mut *r, &mut *g, &mut *b], &mut s.blur),
+            None => {
+                let at = y * w..(y + 1) * w;
+                r.copy_from_slice(&self.planes[0][at.clone()]);
+                g.copy_from_slice(&self.planes[1][at.clone()]);
+                b.copy_from_slice(&self.planes[2][at]);
+            }
         }
         if let Some((v, up)) = &self.veil {
             up.fill_row(v, y, &mut s.cells, &mut s.veil);
             let (keep, gs) = (self.keep, self.glare_s);
-            let veil = &s.veil[..w];
-            if staged {
-                for (((r, g), b), &v) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(veil) {
-                    let lv = gs * v.max(0.0);
-                    *r = keep * *r + lv;
-                    *g = keep * *g + lv;
-                    *b = keep * *b + lv;
-                }
-            } else {
-                for i in 0..w {
-                    let lv = gs * veil[i].max(0.0);
-                    r[i] = keep * pr[i] + lv;
-                    g[i] = keep * pg[i] + lv;
-                    b[i] = keep * pb[i] + lv;
-                }
+            for (((r, g), b), &v) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.veil[..w]) {
+                let lv = gs * v.max(0.0);
+                *r = keep * *r + lv;
+                *g = keep * *g + lv;
+                *b = keep * *b + lv;
             }
-            staged = true;
-        }
-        if self.scot_s > 0.0 && !staged {
-            r.copy_from_slice(pr);
-            g.copy_from_slice(pg);
-            b.copy_from_slice(pb);
-            staged = true;
         }
         let y709 = crate::colour::REC709_Y;
         let luminance = |lum: &mut Vec<f32>, r: &[f32], g: &[f32], b: &[f32]| {
             lum.clear();
             lum.extend(r.iter().zip(g).zip(b).map(|((&r, &g), &b)| y709[0] * r + y709[1] * g + y709[2] * b));
         };
-        if staged {
-            luminance(&mut s.lum, r, g, b);
-        } else {
-            luminance(&mut s.lum, pr, pg, pb);
-        }
+        luminance(&mut s.lum, r, g, b);
         if self.scot_s > 0.0 {
             let (ratio, weights, strength) = (self.ratio, &self.weights, self.scot_s);
             for (((r, g), b), &lum) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
@@ -311,19 +290,10 @@ impl<'a> Renderer<'a> {
         for k in s.lum.iter_mut() {
             *k = if *k > 0.0 { self.curve.scale(*k) } else { 0.0 };
         }
-        let k = &s.lum[..w];
-        if staged {
-            for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(k) {
-                *r = r.max(0.0) * k;
-                *g = g.max(0.0) * k;
-                *b = b.max(0.0) * k;
-            }
-        } else {
-            for i in 0..w {
-                r[i] = pr[i].max(0.0) * k[i];
-                g[i] = pg[i].max(0.0) * k[i];
-                b[i] = pb[i].max(0.0) * k[i];
-            }
+        for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
+            *r = r.max(0.0) * k;
+            *g = g.max(0.0) * k;
+            *b = b.max(0.0) * k;
         }
     }
 }
