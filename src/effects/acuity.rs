@@ -277,20 +277,18 @@ impl Blur {
             // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
             // which the clamp makes 0 for r ≥ 2^e on the top level.
             let s = 2.0 / (1usize << e) as f32;
-            let mix = |lo: f32, hi: f32, r: f32| {
-                let d = (2.0 - r * s).clamp(0.0, 1.0);
-                d * lo + (1.0 - d) * hi
-            };
+            let weight = |r: f32| (2.0 - r * s).clamp(0.0, 1.0);
+            let mix = |lo: f32, hi: f32, r: f32| blend_by(weight(r), lo, hi);
             let rate = &rate[span.clone()];
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself. The
                 // weight is worked out once for the three channels (same bits).
                 let d = &mut scratch.weight;
                 d.clear();
-                d.extend(rate.iter().map(|&r| (2.0 - r * s).clamp(0.0, 1.0)));
+                d.extend(rate.iter().map(|&r| weight(r)));
                 let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {
                     for (((o, &lo), &hi), &d) in o.iter_mut().zip(lo).zip(hi).zip(d.iter()) {
-                        *o = d * lo + (1.0 - d) * hi;
+                        *o = blend_by(d, lo, hi);
                     }
                 };
                 blend(or, &pr[span.clone()], &up1[0][span.clone()]);
@@ -319,6 +317,12 @@ impl Blur {
             }
         }
     }
+}
+
+/// `lo` weighted `d`, `hi` weighted `1 − d`.
+#[inline(always)]
+fn blend_by(d: f32, lo: f32, hi: f32) -> f32 {
+    d * lo + (1.0 - d) * hi
 }
 
 /// Level 1's row `src` tapped at every full-resolution column (`taps`, the
