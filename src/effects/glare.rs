@@ -10,6 +10,7 @@
 //! sequence and a frame costs one F × F matrix–vector product (F ≈ 1000).
 
 use crate::stats::fovea::View;
+use rayon::prelude::*;
 
 /// Fraction of a cell's light scattered into the veil (pcond).
 pub const VEIL_K: f32 = 0.08;
@@ -54,7 +55,6 @@ impl VeilWeights {
             return VeilWeights { cells: n, w: Vec::new(), dirs };
         }
         // Rows in parallel (4.7 ms on one core at 1080p, before the first frame).
-        use rayon::prelude::*;
         let mut w = vec![0.0f32; n * n];
         w.par_chunks_mut(n.max(1)).enumerate().for_each(|(j, row)| {
             let mut sum = 0.0f64;
