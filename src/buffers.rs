@@ -67,9 +67,10 @@ impl<T> Recycler<T> {
 }
 
 impl<T: Clone> Recycler<T> {
-    /// `len` copies of `value`, in a recycled allocation if there is one.
+    /// `len` copies of `value`, in the best-fitting recycled allocation.
     pub fn take_filled(&self, len: usize, value: T) -> Vec<T> {
-        let mut v = self.take();
+        let mut v = self.pop_fit(len);
+        v.clear();
         v.resize(len, value);
         v
     }
@@ -84,9 +85,10 @@ impl<T: Clone> Recycler<T> {
         v
     }
 
-    /// A copy of `src`, in a recycled allocation if there is one.
+    /// A copy of `src`, in the best-fitting recycled allocation.
     pub fn take_copy(&self, src: &[T]) -> Vec<T> {
-        let mut v = self.take();
+        let mut v = self.pop_fit(src.len());
+        v.clear();
         v.extend_from_slice(src);
         v
     }
@@ -123,5 +125,10 @@ mod tests {
         assert_eq!(r.take_overwritten(50, 0).capacity(), 100, "smallest that holds 50");
         assert_eq!(r.take_overwritten(5000, 0).len(), 5000, "none holds it: the largest grows");
         assert_eq!(r.take_overwritten(1, 0).capacity(), 10, "the 1000 was taken above");
+        for n in [100usize, 10] {
+            r.give(Vec::<u8>::with_capacity(n));
+        }
+        assert_eq!(r.take_filled(50, 7).capacity(), 100, "filled: the smallest that holds 50");
+        assert_eq!(r.take_copy(&[1, 2]).capacity(), 10, "copied: the smallest that holds 2");
     }
 }
