@@ -57,8 +57,9 @@ struct Quantiser {
     /// Bits of the smallest float the guess table covers.
     base: u32,
     shift: u32,
-    /// Per bucket from `base` up to 1.0: the code at its lower end and that
-    /// code's upper edge (`edges[code]`).
+    /// Per bucket from `base` up to 1.0 (a whole table: over every
+    /// non-negative float): the code at its lower end and that code's upper
+    /// edge (`edges[code]`).
     guess: Vec<Bucket>,
     /// The most edges inside one bucket.
     steps: usize,
@@ -124,7 +125,7 @@ impl Quantiser {
 }
 
 /// Buckets of the 8-bit table: every non-negative float's bits shifted by
-/// 15 (512 KiB, of which images touch the 30 KiB from 1.5e-4 to 1.0).
+/// 15 (512 KiB, of which images touch the 26 KiB from 1.5e-4 to 1.0).
 const Q8_BUCKETS: usize = 1 << 16;
 
 /// [`Quantiser::code`] at 8 bits, where a bucket holds at most one edge: the
