@@ -252,30 +252,91 @@ pub fn encode_codes_into(
 ) -> std::result::Result<Vec<u8>, String> {
     buf.clear();
     buf.reserve(codes.data.len() / 2);
-    {
-        let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        enc.set_depth(match codes.bit_depth {
-            BitDepth::Eight => png::BitDepth::Eight,
-            BitDepth::Sixteen => png::BitDepth::Sixteen,
-        });
-        match compression {
-            Compression::Fast => {
-                enc.set_compression(png::Compression::Fast);
-                enc.set_filter(png::FilterType::Up);
-            }
-            Compression::Balanced => enc.set_compression(png::Compression::Default),
-            Compression::High => {
-                enc.set_compression(png::Compression::Best);
-                enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.set_depth(match codes.bit_depth {
+        BitDepth::Eight => png::BitDepth::Eight,
+        BitDepth::Sixteen => png::BitDepth::Sixteen,
+    });
+    match compression {
+        Compression::Fast => {
+            // The `png` crate writes the chunks before the image data (and,
+            // as its writer drops, the end chunk, taken off again); the image
+            // data is deflated here, straight into `buf` (see [`write_idat_fast`]).
+            drop(enc.write_header().map_err(|e| e.to_string())?);
+            let Some(head) = buf.len().checked_sub(IEND.len()).filter(|&n| buf[n..] == IEND) else {
+                return Err("the PNG header did not end with IEND".into());
+            };
+            buf.truncate(head);
+            write_idat_fast(codes, &mut buf).map_err(|e| e.to_string())?;
+            buf.extend_from_slice(&IEND);
+            return Ok(buf);
+        }
+        Compression::Balanced => enc.set_compression(png::Compression::Default),
+        Compression::High => {
+            enc.set_compression(png::Compression::Best);
+            enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        }
+    }
+    let mut w = enc.write_header().map_err(|e| e.to_string())?;
+    w.write_image_data(&codes.data).map_err(|e| e.to_string())?;
+    w.finish().map_err(|e| e.to_string())?;
+    Ok(buf)
+}
+
+/// The PNG end chunk: length 0, type, CRC.
+const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
+
+/// Appends the image data of `codes` to `buf` as one IDAT chunk, Up-filtered
+/// and deflated by `fdeflate` at its one level, as the `png` crate's fast
+/// setting does (the same bytes: a test checks), but into `buf` itself. The
+/// crate deflates into a vector of its own that grows by doubling and is
+/// then copied into `buf`: at 1080p a 2.4 MB allocation faulted in fresh
+/// every frame (about 600 page faults) and a copy, ~1.5 ms of a core.
+fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
+    const UP: u8 = 2;
+    let row_bytes = codes.width * 3 * codes.bit_depth.bytes();
+    let start = buf.len();
+    buf.extend_from_slice(&[0, 0, 0, 0]);
+    buf.extend_from_slice(b"IDAT");
+    let mut filtered = vec![0u8; row_bytes + 1];
+    let mut deflate = fdeflate::Compressor::new(&mut *buf)?;
+    let mut above: &[u8] = &[];
+    for row in codes.data.chunks_exact(row_bytes.max(1)) {
+        filtered[0] = UP;
+        if above.is_empty() {
+            filtered[1..].copy_from_slice(row);
+        } else {
+            for ((f, &a), &b) in filtered[1..].iter_mut().zip(row).zip(above) {
+                *f = a.wrapping_sub(b);
             }
         }
-        let mut w = enc.write_header().map_err(|e| e.to_string())?;
-        w.write_image_data(&codes.data).map_err(|e| e.to_string())?;
-        w.finish().map_err(|e| e.to_string())?;
+        deflate.write_data(&filtered)?;
+        above = row;
     }
-    Ok(buf)
+    deflate.finish()?;
+    // Data that does not compress is stored unfiltered, as the crate does.
+    let raw = (row_bytes + 1) * codes.height;
+    if buf.len() - start - 8 > fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) {
+        buf.truncate(start + 8);
+        let mut at_end = std::io::Cursor::new(&mut *buf);
+        at_end.set_position((start + 8) as u64);
+        let mut stored = fdeflate::StoredOnlyCompressor::new(at_end)?;
+        for row in codes.data.chunks_exact(row_bytes.max(1)) {
+            stored.write_data(&[0])?;
+            stored.write_data(row)?;
+        }
+        stored.finish()?;
+    }
+    let len = u32::try_from(buf.len() - start - 8)
+        .ok()
+        .filter(|&n| n <= u32::MAX >> 1)
+        .ok_or_else(|| std::io::Error::other("the image data exceeds one PNG chunk"))?;
+    buf[start..start + 4].copy_from_slice(&len.to_be_bytes());
+    let crc = crc32fast::hash(&buf[start + 4..]);
+    buf.extend_from_slice(&crc.to_be_bytes());
+    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
@@ -309,6 +370,55 @@ pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The `png` crate's own encoding at its fast setting (Up filter).
+    fn crate_fast(codes: &Codes) -> Vec<u8> {
+        let mut buf = Vec::new();
+        let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        enc.set_depth(match codes.bit_depth {
+            BitDepth::Eight => png::BitDepth::Eight,
+            BitDepth::Sixteen => png::BitDepth::Sixteen,
+        });
+        enc.set_compression(png::Compression::Fast);
+        enc.set_filter(png::FilterType::Up);
+        let mut w = enc.write_header().unwrap();
+        w.write_image_data(&codes.data).unwrap();
+        w.finish().unwrap();
+        buf
+    }
+
+    #[test]
+    fn fast_png_has_the_png_crates_bytes() {
+        // A smooth gradient (deflates), white noise (stored: deflate would
+        // grow it), one pixel, at both depths; into a dirty recycled buffer.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 24) as u8
+        };
+        for bit_depth in [BitDepth::Eight, BitDepth::Sixteen] {
+            for (width, height, kind) in [(97, 61, "smooth"), (64, 40, "noise"), (1, 1, "pixel")] {
+                let n = width * height * 3 * bit_depth.bytes();
+                let row = width * 3 * bit_depth.bytes();
+                let data = (0..n)
+                    .map(|i| if kind == "noise" { noise() } else { ((i % row) / 16 + i / row / 4) as u8 })
+                    .collect();
+                let codes = Codes { width, height, bit_depth, data };
+                let ours = encode_codes_into(&codes, Compression::Fast, vec![7; 100]).unwrap();
+                assert_eq!(ours, crate_fast(&codes), "{kind} {width}×{height} at {bit_depth:?}");
+                // Noise takes the stored path (no smaller than the samples), a gradient not.
+                if kind != "pixel" {
+                    assert_eq!(kind == "noise", ours.len() > n + height, "{kind} at {bit_depth:?}");
+                }
+                let back = png::Decoder::new(&ours[..]).read_info().unwrap().info().width;
+                assert_eq!(back as usize, width);
+            }
+        }
+    }
 
     #[test]
     fn table_quantiser_equals_the_exact_curve() {
