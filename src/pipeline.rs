@@ -19,7 +19,7 @@ use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
-use crate::render::render_codes_into;
+use crate::render::{render_codes_into, CodesTarget, Rows};
 use crate::report::{FrameReport, Report, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
@@ -262,6 +262,9 @@ pub fn stream(
     // no slower than `2 × threads + 2` on 500 frames at 960×540) and peak
     // memory ~20 % lower, reached early in a run (docs/bench.md).
     let in_flight = threads + 2;
+    // With a renderer per core the frames are the parallelism; with fewer
+    // (`--threads` below the core count) each frame's rows are shared out.
+    let rows = if threads >= rayon::current_num_threads() { Rows::Sequential } else { Rows::Parallel };
     progress.begin(n);
 
     let failure = Failure { cancel: AtomicBool::new(false), first: Mutex::new(None) };
@@ -381,15 +384,13 @@ pub fn stream(
                     }
                     let mut times = p.times;
                     let t = Instant::now();
-                    let codes = render_codes_into(
-                        &p.frame,
-                        &p.stats,
-                        &p.plan,
-                        analyser,
-                        encode.bit_depth,
-                        codes_pool.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
+                    let target = CodesTarget {
+                        bit_depth: encode.bit_depth,
+                        data: codes_pool.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
                         pyramid,
-                    );
+                        rows,
+                    };
+                    let codes = render_codes_into(&p.frame, &p.stats, &p.plan, analyser, target);
                     times.render_ms = ms(t);
                     recycle(p.frame, planes);
                     let t = Instant::now();

@@ -34,7 +34,10 @@ struct BitsTable<'a> {
     base: u32,
     shift: u32,
     inv_bucket: f32,
-    values: Vec<f32>,
+    /// Per bucket: the value at its lower end and the step to the next
+    /// bucket's (`b − a`, as the interpolation would compute it), so a pixel
+    /// is one 8-byte load.
+    buckets: Vec<[f32; 2]>,
 }
 
 impl BitsTable<'_> {
@@ -42,29 +45,68 @@ impl BitsTable<'_> {
         let base = (LUM_MIN_CD_M2 as f32).to_bits() & !((1u32 << shift) - 1);
         let top = (LUM_MAX_CD_M2 as f32).to_bits();
         let n = ((top - base) >> shift) as usize + 2;
-        let values = (0..n)
+        let values: Vec<f32> = (0..n)
             .map(|k| {
                 let lw = f32::from_bits(base + ((k as u32) << shift)) as f64;
                 (curve.display_value(lw) / lw) as f32
             })
             .collect();
-        BitsTable { curve, base, shift, inv_bucket: 1.0 / (1u32 << shift) as f32, values }
+        let buckets = values.windows(2).map(|ab| [ab[0], ab[1] - ab[0]]).collect();
+        BitsTable { curve, base, shift, inv_bucket: 1.0 / (1u32 << shift) as f32, buckets }
     }
 
-    #[inline]
+    /// `v(L)/L` in place of each luminance of `lum` (0 below [`LUM_MIN_CD_M2`]
+    /// and for NaN). Branch-free but for a row holding light above
+    /// [`LUM_MAX_CD_M2`], which takes the formula there.
+    fn scale_row(&self, lum: &mut [f32]) {
+        let max = LUM_MAX_CD_M2 as f32;
+        if lum.iter().fold(false, |over, &l| over | (l > max)) {
+            for l in lum.iter_mut() {
+                *l = if *l > max {
+                    (self.curve.display_value(*l as f64) / *l as f64) as f32
+                } else {
+                    self.scale(*l)
+                };
+            }
+            return;
+        }
+        // In blocks: the bucket indices and fractions in one loop and the
+        // interpolation in another (both vectorise), with only the table
+        // loads between them one by one (no gather instruction in the
+        // baseline x86-64 the crate is built for).
+        const BLOCK: usize = 64;
+        let (last, mask) = (self.buckets.len() - 1, (1u32 << self.shift) - 1);
+        let (mut index, mut frac, mut pair) = ([0u32; BLOCK], [0f32; BLOCK], [[0f32; 2]; BLOCK]);
+        for block in lum.chunks_mut(BLOCK) {
+            let n = block.len();
+            for ((i, f), &l) in index.iter_mut().zip(frac.iter_mut()).zip(block.iter()) {
+                let d = l.to_bits().wrapping_sub(self.base);
+                *i = (d >> self.shift).min(last as u32);
+                *f = ((d & mask) as i32) as f32 * self.inv_bucket;
+            }
+            for (p, &i) in pair[..n].iter_mut().zip(&index[..n]) {
+                *p = self.buckets[i as usize];
+            }
+            for ((l, &[a, step]), &f) in block.iter_mut().zip(&pair[..n]).zip(&frac[..n]) {
+                let v = a + step * f;
+                *l = if *l >= LUM_MIN_CD_M2 as f32 { v } else { 0.0 };
+            }
+        }
+    }
+
+    /// [`BitsTable::scale_row`] of one luminance at most [`LUM_MAX_CD_M2`]
+    /// (any value gives some number; below the table's range a meaningless one).
+    #[inline(always)]
     fn scale(&self, lum: f32) -> f32 {
-        if !(lum >= LUM_MIN_CD_M2 as f32) {
-            return 0.0;
-        }
-        if lum > LUM_MAX_CD_M2 as f32 {
-            return (self.curve.display_value(lum as f64) / lum as f64) as f32;
-        }
-        let d = lum.to_bits() - self.base;
-        let k = (d >> self.shift) as usize;
-        let f = (d & ((1u32 << self.shift) - 1)) as f32 * self.inv_bucket;
-        match (self.values.get(k), self.values.get(k + 1)) {
-            (Some(&a), Some(&b)) => a + (b - a) * f,
-            _ => 0.0,
+        let d = lum.to_bits().saturating_sub(self.base);
+        let [a, step] = self.buckets[((d >> self.shift) as usize).min(self.buckets.len() - 1)];
+        // The low bits fit an i32, whose conversion is one instruction.
+        let f = ((d & ((1u32 << self.shift) - 1)) as i32) as f32 * self.inv_bucket;
+        let v = a + step * f;
+        if lum >= LUM_MIN_CD_M2 as f32 {
+            v
+        } else {
+            0.0
         }
     }
 }
@@ -80,11 +122,15 @@ impl<'a> CurveEval<'a> {
         }
     }
 
-    #[inline]
-    fn scale(&self, lum: f32) -> f32 {
+    /// `v(L)/L` in place of each luminance of `lum`, 0 where there is no light.
+    fn scale_row(&self, lum: &mut [f32]) {
         match self {
-            CurveEval::Exact(c) => (c.display_value(lum as f64) / lum as f64) as f32,
-            CurveEval::Table(t) => t.scale(lum),
+            CurveEval::Exact(c) => {
+                for l in lum.iter_mut() {
+                    *l = if *l > 0.0 { (c.display_value(*l as f64) / *l as f64) as f32 } else { 0.0 };
+                }
+            }
+            CurveEval::Table(t) => t.scale_row(lum),
         }
     }
 }
@@ -102,7 +148,7 @@ pub struct DisplayImage {
 
 /// Renders `frame` with `plan`; `stats` must be the frame's own statistics.
 pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &Analyser) -> DisplayImage {
-    let r = Renderer::new(frame, stats, plan, analyser, &Recycler::new(0));
+    let r = Renderer::new(frame, stats, plan, analyser, &Recycler::new(0), Rows::Parallel);
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
@@ -113,6 +159,18 @@ pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &An
         }
     });
     DisplayImage { width: w, height: frame.height, rgb: out }
+}
+
+/// How a frame's rows are shared out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Rows {
+    /// Over rayon's pool, so one frame uses every core.
+    #[default]
+    Parallel,
+    /// In order on the calling thread: for a caller that already renders a
+    /// frame per core (the pipeline), where splitting the rows again only
+    /// adds scheduling (1080p ZIP, effects auto: 4 % less CPU, docs/bench.md).
+    Sequential,
 }
 
 /// Renders and quantises in one pass, row by row, so the display-linear
@@ -126,31 +184,51 @@ pub fn render_codes(
     analyser: &Analyser,
     bit_depth: BitDepth,
 ) -> Codes {
-    render_codes_into(frame, stats, plan, analyser, bit_depth, Vec::new(), &Recycler::new(0))
+    let target =
+        CodesTarget { bit_depth, data: Vec::new(), pyramid: &Recycler::new(0), rows: Rows::Parallel };
+    render_codes_into(frame, stats, plan, analyser, target)
 }
 
-/// [`render_codes`] into the allocation of `data` (whatever it holds is
-/// overwritten), with the acuity pyramid's planes taken from and given back
-/// to `pyramid`.
+/// What [`render_codes_into`] renders into, and with what.
+#[derive(Debug)]
+pub struct CodesTarget<'a> {
+    /// Sample depth of the codes.
+    pub bit_depth: BitDepth,
+    /// An allocation to reuse for the codes (whatever it holds is overwritten).
+    pub data: Vec<u8>,
+    /// Where the acuity pyramid's planes are taken from and given back to.
+    pub pyramid: &'a Recycler<f32>,
+    /// How the rows are shared out.
+    pub rows: Rows,
+}
+
+/// [`render_codes`] into `target`'s allocation, with its pyramid pool and
+/// sharing of rows.
 pub fn render_codes_into(
     frame: &Frame,
     stats: &FrameStats,
     plan: &FramePlan,
     analyser: &Analyser,
-    bit_depth: BitDepth,
-    mut data: Vec<u8>,
-    pyramid: &Recycler<f32>,
+    target: CodesTarget<'_>,
 ) -> Codes {
-    let r = Renderer::new(frame, stats, plan, analyser, pyramid);
+    let CodesTarget { bit_depth, mut data, pyramid, rows } = target;
+    let r = Renderer::new(frame, stats, plan, analyser, pyramid, rows);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
     // Every byte is written below, so a recycled buffer's old bytes are left.
     data.truncate(bytes * frame.height);
     data.resize(bytes * frame.height, 0);
-    data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, |scratch, (y, out)| {
+    let row = |scratch: &mut RowScratch, (y, out): (usize, &mut [u8])| {
         r.row(y, scratch);
         quantise_planar_into(&scratch.rgb, bit_depth, out);
-    });
+    };
+    match rows {
+        Rows::Parallel => data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, row),
+        Rows::Sequential => {
+            let mut scratch = RowScratch::default();
+            data.chunks_mut(bytes).enumerate().for_each(|job| row(&mut scratch, job));
+        }
+    }
     if let Some(blur) = r.blur {
         blur.recycle(pyramid);
     }
@@ -191,6 +269,7 @@ impl<'a> Renderer<'a> {
         plan: &'a FramePlan,
         analyser: &Analyser,
         pyramid: &Recycler<f32>,
+        rows: Rows,
     ) -> Renderer<'a> {
         let (w, h) = (frame.width, frame.height);
         let view = &analyser.view;
@@ -225,7 +304,7 @@ impl<'a> Renderer<'a> {
                 })
                 .collect();
             acuity::copy_perimeter(&mut rate, nx, ny);
-            acuity::Blur::new(&frame.rgb, w, h, &rate, (nx, ny), pyramid)
+            acuity::Blur::new(&frame.rgb, w, h, &rate, (nx, ny), pyramid, rows == Rows::Parallel)
         } else {
             None
         };
@@ -287,9 +366,7 @@ impl<'a> Renderer<'a> {
             luminance(&mut s.lum, r, g, b);
         }
         // `v(L)/L` per pixel (0 where there is no light), then the scaling.
-        for k in s.lum.iter_mut() {
-            *k = if *k > 0.0 { self.curve.scale(*k) } else { 0.0 };
-        }
+        self.curve.scale_row(&mut s.lum);
         for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
             *r = r.max(0.0) * k;
             *g = g.max(0.0) * k;

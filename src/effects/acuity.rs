@@ -51,13 +51,18 @@ struct Level {
 /// The next pyramid level of planar `src` (`sw × sh`): 2×2 box means
 /// (`⌊sw/2⌋ × ⌊sh/2⌋`, an odd last row or column dropped, a side of 1 repeated). Level 1 comes straight
 /// from the frame's planes (level 0 is never sampled off a pixel centre, so
-/// it is not built). Its planes come from `pool` (every sample is written).
-fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>) -> Level {
+/// it is not built). Its planes come from `pool` (every sample is written);
+/// its rows are split over rayon's pool when `parallel`.
+fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>, parallel: bool) -> Level {
     let (w, h) = ((sw / 2).max(1), (sh / 2).max(1));
     let px = std::array::from_fn(|k| {
         let p = &src[k];
         let mut out = pool.take_overwritten(w * h, 0.0);
-        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
+        if parallel {
+            out.par_chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
+        } else {
+            out.chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
+        }
         out
     });
     Level { w, h, px }
@@ -106,6 +111,7 @@ impl Blur {
     /// `None` when no pixel needs it. The pyramid's planes come from `pool`
     /// and go back with [`Blur::recycle`]: at 1080p they are 8 MB a frame,
     /// and fresh pages cost about 2 µs each to fault in here (docs/bench.md).
+    /// `parallel`: build the levels over rayon's pool (see `render::Rows`).
     pub fn new(
         rgb: &[Vec<f32>; 3],
         width: usize,
@@ -113,8 +119,9 @@ impl Blur {
         rate: &[f32],
         cells: (usize, usize),
         pool: &Recycler<f32>,
+        parallel: bool,
     ) -> Option<Blur> {
-        Blur::build(rgb, width, height, rate, cells, pool, true)
+        Blur::build(rgb, width, height, rate, cells, (pool, parallel), true)
     }
 
     /// [`Blur::new`]; `may_band`: level 1 may be left unbuilt when it is the
@@ -125,7 +132,7 @@ impl Blur {
         height: usize,
         rate: &[f32],
         (nx, ny): (usize, usize),
-        pool: &Recycler<f32>,
+        (pool, parallel): (&Recycler<f32>, bool),
         may_band: bool,
     ) -> Option<Blur> {
         let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
@@ -137,7 +144,7 @@ impl Blur {
         let level1 = if banded {
             Level { w: (width / 2).max(1), h: (height / 2).max(1), px: Default::default() }
         } else {
-            halve(rgb, width, height, pool)
+            halve(rgb, width, height, pool, parallel)
         };
         let mut levels = vec![placeholder, level1];
         while !banded && (1usize << (levels.len() - 1)) as f32 <= max_rate {
@@ -145,7 +152,7 @@ impl Blur {
             if last.w < 2 && last.h < 2 {
                 break;
             }
-            let next = halve(&last.px, last.w, last.h, pool);
+            let next = halve(&last.px, last.w, last.h, pool, parallel);
             levels.push(next);
         }
         // Where each level is tapped for a full-resolution column and row.
@@ -442,7 +449,7 @@ mod tests {
 
     /// The blurred image's planes (the input itself when no pixel needs blurring).
     fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-        let Some(blur) = Blur::new(rgb, width, height, rate, (nx, ny), &Recycler::new(0)) else {
+        let Some(blur) = Blur::new(rgb, width, height, rate, (nx, ny), &Recycler::new(0), true) else {
             return;
         };
         let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
@@ -467,8 +474,8 @@ mod tests {
             let (nx, ny) = (4, 3);
             let rate: Vec<f32> = (0..nx * ny).map(|i| 0.8 + 0.1 * i as f32).collect(); // 0.8 … 1.9
             let pool = Recycler::new(0);
-            let banded = Blur::build(&rgb, w, h, &rate, (nx, ny), &pool, true).expect("rates ≥ 1");
-            let built = Blur::build(&rgb, w, h, &rate, (nx, ny), &pool, false).expect("rates ≥ 1");
+            let banded = Blur::build(&rgb, w, h, &rate, (nx, ny), (&pool, true), true).expect("rates ≥ 1");
+            let built = Blur::build(&rgb, w, h, &rate, (nx, ny), (&pool, true), false).expect("rates ≥ 1");
             assert!(banded.banded && !built.banded);
             let mut order: Vec<usize> = (0..h).collect();
             order.extend((0..h).rev());
