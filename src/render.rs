@@ -9,7 +9,7 @@ use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
 use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
-use crate::output::{quantise_planar_into, BitDepth, Codes};
+use crate::output::{quantise_clean_planar_into, BitDepth, Codes};
 use crate::plan::FramePlan;
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::stats::{Analyser, FrameStats};
@@ -220,7 +220,7 @@ pub fn render_codes_into(
     data.resize(bytes * frame.height, 0);
     let row = |scratch: &mut RowScratch, (y, out): (usize, &mut [u8])| {
         r.row(y, scratch);
-        quantise_planar_into(&scratch.rgb, bit_depth, out);
+        quantise_clean_planar_into(&scratch.rgb, bit_depth, out);
     };
     match rows {
         Rows::Parallel => data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, row),
@@ -367,10 +367,20 @@ impl<'a> Renderer<'a> {
         }
         // `v(L)/L` per pixel (0 where there is no light), then the scaling.
         self.curve.scale_row(&mut s.lum);
+        // Every value left +0 or positive, none NaN (an overflowed blur's
+        // ∞ · 0): what the quantiser's clean path needs, here four at a time.
+        let clean = |c: f32, k: f32| {
+            let v = c.max(0.0) * k;
+            if v > 0.0 {
+                v
+            } else {
+                0.0
+            }
+        };
         for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
-            *r = r.max(0.0) * k;
-            *g = g.max(0.0) * k;
-            *b = b.max(0.0) * k;
+            *r = clean(*r, k);
+            *g = clean(*g, k);
+            *b = clean(*b, k);
         }
     }
 }

@@ -249,6 +249,18 @@ impl Blur {
                 }
             }
         }
+        if all_level1 {
+            // One run of level 1 over the whole row: tapped and blended in one
+            // loop (the common case; no tapped row stored and read back).
+            let d = &mut scratch.weight;
+            d.clear();
+            d.extend(rate.iter().map(|&r| (2.0 - r).clamp(0.0, 1.0)));
+            let [or, og, ob] = out;
+            blend_level1(or, pr, &rows[1][0], &self.col_taps[1], d);
+            blend_level1(og, pg, &rows[1][1], &self.col_taps[1], d);
+            blend_level1(ob, pb, &rows[1][2], &self.col_taps[1], d);
+            return;
+        }
         // Level 1 at every column, when a run blends it (e = 1 or 2): its
         // taps repeat with period 2, so it is a contiguous, vectorisable loop.
         let up1 = &mut scratch.up1;
@@ -348,6 +360,30 @@ fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
         for (o, s) in out[lo..hi].chunks_exact_mut(2).zip(src.windows(3)) {
             o[0] = (s[0] + (s[1] - s[0]) * 0.75).max(0.0);
             o[1] = (s[1] + (s[2] - s[1]) * 0.25).max(0.0);
+        }
+    }
+}
+
+/// `out = blend_by(d, lo, level 1 tapped)` at every column: what
+/// [`upsample_level1`] then the level-1 blend of [`Blur::row`] give (the
+/// same operations in the same order, so the same bits), in one pass.
+fn blend_level1(out: &mut [f32], lo: &[f32], src: &[f32], taps: &[Tap], d: &[f32]) {
+    let (n, w) = (src.len(), out.len());
+    let (first, last) = (2, (2 * n.saturating_sub(1)).max(2).min(w));
+    for x in (0..first.min(w)).chain(last..w) {
+        out[x] = blend_by(d[x], lo[x], sample_row(src, taps[x]));
+    }
+    if last > first {
+        // Pairs (2i, 2i + 1) of the interior; indexed, with every slice cut
+        // to length first, so the loop has no bounds checks and vectorises.
+        let m = (last - first) / 2;
+        let (o, lo, d) = (&mut out[first..][..2 * m], &lo[first..][..2 * m], &d[first..][..2 * m]);
+        let (s0, s1, s2) = (&src[..m], &src[1..][..m], &src[2..][..m]);
+        for i in 0..m {
+            let hi0 = (s0[i] + (s1[i] - s0[i]) * 0.75).max(0.0);
+            let hi1 = (s1[i] + (s2[i] - s1[i]) * 0.25).max(0.0);
+            o[2 * i] = blend_by(d[2 * i], lo[2 * i], hi0);
+            o[2 * i + 1] = blend_by(d[2 * i + 1], lo[2 * i + 1], hi1);
         }
     }
 }
@@ -510,6 +546,15 @@ mod tests {
             upsample_level1(&src, &taps, &mut out);
             for (x, (&o, &t)) in out.iter().zip(&taps).enumerate() {
                 assert_eq!(o.to_bits(), sample_row(&src, t).to_bits(), "width {width} x {x}");
+            }
+            // Tapped and blended in one pass: the same bits as tap, then blend.
+            let lo: Vec<f32> = (0..width).map(|x| (x % 5) as f32 * 0.3).collect();
+            let d: Vec<f32> = (0..width).map(|x| (x % 7) as f32 / 6.0).collect();
+            let mut fused = vec![f32::NAN; width];
+            blend_level1(&mut fused, &lo, &src, &taps, &d);
+            for x in 0..width {
+                let want = blend_by(d[x], lo[x], sample_row(&src, taps[x]));
+                assert_eq!(fused[x].to_bits(), want.to_bits(), "blend, width {width} x {x}");
             }
         }
     }

@@ -139,6 +139,15 @@ fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
     b.code + (b.edge <= v) as u32
 }
 
+/// [`code8`] of a sample known to be +0 or positive (never NaN or
+/// negative): no select to bucket 0 (which a vectorised loop upstream did,
+/// four samples at a time). Another sample gets some code, not a panic.
+#[inline(always)]
+fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
+    let b = buckets[((v.to_bits() >> 15) & 0xFFFF) as usize];
+    b.code + (b.edge <= v) as u32
+}
+
 fn quantiser(bits: BitDepth) -> &'static Quantiser {
     static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
     static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
@@ -219,6 +228,26 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
                 o[4..].copy_from_slice(&b.to_be_bytes());
             }
         }
+    }
+}
+
+/// [`quantise_planar_into`] of samples that are all +0 or positive, none
+/// NaN (as the renderer's scaling leaves them): the same codes, with a
+/// compare and select less per 8-bit sample.
+pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
+    let [r, g, b] = rgb;
+    match bit_depth {
+        BitDepth::Eight => {
+            let buckets = quantiser(bit_depth).buckets8();
+            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(r.iter().zip(g).zip(b)) {
+                o.copy_from_slice(&[
+                    code8_clean(buckets, r) as u8,
+                    code8_clean(buckets, g) as u8,
+                    code8_clean(buckets, b) as u8,
+                ]);
+            }
+        }
+        BitDepth::Sixteen => quantise_planar_into(rgb, bit_depth, out),
     }
 }
 
@@ -387,6 +416,21 @@ mod tests {
         w.write_image_data(&codes.data).unwrap();
         w.finish().unwrap();
         buf
+    }
+
+    #[test]
+    fn clean_quantiser_equals_the_full_one_on_clean_samples() {
+        // +0, subnormals, every edge's neighbourhood, above 1, +∞.
+        let mut v: Vec<f32> = vec![0.0, f32::from_bits(1), 1e-30, 1.0, 1.5, f32::MAX, f32::INFINITY];
+        for &e in &quantiser(BitDepth::Eight).edges[..255] {
+            v.extend([f32::from_bits(e.to_bits() - 1), e, f32::from_bits(e.to_bits() + 1)]);
+        }
+        let n = v.len();
+        let rgb = [v.clone(), v.iter().rev().cloned().collect(), v.iter().map(|x| x * 0.5).collect()];
+        let (mut full, mut clean) = (vec![0u8; 3 * n], vec![1u8; 3 * n]);
+        quantise_planar_into(&rgb, BitDepth::Eight, &mut full);
+        quantise_clean_planar_into(&rgb, BitDepth::Eight, &mut clean);
+        assert_eq!(full, clean);
     }
 
     #[test]
