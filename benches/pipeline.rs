@@ -12,7 +12,8 @@
 //! keeps only the inputs and runs whose names contain one of the words, and
 //! skips the error columns and the plot: for a quick look at one change;
 //! `EYETONE_BENCH_ROUNDS`, default 3: rounds of the floor and every run,
-//! interleaved, of which the medians are reported).
+//! interleaved, of which the medians are reported; `EYETONE_BENCH_KEEP=dir`
+//! keeps a copy of the frames in `dir/WxH-ZIP` and `dir/WxH-PIZ`).
 
 mod common;
 
@@ -219,6 +220,15 @@ fn main() {
             let dir = tempfile::tempdir().unwrap();
             common::make_frames(dir.path(), w, h, n, comp);
             let input = dir.path().join("f.%04d.exr").to_string_lossy().to_string();
+            if let Some(keep) = std::env::var_os("EYETONE_BENCH_KEEP") {
+                // A copy of the frames for other tools (scripts/count-instructions.sh).
+                let to = Path::new(&keep).join(format!("{w}x{h}-{cname}"));
+                std::fs::create_dir_all(&to).unwrap();
+                for f in std::fs::read_dir(dir.path()).unwrap() {
+                    let f = f.unwrap().path();
+                    std::fs::copy(&f, to.join(f.file_name().unwrap())).unwrap();
+                }
+            }
             let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
             if err.is_empty() && only.is_empty() {
                 for (ename, e) in [("off", off), ("auto", Effects::default())] {
