@@ -560,6 +560,30 @@ mod tests {
     }
 
     #[test]
+    fn probe_reads_a_large_file_by_its_first_mib() {
+        // 640×480 float RGB uncompressed: 3.7 MB, so only its head is read
+        // (the header and offsets of a file this size fit in it), and a
+        // file cut inside its chunks still probes as it did when read whole.
+        let rgb = [("R", false), ("G", false), ("B", false)];
+        let bytes =
+            exr_bytes((640, 480), &rgb, Blocks::ScanLines, Compression::Uncompressed, Vec2(0, 0), false);
+        assert!(bytes.len() > 1 << 21);
+        let dir = tempfile::tempdir().unwrap();
+        let (whole, cut) = (dir.path().join("whole.exr"), dir.path().join("cut.exr"));
+        std::fs::write(&whole, &bytes).unwrap();
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        for path in [&whole, &cut] {
+            let info = crate::input::probe_frame(path, Some(1), &ReadOptions::default()).unwrap();
+            assert_eq!((info.width, info.height), (640, 480), "{}", path.display());
+        }
+        // Nothing readable in the first MiB: the verdict of the whole file.
+        let junk = dir.path().join("junk.exr");
+        std::fs::write(&junk, vec![0x76u8; 3 << 20]).unwrap();
+        let e = crate::input::probe_frame(&junk, Some(7), &ReadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("junk.exr") && e.contains('7'), "{e}");
+    }
+
+    #[test]
     fn block_decoder_handles_tiles_mip_maps_data_windows_and_sample_types() {
         let rgb = [("R", true), ("G", true), ("B", true)];
         let rgba_float = [("A", false), ("B", false), ("G", false), ("R", false)];

@@ -296,11 +296,34 @@ pub struct FrameInfo {
     pub fps: Option<f64>,
 }
 
-/// Reads one frame file's header (the checks of [`read_frame`] that need no pixels).
+/// Reads one frame file's header (the checks of [`read_frame`] that need no
+/// pixels). From the file's first MiB, which holds the header and chunk
+/// offsets of any ordinary frame (a 4K EXR is 28 MB, read in full only to
+/// learn its size before); a file whose header reaches further is read
+/// whole, and only that reading's verdict counts.
 pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<FrameInfo> {
+    use std::io::Read as _;
+    const HEAD_BYTES: u64 = 1 << 20;
+    let pool = Recycler::new(0);
+    let mut head = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(HEAD_BYTES).read_to_end(&mut head))
+        .map_err(|e| Error::io(path, e))?;
+    if (head.len() as u64) < HEAD_BYTES {
+        // The whole file.
+        return by_format(
+            &FileBytes { bytes: &head, path, number, opts, pool: &pool },
+            exr_file::probe,
+            hdr::probe,
+        );
+    }
+    if let Ok(info) =
+        by_format(&FileBytes { bytes: &head, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
+    {
+        return Ok(info);
+    }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let file = FileBytes { bytes: &bytes, path, number, opts, pool: &Recycler::new(0) };
-    by_format(&file, exr_file::probe, hdr::probe)
+    by_format(&FileBytes { bytes: &bytes, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
 }
 
 /// Runs the OpenEXR or the Radiance reader on `file`, chosen by its first
