@@ -281,13 +281,7 @@ pub fn encode_codes_into(
 ) -> std::result::Result<Vec<u8>, String> {
     buf.clear();
     buf.reserve(codes.data.len() / 2);
-    let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-    enc.set_depth(match codes.bit_depth {
-        BitDepth::Eight => png::BitDepth::Eight,
-        BitDepth::Sixteen => png::BitDepth::Sixteen,
-    });
+    let mut enc = png_encoder(codes, &mut buf);
     match compression {
         Compression::Fast => {
             // The `png` crate writes the chunks before the image data (and,
@@ -312,6 +306,19 @@ pub fn encode_codes_into(
     w.write_image_data(&codes.data).map_err(|e| e.to_string())?;
     w.finish().map_err(|e| e.to_string())?;
     Ok(buf)
+}
+
+/// A `png` encoder of `codes` into `buf`: RGB at their depth, with the sRGB
+/// chunk (perceptual intent); compression still to set.
+fn png_encoder<'a>(codes: &Codes, buf: &'a mut Vec<u8>) -> png::Encoder<'a, &'a mut Vec<u8>> {
+    let mut enc = png::Encoder::new(buf, codes.width as u32, codes.height as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.set_depth(match codes.bit_depth {
+        BitDepth::Eight => png::BitDepth::Eight,
+        BitDepth::Sixteen => png::BitDepth::Sixteen,
+    });
+    enc
 }
 
 /// The PNG end chunk: length 0, type, CRC.
@@ -403,13 +410,7 @@ mod tests {
     /// The `png` crate's own encoding at its fast setting (Up filter).
     fn crate_fast(codes: &Codes) -> Vec<u8> {
         let mut buf = Vec::new();
-        let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        enc.set_depth(match codes.bit_depth {
-            BitDepth::Eight => png::BitDepth::Eight,
-            BitDepth::Sixteen => png::BitDepth::Sixteen,
-        });
+        let mut enc = png_encoder(codes, &mut buf);
         enc.set_compression(png::Compression::Fast);
         enc.set_filter(png::FilterType::Up);
         let mut w = enc.write_header().unwrap();
