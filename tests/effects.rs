@@ -163,7 +163,7 @@ fn daylight_runs_none_of_the_effects() {
 #[test]
 fn fused_render_and_quantise_equals_render_then_quantise() {
     use eyetone::output::{quantise, BitDepth};
-    use eyetone::render::render_codes;
+    use eyetone::render::{render_codes, render_codes_into, CodesTarget, Rows};
     // A dim, textured, colourful frame with a lamp: every effect runs.
     let frame = make(97, 61, |x, y| {
         let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32);
@@ -173,22 +173,38 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
             [t * 2.0, t, t * 0.5]
         }
     });
-    for quality in [eyetone::config::Quality::Exact, eyetone::config::Quality::Balanced] {
-        let config = Config {
-            effects: fx(On, On, On),
-            quality,
-            adaptation: Params { model: Model::None, ..Params::default() },
-            ..Config::default()
-        };
-        let an = Analyser::new(frame.width, frame.height, 40.0, true);
-        let stats = an.analyse(&frame);
-        let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-        assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);
-        for bits in [BitDepth::Eight, BitDepth::Sixteen] {
-            let fused = render_codes(&frame, &stats, &plan, &an, bits);
-            let apart = quantise(&render(&frame, &stats, &plan, &an), bits);
-            assert_eq!(fused, apart, "{quality:?} {bits:?}");
-            assert!(fused.data.iter().any(|&b| b != 0));
+    // The same frame 300× brighter seen over 2°: acuity rates between 1 and
+    // 2 (a row is one run of level 1, the fused blend) instead of above 2.
+    let bright =
+        Frame { rgb: frame.rgb.clone().map(|p| p.iter().map(|v| v * 300.0).collect()), ..frame.clone() };
+    for (frame, fov_deg) in [(&frame, 40.0), (&bright, 2.0)] {
+        for quality in [eyetone::config::Quality::Exact, eyetone::config::Quality::Balanced] {
+            let config = Config {
+                effects: fx(On, On, On),
+                quality,
+                adaptation: Params { model: Model::None, ..Params::default() },
+                ..Config::default()
+            };
+            let an = Analyser::new(frame.width, frame.height, fov_deg, true);
+            let stats = an.analyse(frame);
+            let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
+            assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);
+            for bits in [BitDepth::Eight, BitDepth::Sixteen] {
+                let fused = render_codes(frame, &stats, &plan, &an, bits);
+                let apart = quantise(&render(frame, &stats, &plan, &an), bits);
+                assert_eq!(fused, apart, "{quality:?} {bits:?} at {fov_deg}°");
+                assert!(fused.data.iter().any(|&b| b != 0));
+                // Rows in order (as the pipeline renders), into a dirty buffer.
+                let pyramid = eyetone::buffers::Recycler::new(8);
+                let target = CodesTarget {
+                    bit_depth: bits,
+                    data: vec![7; 99],
+                    pyramid: &pyramid,
+                    rows: Rows::Sequential,
+                };
+                let in_order = render_codes_into(frame, &stats, &plan, &an, target);
+                assert_eq!(in_order, fused, "{quality:?} {bits:?} at {fov_deg}°, rows in order");
+            }
         }
     }
 }
