@@ -282,7 +282,16 @@ pub fn encode_codes_into(
     buf.clear();
     buf.reserve(codes.data.len() / 2);
     let mut enc = png_encoder(codes, &mut buf);
+    // One IDAT chunk holds at most 2³¹ − 1 bytes, and the data written is
+    // never larger than stored deflate; larger images (16K×16K at 16 bits
+    // and up) take the crate's own path, which splits them into chunks.
+    let raw = codes.data.len() + codes.height;
+    let one_chunk = fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) <= (u32::MAX >> 1) as usize;
     match compression {
+        Compression::Fast if !one_chunk => {
+            enc.set_compression(png::Compression::Fast);
+            enc.set_filter(png::FilterType::Up);
+        }
         Compression::Fast => {
             // The `png` crate writes the chunks before the image data (and,
             // as its writer drops, the end chunk, taken off again); the image
