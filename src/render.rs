@@ -56,24 +56,16 @@ impl BitsTable<'_> {
     }
 
     /// `v(L)/L` in place of each luminance of `lum` (0 below [`LUM_MIN_CD_M2`]
-    /// and for NaN). Branch-free but for a row holding light above
-    /// [`LUM_MAX_CD_M2`], which takes the formula there.
+    /// and for NaN), from the table; light above [`LUM_MAX_CD_M2`] (rare: a
+    /// row holding any keeps a copy of its luminance) takes the formula.
     fn scale_row(&self, lum: &mut [f32]) {
         let max = LUM_MAX_CD_M2 as f32;
-        if lum.iter().fold(false, |over, &l| over | (l > max)) {
-            for l in lum.iter_mut() {
-                *l = if *l > max {
-                    (self.curve.display_value(*l as f64) / *l as f64) as f32
-                } else {
-                    self.scale(*l)
-                };
-            }
-            return;
-        }
+        let over = lum.iter().fold(false, |over, &l| over | (l > max)).then(|| lum.to_vec());
         // In blocks: the bucket indices and fractions in one loop and the
         // interpolation in another (both vectorise), with only the table
         // loads between them one by one (no gather instruction in the
-        // baseline x86-64 the crate is built for).
+        // baseline x86-64 the crate is built for). Below the table's range
+        // the index wraps to some bucket, and the select gives 0.
         const BLOCK: usize = 64;
         let (last, mask) = (self.buckets.len() - 1, (1u32 << self.shift) - 1);
         let (mut index, mut frac, mut pair) = ([0u32; BLOCK], [0f32; BLOCK], [[0f32; 2]; BLOCK]);
@@ -82,6 +74,7 @@ impl BitsTable<'_> {
             for ((i, f), &l) in index.iter_mut().zip(frac.iter_mut()).zip(block.iter()) {
                 let d = l.to_bits().wrapping_sub(self.base);
                 *i = (d >> self.shift).min(last as u32);
+                // The low bits fit an i32, whose conversion is one instruction.
                 *f = ((d & mask) as i32) as f32 * self.inv_bucket;
             }
             for (p, &i) in pair[..n].iter_mut().zip(&index[..n]) {
@@ -92,21 +85,10 @@ impl BitsTable<'_> {
                 *l = if *l >= LUM_MIN_CD_M2 as f32 { v } else { 0.0 };
             }
         }
-    }
-
-    /// [`BitsTable::scale_row`] of one luminance at most [`LUM_MAX_CD_M2`]
-    /// (any value gives some number; below the table's range a meaningless one).
-    #[inline(always)]
-    fn scale(&self, lum: f32) -> f32 {
-        let d = lum.to_bits().saturating_sub(self.base);
-        let [a, step] = self.buckets[((d >> self.shift) as usize).min(self.buckets.len() - 1)];
-        // The low bits fit an i32, whose conversion is one instruction.
-        let f = ((d & ((1u32 << self.shift) - 1)) as i32) as f32 * self.inv_bucket;
-        let v = a + step * f;
-        if lum >= LUM_MIN_CD_M2 as f32 {
-            v
-        } else {
-            0.0
+        for (k, &l) in over.iter().flatten().enumerate() {
+            if l > max {
+                lum[k] = (self.curve.display_value(l as f64) / l as f64) as f32;
+            }
         }
     }
 }

@@ -277,12 +277,8 @@ impl Blur {
         let [or, og, ob] = out;
         let mut x0 = 0;
         while x0 < w {
-            let (e, x1) = if all_level1 {
-                (1, w)
-            } else {
-                let e = level[x0] as usize;
-                (e, x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0))
-            };
+            let e = level[x0] as usize;
+            let x1 = x0 + level[x0..].iter().position(|&l| l as usize != e).unwrap_or(w - x0);
             let span = x0..x1;
             let (or, og, ob) = (&mut or[span.clone()], &mut og[span.clone()], &mut ob[span.clone()]);
             x0 = x1;
@@ -349,42 +345,51 @@ fn blend_by(d: f32, lo: f32, hi: f32) -> f32 {
 /// taps alternate `(i − 1, i, ¾)` and `(i, i + 1, ¼)`, so that part needs no
 /// tap table; the borders, which extrapolate, take the table.
 fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
-    let (n, w) = (src.len(), out.len());
-    // Pairs (2i, 2i + 1) for 1 ≤ i ≤ n − 2 are interior.
-    let lo = 2;
-    let hi = (2 * n.saturating_sub(1)).max(lo).min(w);
-    for x in (0..lo.min(w)).chain(hi..w) {
+    let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
+    for x in (0..interior.start).chain(interior.end..w) {
         out[x] = sample_row(src, taps[x]);
     }
-    if hi > lo {
-        for (o, s) in out[lo..hi].chunks_exact_mut(2).zip(src.windows(3)) {
-            o[0] = (s[0] + (s[1] - s[0]) * 0.75).max(0.0);
-            o[1] = (s[1] + (s[2] - s[1]) * 0.25).max(0.0);
-        }
+    for (o, s) in out[interior].chunks_exact_mut(2).zip(src.windows(3)) {
+        o.copy_from_slice(&level1_pair(s[0], s[1], s[2]));
     }
+}
+
+/// The columns of a full-resolution row whose level-1 taps need no table:
+/// pairs `(2i, 2i + 1)` for `1 ≤ i ≤ n − 2` (`n` level-1 samples, `w` columns).
+/// Empty (at the row's end) for a row narrower than 2.
+fn level1_interior(n: usize, w: usize) -> std::ops::Range<usize> {
+    let first = 2.min(w);
+    first..(2 * n.saturating_sub(1)).max(first).min(w)
+}
+
+/// Level 1 tapped at columns `2i` and `2i + 1` from its samples `i − 1, i,
+/// i + 1`: weights ¾ and ¼, clamped at 0 as [`sample_row`].
+#[inline(always)]
+fn level1_pair(s0: f32, s1: f32, s2: f32) -> [f32; 2] {
+    [(s0 + (s1 - s0) * 0.75).max(0.0), (s1 + (s2 - s1) * 0.25).max(0.0)]
 }
 
 /// `out = blend_by(d, lo, level 1 tapped)` at every column: what
 /// [`upsample_level1`] then the level-1 blend of [`Blur::row`] give (the
 /// same operations in the same order, so the same bits), in one pass.
 fn blend_level1(out: &mut [f32], lo: &[f32], src: &[f32], taps: &[Tap], d: &[f32]) {
-    let (n, w) = (src.len(), out.len());
-    let (first, last) = (2, (2 * n.saturating_sub(1)).max(2).min(w));
-    for x in (0..first.min(w)).chain(last..w) {
+    let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
+    for x in (0..interior.start).chain(interior.end..w) {
         out[x] = blend_by(d[x], lo[x], sample_row(src, taps[x]));
     }
-    if last > first {
-        // Pairs (2i, 2i + 1) of the interior; indexed, with every slice cut
-        // to length first, so the loop has no bounds checks and vectorises.
-        let m = (last - first) / 2;
-        let (o, lo, d) = (&mut out[first..][..2 * m], &lo[first..][..2 * m], &d[first..][..2 * m]);
-        let (s0, s1, s2) = (&src[..m], &src[1..][..m], &src[2..][..m]);
-        for i in 0..m {
-            let hi0 = (s0[i] + (s1[i] - s0[i]) * 0.75).max(0.0);
-            let hi1 = (s1[i] + (s2[i] - s1[i]) * 0.25).max(0.0);
-            o[2 * i] = blend_by(d[2 * i], lo[2 * i], hi0);
-            o[2 * i + 1] = blend_by(d[2 * i + 1], lo[2 * i + 1], hi1);
-        }
+    if interior.is_empty() {
+        return; // fewer than 3 level-1 samples: all border
+    }
+    // Indexed, with every slice cut to length first, so the loop has no
+    // bounds checks and vectorises.
+    let m = interior.len() / 2;
+    let at = interior.start;
+    let (o, lo, d) = (&mut out[at..][..2 * m], &lo[at..][..2 * m], &d[at..][..2 * m]);
+    let (s0, s1, s2) = (&src[..m], &src[1..][..m], &src[2..][..m]);
+    for i in 0..m {
+        let [hi0, hi1] = level1_pair(s0[i], s1[i], s2[i]);
+        o[2 * i] = blend_by(d[2 * i], lo[2 * i], hi0);
+        o[2 * i + 1] = blend_by(d[2 * i + 1], lo[2 * i + 1], hi1);
     }
 }
 

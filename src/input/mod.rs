@@ -305,25 +305,19 @@ pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
     use std::io::Read as _;
     const HEAD_BYTES: u64 = 1 << 20;
     let pool = Recycler::new(0);
+    let probe = |bytes: &[u8]| {
+        by_format(&FileBytes { bytes, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
+    };
     let mut head = Vec::new();
     std::fs::File::open(path)
         .and_then(|f| f.take(HEAD_BYTES).read_to_end(&mut head))
         .map_err(|e| Error::io(path, e))?;
-    if (head.len() as u64) < HEAD_BYTES {
-        // The whole file.
-        return by_format(
-            &FileBytes { bytes: &head, path, number, opts, pool: &pool },
-            exr_file::probe,
-            hdr::probe,
-        );
+    match probe(&head) {
+        Ok(info) => Ok(info),
+        // Shorter than the head: that was the whole file.
+        Err(e) if (head.len() as u64) < HEAD_BYTES => Err(e),
+        Err(_) => probe(&std::fs::read(path).map_err(|e| Error::io(path, e))?),
     }
-    if let Ok(info) =
-        by_format(&FileBytes { bytes: &head, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
-    {
-        return Ok(info);
-    }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    by_format(&FileBytes { bytes: &bytes, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
 }
 
 /// Runs the OpenEXR or the Radiance reader on `file`, chosen by its first

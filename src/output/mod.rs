@@ -133,10 +133,9 @@ const Q8_BUCKETS: usize = 1 << 16;
 /// then one compare.
 #[inline(always)]
 fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
-    // NaN and v ≤ 0 take bucket 0; v ≥ 1 a bucket whose code is 255.
-    let bits = if v > 0.0 { v.to_bits() } else { 0 };
-    let b = buckets[((bits >> 15) & 0xFFFF) as usize];
-    b.code + (b.edge <= v) as u32
+    // NaN and v ≤ 0 are +0: bucket 0, whose first edge is above it; v ≥ 1
+    // takes a bucket whose code is 255.
+    code8_clean(buckets, if v > 0.0 { v } else { 0.0 })
 }
 
 /// [`code8`] of a sample known to be +0 or positive (never NaN or
@@ -146,6 +145,15 @@ fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
 fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
     let b = buckets[((v.to_bits() >> 15) & 0xFFFF) as usize];
     b.code + (b.edge <= v) as u32
+}
+
+/// Planar 8-bit rows `R`, `G`, `B` to interleaved codes by `code`.
+#[inline(always)]
+fn planar8(rgb: &[Vec<f32>; 3], out: &mut [u8], code: impl Fn(f32) -> u32) {
+    let [r, g, b] = rgb;
+    for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(r.iter().zip(g).zip(b)) {
+        o.copy_from_slice(&[code(r) as u8, code(g) as u8, code(b) as u8]);
+    }
 }
 
 fn quantiser(bits: BitDepth) -> &'static Quantiser {
@@ -212,13 +220,7 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
     match bit_depth {
         BitDepth::Eight => {
             let buckets = q.buckets8();
-            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(px) {
-                o.copy_from_slice(&[
-                    code8(buckets, r) as u8,
-                    code8(buckets, g) as u8,
-                    code8(buckets, b) as u8,
-                ]);
-            }
+            planar8(rgb, out, |v| code8(buckets, v))
         }
         BitDepth::Sixteen => {
             for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
@@ -235,17 +237,10 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
 /// NaN (as the renderer's scaling leaves them): the same codes, with a
 /// compare and select less per 8-bit sample.
 pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
-    let [r, g, b] = rgb;
     match bit_depth {
         BitDepth::Eight => {
             let buckets = quantiser(bit_depth).buckets8();
-            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(r.iter().zip(g).zip(b)) {
-                o.copy_from_slice(&[
-                    code8_clean(buckets, r) as u8,
-                    code8_clean(buckets, g) as u8,
-                    code8_clean(buckets, b) as u8,
-                ]);
-            }
+            planar8(rgb, out, |v| code8_clean(buckets, v))
         }
         BitDepth::Sixteen => quantise_planar_into(rgb, bit_depth, out),
     }
@@ -338,7 +333,8 @@ const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x
 /// setting does (the same bytes: a test checks), but into `buf` itself. The
 /// crate deflates into a vector of its own that grows by doubling and is
 /// then copied into `buf`: at 1080p a 2.4 MB allocation faulted in fresh
-/// every frame (about 600 page faults) and a copy, ~1.5 ms of a core.
+/// every frame (about 600 page faults) and a copy; 24 frames of `map` took
+/// 1936 ms of CPU with it, 1821 ms without.
 fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
     const UP: u8 = 2;
     let row_bytes = codes.width * 3 * codes.bit_depth.bytes();
