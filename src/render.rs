@@ -45,12 +45,18 @@ impl BitsTable<'_> {
         let base = (LUM_MIN_CD_M2 as f32).to_bits() & !((1u32 << shift) - 1);
         let top = (LUM_MAX_CD_M2 as f32).to_bits();
         let n = ((top - base) >> shift) as usize + 2;
-        let values: Vec<f32> = (0..n)
-            .map(|k| {
-                let lw = f32::from_bits(base + ((k as u32) << shift)) as f64;
-                (curve.display_value(lw) / lw) as f32
-            })
-            .collect();
+        let at = |k: usize| f32::from_bits(base + ((k as u32) << shift)) as f64;
+        let scale = |lw: f64| curve.display_value(lw) / lw;
+        let mut values: Vec<f32> = (0..n).map(|k| scale(at(k)) as f32).collect();
+        // The first bucket starts below LUM_MIN_CD_M2, where the curve is 0:
+        // its lower end takes the line through the curve at the smallest
+        // luminance the table serves and at the bucket's upper end (else
+        // the scale there came out up to half what it is).
+        let (l0, l1, lmin) = (at(0), at(1), LUM_MIN_CD_M2 as f32 as f64);
+        if l0 < lmin {
+            let (vm, v1) = (scale(lmin), scale(l1));
+            values[0] = (v1 - (v1 - vm) * (l1 - l0) / (l1 - lmin)) as f32;
+        }
         let buckets = values.windows(2).map(|ab| [ab[0], ab[1] - ab[0]]).collect();
         BitsTable { curve, base, shift, inv_bucket: 1.0 / (1u32 << shift) as f32, buckets }
     }
@@ -363,6 +369,37 @@ impl<'a> Renderer<'a> {
             *r = clean(*r, k);
             *g = clean(*g, k);
             *b = clean(*b, k);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn curve_table_rows_follow_the_formula_on_every_side_of_its_range() {
+        let curve =
+            ToneCurve::Power { lwa_cd_m2: 100.0, exponent: 0.7, m_lda_cd_m2: 50.0, ld_max_cd_m2: 100.0 };
+        let table = BitsTable::new(&curve, 15);
+        let formula = |l: f32| (curve.display_value(l as f64) / l as f64) as f32;
+        let (min, max) = (LUM_MIN_CD_M2 as f32, LUM_MAX_CD_M2 as f32);
+        // Rows without and with light above the table (which then takes the formula).
+        let inside = [0.0, -3.0, f32::NAN, min * 0.5, min, 1e-3, 1.0, 123.4, 5e4, max];
+        for extra in [None, Some([max * 2.0, 1e12, f32::MAX])] {
+            let row: Vec<f32> =
+                inside.iter().chain(extra.iter().flatten()).cycle().take(150).cloned().collect();
+            let mut got = row.clone();
+            table.scale_row(&mut got);
+            for (&l, &k) in row.iter().zip(&got) {
+                if !(l >= min) {
+                    assert_eq!(k, 0.0, "{l:e}");
+                } else if l > max {
+                    assert_eq!(k.to_bits(), formula(l).to_bits(), "{l:e}");
+                } else {
+                    assert!((k / formula(l) - 1.0).abs() < 1e-5, "{l:e}: {k} vs {}", formula(l));
+                }
+            }
         }
     }
 }
