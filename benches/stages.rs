@@ -10,11 +10,12 @@ mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use exr::prelude::Compression;
+use eyetone::buffers::Recycler;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
 use eyetone::input::{read_frame, ReadOptions};
 use eyetone::output::{encode_codes, quantise, BitDepth, Compression as Deflate};
 use eyetone::plan::Planner;
-use eyetone::render::{render, render_codes};
+use eyetone::render::{render, render_codes, render_codes_into, CodesTarget, Rows};
 use eyetone::stats::Analyser;
 use std::hint::black_box;
 
@@ -75,6 +76,24 @@ fn stages(c: &mut Criterion) {
                         pool.install(|| {
                             render_codes(black_box(&frame), &stats, &plan, &analyser, BitDepth::Eight)
                         })
+                    })
+                });
+            }
+            if quality == Quality::Balanced && name == "glare_acuity" {
+                // Exactly as a pipeline renderer runs it (what effects `auto`
+                // gives the bench's frames): rows in order on this thread,
+                // codes and acuity pyramid recycled from frame to frame.
+                let (codes, pyramid) = (Recycler::new(1), Recycler::new(36));
+                g.bench_function("render_codes_balanced_glare_acuity_in_order", |b| {
+                    b.iter(|| {
+                        let target = CodesTarget {
+                            bit_depth: BitDepth::Eight,
+                            data: codes.take_overwritten(w * h * 3, 0),
+                            pyramid: &pyramid,
+                            rows: Rows::Sequential,
+                        };
+                        let c = render_codes_into(black_box(&frame), &stats, &plan, &analyser, target);
+                        codes.give(c.data);
                     })
                 });
             }

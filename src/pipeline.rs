@@ -1,10 +1,12 @@
 //! The pipeline: the only module with threads (docs/ARCHITECTURE.md).
 //!
 //! ```text
-//! read (1, in order) ──▶ decode + analyse (D workers) ──▶ plan (1, in order)
-//!     ──▶ render + encode (R workers) ──▶ write (1, in order)
+//! read (1, in order) ──▶ decode + analyse (a worker) ──▶ plan (1, in order)
+//!     ──▶ render + encode (a worker) ──▶ write (1, in order)
 //! ```
-//! Stages are joined by bounded crossbeam channels, and a fixed pool of
+//! One pool of workers (one per core) runs both heavy stages, each worker
+//! taking a planned frame before a file to decode. Stages are joined by
+//! bounded crossbeam channels, and a fixed pool of
 //! permits (one per frame in flight, returned when a frame is written)
 //! bounds memory however long the sequence: a 10,000-frame shot holds no
 //! more frames than a 10-frame one. Decoded frames travel with their
@@ -58,7 +60,7 @@ pub struct MapJob {
     pub config: Config,
     /// How to encode.
     pub encode: EncodeOptions,
-    /// Worker threads per stage (`None` = rayon's thread count).
+    /// Worker threads, which decode and render (`None` = rayon's thread count).
     pub threads: Option<usize>,
     /// Continue a killed run: frames whose PNG exists are not rendered again;
     /// their statistics are folded into the eye's state first, so the result
@@ -132,6 +134,104 @@ fn decode_and_analyse(
     let t = Instant::now();
     let stats = rows.finish(&frame);
     Ok((frame, stats, StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() }))
+}
+
+/// Decodes and analyses one read file and sends it on to the planner (a
+/// repeat goes on as it is); false when the run is over for this worker (a
+/// failure, or nobody listening).
+#[allow(clippy::too_many_arguments)]
+fn decode_job(
+    work: Read,
+    seq: &Sequence,
+    config: &Config,
+    analyser: &Analyser,
+    planes: &Recycler<f32>,
+    files: &Recycler<u8>,
+    failure: &Failure,
+    dec_tx: &crossbeam_channel::Sender<Decoded>,
+) -> bool {
+    let (index, bytes) = match work {
+        Read::Repeat { index } => return dec_tx.send(Decoded::Repeat { index }).is_ok(),
+        Read::Bytes { index, bytes } => (index, bytes),
+    };
+    let decoded = decode_and_analyse(&bytes, &seq.frames[index], config, analyser, planes);
+    if let Some(b) = Arc::into_inner(bytes) {
+        files.give(b);
+    }
+    match decoded {
+        Ok((frame, stats, times)) => {
+            let d = Decoded::Frame { index, frame: Arc::new(frame), stats: Box::new(stats), times };
+            dec_tx.send(d).is_ok()
+        }
+        Err(e) => {
+            failure.set(index, e);
+            false
+        }
+    }
+}
+
+/// What every render job of a run shares.
+struct RenderContext<'a> {
+    seq: &'a Sequence,
+    out: &'a OutputPattern,
+    encode: EncodeOptions,
+    size: (usize, usize),
+    rows: Rows,
+    analyser: &'a Analyser,
+    failure: &'a Failure,
+}
+
+/// The recycled buffers a render job takes from and gives back to.
+#[derive(Clone, Copy)]
+struct Pools<'a> {
+    planes: &'a Recycler<f32>,
+    codes: &'a Recycler<u8>,
+    pngs: &'a Recycler<u8>,
+    pyramid: &'a Recycler<f32>,
+}
+
+/// Renders, quantises and encodes one planned frame and sends it to the
+/// writer; false when the run is over for this worker.
+fn render_job(
+    p: Planned,
+    ctx: &RenderContext<'_>,
+    pools: Pools<'_>,
+    enc_tx: &crossbeam_channel::Sender<Encoded>,
+) -> bool {
+    let (size, encode) = (ctx.size, ctx.encode);
+    let mut times = p.times;
+    let t = Instant::now();
+    let target = CodesTarget {
+        bit_depth: encode.bit_depth,
+        data: pools.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
+        pyramid: pools.pyramid,
+        rows: ctx.rows,
+    };
+    let codes = render_codes_into(&p.frame, &p.stats, &p.plan, ctx.analyser, target);
+    times.render_ms = ms(t);
+    recycle(p.frame, pools.planes);
+    let t = Instant::now();
+    let sf = &ctx.seq.frames[p.index];
+    let path = ctx.out.path(sf.number);
+    let encoded = encode_codes_into(&codes, encode.compression, pools.pngs.take());
+    pools.codes.give(codes.data);
+    match encoded {
+        Ok(bytes) => {
+            times.encode_ms = ms(t);
+            let report = FrameReport::new(
+                &p.stats,
+                &p.plan,
+                &sf.path.to_string_lossy(),
+                &path.to_string_lossy(),
+                times,
+            );
+            enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
+        }
+        Err(reason) => {
+            ctx.failure.set(p.index, Error::Png { path, frame: crate::error::FrameLabel(sf.number), reason });
+            false
+        }
+    }
 }
 
 /// Keeps the error of the earliest frame and tells every stage to stop.
@@ -257,12 +357,12 @@ pub fn stream(
 ) -> Result<Vec<FrameReport>> {
     let n = seq.frames.len();
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    // Frames in flight: one per decoder and one per renderer would leave no
-    // slack for a slow frame; `threads + 2` keeps every worker busy (measured:
-    // no slower than `2 × threads + 2` on 500 frames at 960×540) and peak
-    // memory ~20 % lower, reached early in a run (docs/bench.md).
+    // Frames in flight: one per worker would leave no slack for a slow
+    // frame; `threads + 2` keeps every worker busy (measured: no slower than
+    // `2 × threads + 2` on 500 frames at 960×540, nor than `threads + 3` at
+    // 1080p) with peak memory ~20 % lower, reached early (docs/bench.md).
     let in_flight = threads + 2;
-    // With a renderer per core the frames are the parallelism; with fewer
+    // With a worker per core the frames are the parallelism; with fewer
     // (`--threads` below the core count) each frame's rows are shared out.
     let rows = if threads >= rayon::current_num_threads() { Rows::Sequential } else { Rows::Parallel };
     progress.begin(n);
@@ -328,101 +428,52 @@ pub fn stream(
             });
         }
 
-        // Decode + analyse.
+        // Workers: each takes the next job, a planned frame to render and
+        // encode before a read file to decode and analyse (the later stage
+        // first, as it frees a frame soonest). One pool of `threads` workers
+        // instead of a pool per stage: two pools put twice as many busy
+        // threads as cores, and their time slicing evicted each other's
+        // working set (1080p ZIP, effects auto: 920 context switches on 24
+        // frames against 94 for the I/O floor; docs/bench.md).
         for _ in 0..threads {
-            let (dec_tx, read_rx) = (dec_tx.clone(), read_rx.clone());
-            let (failure, analyser) = (&failure, analyser);
+            let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
+            let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
+            let (failure, analyser, seq, out) = (&failure, analyser, seq, out);
             scope.spawn(move || {
-                for work in read_rx.iter() {
+                // Dropped once there is nothing left to decode, so that the
+                // planner sees the end of the decoded frames.
+                let mut dec_tx = Some(dec_tx);
+                let ctx = RenderContext { seq, out, encode, size, rows, analyser, failure };
+                let pools = Pools { planes, codes: codes_pool, pngs, pyramid };
+                let render = |p: Planned| render_job(p, &ctx, pools, &enc_tx);
+                loop {
                     if failure.cancelled() {
                         break;
                     }
-                    let (index, bytes) = match work {
-                        Read::Repeat { index } => {
-                            if dec_tx.send(Decoded::Repeat { index }).is_err() {
-                                break;
-                            }
-                            continue;
-                        }
-                        Read::Bytes { index, bytes } => (index, bytes),
+                    let go_on = match plan_rx.try_recv() {
+                        Ok(p) => render(p),
+                        Err(_) if dec_tx.is_none() => plan_rx.recv().is_ok_and(render),
+                        Err(_) => crossbeam_channel::select! {
+                            recv(plan_rx) -> p => p.is_ok_and(render),
+                            recv(read_rx) -> r => match (r, &dec_tx) {
+                                (Ok(work), Some(tx)) => {
+                                    decode_job(work, seq, config, analyser, planes, files, failure, tx)
+                                }
+                                _ => {
+                                    dec_tx = None;
+                                    true
+                                }
+                            },
+                        },
                     };
-                    let decoded = decode_and_analyse(&bytes, &seq.frames[index], config, analyser, planes);
-                    if let Some(b) = Arc::into_inner(bytes) {
-                        files.give(b);
-                    }
-                    match decoded {
-                        Ok((frame, stats, times)) => {
-                            let d = Decoded::Frame {
-                                index,
-                                frame: Arc::new(frame),
-                                stats: Box::new(stats),
-                                times,
-                            };
-                            if dec_tx.send(d).is_err() {
-                                break;
-                            }
-                        }
-                        Err(e) => {
-                            failure.set(index, e);
-                            break;
-                        }
+                    if !go_on {
+                        break;
                     }
                 }
             });
         }
         drop(dec_tx);
         drop(read_rx);
-
-        // Render + encode.
-        for _ in 0..threads {
-            let (plan_rx, enc_tx) = (plan_rx.clone(), enc_tx.clone());
-            let (failure, analyser, seq, out) = (&failure, analyser, seq, out);
-            scope.spawn(move || {
-                for p in plan_rx.iter() {
-                    if failure.cancelled() {
-                        break;
-                    }
-                    let mut times = p.times;
-                    let t = Instant::now();
-                    let target = CodesTarget {
-                        bit_depth: encode.bit_depth,
-                        data: codes_pool.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
-                        pyramid,
-                        rows,
-                    };
-                    let codes = render_codes_into(&p.frame, &p.stats, &p.plan, analyser, target);
-                    times.render_ms = ms(t);
-                    recycle(p.frame, planes);
-                    let t = Instant::now();
-                    let sf = &seq.frames[p.index];
-                    let path = out.path(sf.number);
-                    let encoded = encode_codes_into(&codes, encode.compression, pngs.take());
-                    codes_pool.give(codes.data);
-                    match encoded {
-                        Ok(bytes) => {
-                            times.encode_ms = ms(t);
-                            let report = FrameReport::new(
-                                &p.stats,
-                                &p.plan,
-                                &sf.path.to_string_lossy(),
-                                &path.to_string_lossy(),
-                                times,
-                            );
-                            if enc_tx.send(Encoded { index: p.index, bytes, report }).is_err() {
-                                break;
-                            }
-                        }
-                        Err(reason) => {
-                            failure.set(
-                                p.index,
-                                Error::Png { path, frame: crate::error::FrameLabel(sf.number), reason },
-                            );
-                            break;
-                        }
-                    }
-                }
-            });
-        }
         drop(plan_rx);
         drop(enc_tx);
 
