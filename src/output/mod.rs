@@ -141,10 +141,15 @@ fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
 /// [`code8`] of a sample known to be +0 or positive (never NaN or
 /// negative): no select to bucket 0 (which a vectorised loop upstream did,
 /// four samples at a time). Another sample gets some code, not a panic.
+/// The edge is compared as bits: non-negative floats order as their bits do
+/// (the top bucket's NaN edge lies above every one, as its float compare
+/// is false), and staying in the integer unit took 0.8–1.0 ms off a 1080p
+/// frame's 12–13 ms render (the quantiser was a third of it; docs/bench.md).
 #[inline(always)]
 fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
-    let b = buckets[((v.to_bits() >> 15) & 0xFFFF) as usize];
-    b.code + (b.edge <= v) as u32
+    let bits = v.to_bits();
+    let b = buckets[((bits >> 15) & 0xFFFF) as usize];
+    b.code + (bits >= b.edge.to_bits()) as u32
 }
 
 /// Planar 8-bit rows `R`, `G`, `B` to interleaved codes by `code`.
