@@ -84,6 +84,8 @@ pub struct Analyser {
     pub view: View,
     samples: SamplePattern,
     veil: Option<VeilWeights>,
+    /// [`View::cell_cols`] of every cell column, as `cells_x + 1` edges.
+    col_edges: Vec<usize>,
 }
 
 /// `Σ term(chunk, k)` over eight-wide chunks, accumulated in f64 over eight
@@ -136,13 +138,18 @@ fn min_max(v: &[f32]) -> (f32, f32) {
     let (a, b) = tail.iter().fold((f32::INFINITY, 0.0f32), fold);
     (lo.iter().fold(a, |m, &x| m.min(x)), hi.iter().fold(b, |m, &x| m.max(x)))
 }
-
 impl Analyser {
     /// An analyser for `width × height` frames with horizontal field
     /// `fov_x_deg`; `glare` precomputes the veil weights.
     pub fn new(width: usize, height: usize, fov_x_deg: f64, glare: bool) -> Analyser {
         let view = View::new(width, height, fov_x_deg);
-        Analyser { samples: SamplePattern::new(&view), veil: glare.then(|| VeilWeights::new(&view)), view }
+        let col_edges = (0..view.cells_x).map(|cx| view.cell_cols(cx).0).chain([view.width]).collect();
+        Analyser {
+            samples: SamplePattern::new(&view),
+            veil: glare.then(|| VeilWeights::new(&view)),
+            view,
+            col_edges,
+        }
     }
 
     /// Whether this analyser computes the veiled histogram.
@@ -264,9 +271,10 @@ impl RowStats<'_> {
             if view.cell_rows(cy).0 > y {
                 break;
             }
-            for cx in 0..view.cells_x {
-                let (x0, x1) = view.cell_cols(cx);
-                self.cells[cy * view.cells_x + cx] += sum_f64(&lum[x0..x1]);
+            // The cells' column edges, worked out once (two divisions a cell a row otherwise).
+            let cells = &mut self.cells[cy * view.cells_x..][..view.cells_x];
+            for (sum, x) in cells.iter_mut().zip(self.analyser.col_edges.windows(2)) {
+                *sum += sum_f64(&lum[x[0]..x[1]]);
             }
         }
         let pattern = &self.analyser.samples;
