@@ -27,7 +27,8 @@
 //! assert_eq!(w.mode, ward97::Ward97Mode::LinearFits);
 //! ```
 
-#![forbid(unsafe_code)]
+// No `unsafe` but the calls into AVX2 code behind run-time detection (src/simd.rs).
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x >= t)` is how eyetone writes a guard that NaN must also fail.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -47,6 +48,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod render;
 pub mod report;
+mod simd;
 pub mod stats;
 
 pub use error::{Error, Result};

@@ -64,6 +64,7 @@ impl BitsTable<'_> {
     /// `v(L)/L` in place of each luminance of `lum` (0 below [`LUM_MIN_CD_M2`]
     /// and for NaN), from the table; light above [`LUM_MAX_CD_M2`] (rare: a
     /// row holding any keeps a copy of its luminance) takes the formula.
+    #[inline(always)]
     fn scale_row(&self, lum: &mut [f32]) {
         let max = LUM_MAX_CD_M2 as f32;
         let over = lum.iter().fold(false, |over, &l| over | (l > max)).then(|| lum.to_vec());
@@ -111,6 +112,7 @@ impl<'a> CurveEval<'a> {
     }
 
     /// `v(L)/L` in place of each luminance of `lum`, 0 where there is no light.
+    #[inline(always)]
     fn scale_row(&self, lum: &mut [f32]) {
         match self {
             CurveEval::Exact(c) => {
@@ -136,7 +138,8 @@ pub struct DisplayImage {
 
 /// Renders `frame` with `plan`; `stats` must be the frame's own statistics.
 pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &Analyser) -> DisplayImage {
-    let r = Renderer::new(frame, stats, plan, analyser, &Recycler::new(0), Rows::Parallel);
+    let r =
+        Renderer::new(frame, stats, plan, analyser, &Recycler::new(0), Rows::Parallel, crate::simd::avx2());
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
@@ -199,8 +202,20 @@ pub fn render_codes_into(
     analyser: &Analyser,
     target: CodesTarget<'_>,
 ) -> Codes {
+    render_codes_simd(frame, stats, plan, analyser, target, crate::simd::avx2())
+}
+
+/// [`render_codes_into`], with AVX2 (if the CPU has it) or without.
+fn render_codes_simd(
+    frame: &Frame,
+    stats: &FrameStats,
+    plan: &FramePlan,
+    analyser: &Analyser,
+    target: CodesTarget<'_>,
+    avx2: bool,
+) -> Codes {
     let CodesTarget { bit_depth, mut data, pyramid, rows } = target;
-    let r = Renderer::new(frame, stats, plan, analyser, pyramid, rows);
+    let r = Renderer::new(frame, stats, plan, analyser, pyramid, rows, avx2);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
     // Every byte is written below, so a recycled buffer's old bytes are left.
@@ -208,7 +223,7 @@ pub fn render_codes_into(
     data.resize(bytes * frame.height, 0);
     let row = |scratch: &mut RowScratch, (y, out): (usize, &mut [u8])| {
         r.row(y, scratch);
-        quantise_clean_planar_into(&scratch.rgb, bit_depth, out);
+        quantise_clean_planar_into(&scratch.rgb, bit_depth, out, avx2);
     };
     match rows {
         Rows::Parallel => data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, row),
@@ -248,6 +263,8 @@ struct Renderer<'a> {
     ratio: f32,
     weights: [f32; 3],
     curve: CurveEval<'a>,
+    /// Rows with AVX2 (only ever true when the CPU has it).
+    avx2: bool,
 }
 
 impl<'a> Renderer<'a> {
@@ -258,6 +275,7 @@ impl<'a> Renderer<'a> {
         analyser: &Analyser,
         pyramid: &Recycler<f32>,
         rows: Rows,
+        avx2: bool,
     ) -> Renderer<'a> {
         let (w, h) = (frame.width, frame.height);
         let view = &analyser.view;
@@ -307,13 +325,40 @@ impl<'a> Renderer<'a> {
             ratio: plan.adaptation_ratio as f32,
             weights: frame.scotopic_weights,
             curve: CurveEval::new(&plan.curve, plan.quality),
+            avx2: avx2 && crate::simd::avx2(),
         }
     }
 
     /// Display-linear RGB of pixel row `y` into `scratch.rgb` (three planar
-    /// rows). Planar so that the veil, luminance, colour-loss and scaling
-    /// loops vectorise; only the curve's table lookup goes pixel by pixel.
+    /// rows), with AVX2 when the renderer was made with it.
     fn row(&self, y: usize, scratch: &mut RowScratch) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is only true on a CPU that has AVX2 (Renderer::new).
+            #[allow(unsafe_code)]
+            unsafe {
+                self.row_avx2(y, scratch)
+            };
+            return;
+        }
+        self.row_any(y, scratch)
+    }
+
+    /// [`Renderer::row_any`] compiled with AVX2: eight floats a vector in
+    /// every loop it inlines (all of a row's: their functions are
+    /// `#[inline(always)]` for this). A 1080p frame with glare and acuity:
+    /// 11.4–11.5 → 10.1–10.5 ms, with the AVX2 quantiser (docs/bench.md).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn row_avx2(&self, y: usize, scratch: &mut RowScratch) {
+        self.row_any(y, scratch)
+    }
+
+    /// [`Renderer::row`] for any x86-64 CPU. Planar so that the veil,
+    /// luminance, colour-loss and scaling loops vectorise; only the curve's
+    /// table lookup goes pixel by pixel.
+    #[inline(always)]
+    fn row_any(&self, y: usize, scratch: &mut RowScratch) {
         let w = self.width;
         let s = scratch;
         for p in s.rgb.iter_mut() {
@@ -376,6 +421,61 @@ impl<'a> Renderer<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn avx2_rows_give_the_baseline_bits() {
+        use crate::adapt::{Model, Params};
+        use crate::colour::Chromaticities;
+        use crate::config::{Config, EffectMode::On, Effects};
+        use crate::plan::Planner;
+        // Dim texture, a lamp and a few values past the curve table; every
+        // effect on; a width that leaves every vector loop a tail. Over 40°
+        // the acuity rates pass 2 (per-pixel levels); over 2° at 300× they
+        // lie in [1, 2) (one level-1 run a row).
+        let (w, h) = (97, 61);
+        let px = |x: usize, y: usize, k: f32| {
+            let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32) * k;
+            if (x as i32 - 30).pow(2) + (y as i32 - 20).pow(2) < 4 {
+                [3e4 * k, 2e4 * k, 1e4 * k]
+            } else if x == 90 && y % 9 == 0 {
+                [2e7, 1e8, 3e7]
+            } else {
+                [t * 2.0, t, t * 0.5]
+            }
+        };
+        for (k, fov_deg) in [(1.0, 40.0), (300.0, 2.0)] {
+            let pixels: Vec<[f32; 3]> = (0..w * h).map(|i| px(i % w, i / w, k)).collect();
+            let rgb = [0, 1, 2].map(|c| pixels.iter().map(|p| p[c]).collect());
+            let frame = Frame::from_rgb(None, "synthetic".into(), w, h, rgb, &Chromaticities::REC709, 1.0);
+            for quality in [Quality::Exact, Quality::Balanced, Quality::Fast] {
+                let config = Config {
+                    effects: Effects { glare: On, scotopic: On, acuity: On },
+                    quality,
+                    adaptation: Params { model: Model::None, ..Params::default() },
+                    ..Config::default()
+                };
+                let an = Analyser::new(w, h, fov_deg, true);
+                let stats = an.analyse(&frame);
+                let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
+                assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);
+                for bit_depth in [BitDepth::Eight, BitDepth::Sixteen] {
+                    let codes = |avx2| {
+                        let pyramid = Recycler::new(8);
+                        let target = CodesTarget {
+                            bit_depth,
+                            data: vec![7; 5],
+                            pyramid: &pyramid,
+                            rows: Rows::Sequential,
+                        };
+                        render_codes_simd(&frame, &stats, &plan, &an, target, avx2)
+                    };
+                    let base = codes(false);
+                    assert!(base.data.iter().any(|&c| c != 0) && base.data.contains(&255));
+                    assert_eq!(base, codes(true), "{quality:?} {bit_depth:?} at {fov_deg}°");
+                }
+            }
+        }
+    }
 
     #[test]
     fn curve_table_rows_follow_the_formula_on_every_side_of_its_range() {

@@ -69,7 +69,7 @@ fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>, parall
 }
 
 /// Row `y` of the next level of one plane `p` (`sw × sh`) into `row` (see [`halve`]).
-#[inline]
+#[inline(always)] // into the AVX2 render too (src/simd.rs)
 fn halve_row(p: &[f32], sw: usize, sh: usize, y: usize, row: &mut [f32]) {
     let (r0, r1) = (&p[(2 * y).min(sh - 1) * sw..][..sw], &p[(2 * y + 1).min(sh - 1) * sw..][..sw]);
     if sw == 1 {
@@ -195,6 +195,7 @@ impl Blur {
     /// into a level-resolution row (`scratch`), so a pixel then costs one
     /// horizontal lerp per level instead of a four-tap gather (4× fewer loads;
     /// the same bilinear value up to rounding).
+    #[inline(always)] // into the AVX2 render too (src/simd.rs)
     pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: [&mut [f32]; 3], scratch: &mut BlurScratch) {
         let (w, top) = (self.width, self.top);
         let (pr, pg, pb) =
@@ -344,6 +345,7 @@ fn blend_by(d: f32, lo: f32, hi: f32) -> f32 {
 /// level's column taps), clamped at 0 as [`sample_row`]. Inside the row the
 /// taps alternate `(i − 1, i, ¾)` and `(i, i + 1, ¼)`, so that part needs no
 /// tap table; the borders, which extrapolate, take the table.
+#[inline(always)] // into the AVX2 render too (src/simd.rs)
 fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
     let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
     for x in (0..interior.start).chain(interior.end..w) {
@@ -372,6 +374,7 @@ fn level1_pair(s0: f32, s1: f32, s2: f32) -> [f32; 2] {
 /// `out = blend_by(d, lo, level 1 tapped)` at every column: what
 /// [`upsample_level1`] then the level-1 blend of [`Blur::row`] give (the
 /// same operations in the same order, so the same bits), in one pass.
+#[inline(always)] // into the AVX2 render too (src/simd.rs)
 fn blend_level1(out: &mut [f32], lo: &[f32], src: &[f32], taps: &[Tap], d: &[f32]) {
     let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
     for x in (0..interior.start).chain(interior.end..w) {
@@ -406,6 +409,7 @@ struct Level1Rows {
 
 impl Level1Rows {
     /// Makes sure rows `want` are held (made with `make` if not); their slots.
+    #[inline(always)] // into the AVX2 render too (src/simd.rs)
     fn ensure(&mut self, want: [usize; 2], make: impl Fn(usize, &mut [Vec<f32>; 3])) -> [usize; 2] {
         let slot_of =
             |rows: &[(Option<usize>, [Vec<f32>; 3]); 2], j: usize| rows.iter().position(|r| r.0 == Some(j));

@@ -49,6 +49,7 @@ impl CellUpsampler {
     /// Reusing both across rows keeps rendering free of per-row allocation.
     /// Column runs between the same two cells make the horizontal lerp a
     /// contiguous loop the compiler vectorises (no gather per pixel).
+    #[inline(always)] // into the AVX2 render too (src/simd.rs)
     pub fn fill_row(&self, grid: &[f32], y: usize, cells: &mut Vec<f32>, out: &mut Vec<f32>) {
         let (nx, ny) = (self.nx, self.ny);
         let (y0, ty) = cell_coord((y as f32 + 0.5) * (ny as f32 / self.height as f32) - 0.5, ny);
