@@ -234,12 +234,15 @@ impl Blur {
                     if made.blur != Some(self.id) {
                         *made = Level1Rows { blur: Some(self.id), ..Default::default() };
                     }
-                    let [s0, s1] = made.ensure([i0, i1], |j, out| {
-                        for (o, p) in out.iter_mut().zip(rgb) {
+                    // Made here, not by a closure handed to `claim`: a closure
+                    // is compiled for the baseline even inside the AVX2 render.
+                    let ([s0, s1], to_make) = made.claim([i0, i1]);
+                    for (s, j) in to_make.into_iter().flatten() {
+                        for (o, p) in made.rows[s].1.iter_mut().zip(rgb) {
                             o.resize(l.w, 0.0);
                             halve_row(p, w, self.levels[0].h, j, o);
                         }
-                    });
+                    }
                     for (k, d) in dst.iter_mut().enumerate() {
                         lerp(d, &made.rows[s0].1[k], &made.rows[s1].1[k]);
                     }
@@ -408,12 +411,13 @@ struct Level1Rows {
 }
 
 impl Level1Rows {
-    /// Makes sure rows `want` are held (made with `make` if not); their slots.
+    /// The slots holding rows `want`, and the `(slot, row)` pairs the caller
+    /// must make now (slots taken for rows not held are marked as theirs).
     #[inline(always)] // into the AVX2 render too (src/simd.rs)
-    fn ensure(&mut self, want: [usize; 2], make: impl Fn(usize, &mut [Vec<f32>; 3])) -> [usize; 2] {
+    fn claim(&mut self, want: [usize; 2]) -> ([usize; 2], [Option<(usize, usize)>; 2]) {
         let slot_of =
             |rows: &[(Option<usize>, [Vec<f32>; 3]); 2], j: usize| rows.iter().position(|r| r.0 == Some(j));
-        let mut slots = [usize::MAX; 2];
+        let (mut slots, mut to_make) = ([usize::MAX; 2], [None; 2]);
         for (k, &j) in want.iter().enumerate() {
             if let Some(s) = slot_of(&self.rows, j) {
                 slots[k] = s;
@@ -422,11 +426,11 @@ impl Level1Rows {
             // A slot the other wanted row does not occupy.
             let other = if k == 0 { slot_of(&self.rows, want[1]) } else { Some(slots[0]) };
             let s = if other == Some(0) { 1 } else { 0 };
-            make(j, &mut self.rows[s].1);
             self.rows[s].0 = Some(j);
             slots[k] = s;
+            to_make[k] = Some((s, j));
         }
-        slots
+        (slots, to_make)
     }
 }
 
