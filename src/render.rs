@@ -264,6 +264,7 @@ struct Renderer<'a> {
     weights: [f32; 3],
     curve: CurveEval<'a>,
     /// Rows with AVX2 (only ever true when the CPU has it).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     avx2: bool,
 }
 
