@@ -183,7 +183,7 @@ struct MapArgs {
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
-    /// Worker threads, which decode and render (default: one per core).(default: one per core).
+    /// Worker threads, which decode and render (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
     /// Continue a killed run: keep the PNGs already written, replay their statistics, write the rest (same bytes as one run).
