@@ -156,8 +156,7 @@ fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
 
 /// Planar 8-bit rows `R`, `G`, `B` to interleaved codes by `code`.
 #[inline(always)]
-fn planar8(rgb: &[Vec<f32>; 3], out: &mut [u8], code: impl Fn(f32) -> u32) {
-    let [r, g, b] = rgb;
+fn planar8([r, g, b]: [&[f32]; 3], out: &mut [u8], code: impl Fn(f32) -> u32) {
     for (o, ((&r, &g), &b)) in out.chunks_exact_mut(3).zip(r.iter().zip(g).zip(b)) {
         o.copy_from_slice(&[code(r) as u8, code(g) as u8, code(b) as u8]);
     }
@@ -227,7 +226,7 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
     match bit_depth {
         BitDepth::Eight => {
             let buckets = q.buckets8();
-            planar8(rgb, out, |v| code8(buckets, v))
+            planar8([r, g, b], out, |v| code8(buckets, v))
         }
         BitDepth::Sixteen => {
             for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
@@ -263,7 +262,8 @@ pub(crate) fn quantise_clean_planar_into(
                 return;
             }
             let _ = avx2;
-            planar8(rgb, out, |v| code8_clean(buckets, v))
+            let [r, g, b] = rgb;
+            planar8([r, g, b], out, |v| code8_clean(buckets, v))
         }
         BitDepth::Sixteen => quantise_planar_into(rgb, bit_depth, out),
     }
@@ -318,9 +318,7 @@ fn planar8_clean_avx2(rgb: &[Vec<f32>; 3], out: &mut [u8], buckets: &[Bucket; Q8
         }
         x += 8;
     }
-    for i in x..n {
-        out[3 * i..3 * i + 3].copy_from_slice(&[r[i], g[i], b[i]].map(|v| code8_clean(buckets, v) as u8));
-    }
+    planar8([&r[x..n], &g[x..n], &b[x..n]], &mut out[3 * x..3 * n], |v| code8_clean(buckets, v));
 }
 
 /// Quantises a display-linear image (in parallel).
