@@ -136,100 +136,87 @@ fn decode_and_analyse(
     Ok((frame, stats, StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() }))
 }
 
-/// Decodes and analyses one read file and sends it on to the planner (a
-/// repeat goes on as it is); false when the run is over for this worker (a
-/// failure, or nobody listening).
-#[allow(clippy::too_many_arguments)]
-fn decode_job(
-    work: Read,
-    seq: &Sequence,
-    config: &Config,
-    analyser: &Analyser,
-    planes: &Recycler<f32>,
-    files: &Recycler<u8>,
-    failure: &Failure,
-    dec_tx: &crossbeam_channel::Sender<Decoded>,
-) -> bool {
-    let (index, bytes) = match work {
-        Read::Repeat { index } => return dec_tx.send(Decoded::Repeat { index }).is_ok(),
-        Read::Bytes { index, bytes } => (index, bytes),
-    };
-    let decoded = decode_and_analyse(&bytes, &seq.frames[index], config, analyser, planes);
-    if let Some(b) = Arc::into_inner(bytes) {
-        files.give(b);
-    }
-    match decoded {
-        Ok((frame, stats, times)) => {
-            let d = Decoded::Frame { index, frame: Arc::new(frame), stats: Box::new(stats), times };
-            dec_tx.send(d).is_ok()
-        }
-        Err(e) => {
-            failure.set(index, e);
-            false
-        }
-    }
-}
-
-/// What every render job of a run shares.
-struct RenderContext<'a> {
+/// What a pipeline worker needs for both of its jobs: the run's settings,
+/// where failures go, and the recycled buffers it takes and gives back.
+struct Worker<'a> {
     seq: &'a Sequence,
     out: &'a OutputPattern,
+    config: &'a Config,
     encode: EncodeOptions,
     size: (usize, usize),
     rows: Rows,
     analyser: &'a Analyser,
     failure: &'a Failure,
-}
-
-/// The recycled buffers a render job takes from and gives back to.
-#[derive(Clone, Copy)]
-struct Pools<'a> {
     planes: &'a Recycler<f32>,
+    files: &'a Recycler<u8>,
     codes: &'a Recycler<u8>,
     pngs: &'a Recycler<u8>,
     pyramid: &'a Recycler<f32>,
 }
 
-/// Renders, quantises and encodes one planned frame and sends it to the
-/// writer; false when the run is over for this worker.
-fn render_job(
-    p: Planned,
-    ctx: &RenderContext<'_>,
-    pools: Pools<'_>,
-    enc_tx: &crossbeam_channel::Sender<Encoded>,
-) -> bool {
-    let (size, encode) = (ctx.size, ctx.encode);
-    let mut times = p.times;
-    let t = Instant::now();
-    let target = CodesTarget {
-        bit_depth: encode.bit_depth,
-        data: pools.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
-        pyramid: pools.pyramid,
-        rows: ctx.rows,
-    };
-    let codes = render_codes_into(&p.frame, &p.stats, &p.plan, ctx.analyser, target);
-    times.render_ms = ms(t);
-    recycle(p.frame, pools.planes);
-    let t = Instant::now();
-    let sf = &ctx.seq.frames[p.index];
-    let path = ctx.out.path(sf.number);
-    let encoded = encode_codes_into(&codes, encode.compression, pools.pngs.take());
-    pools.codes.give(codes.data);
-    match encoded {
-        Ok(bytes) => {
-            times.encode_ms = ms(t);
-            let report = FrameReport::new(
-                &p.stats,
-                &p.plan,
-                &sf.path.to_string_lossy(),
-                &path.to_string_lossy(),
-                times,
-            );
-            enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
+impl Worker<'_> {
+    /// Decodes and analyses one read file and sends it on to the planner (a
+    /// repeat goes on as it is); false when the run is over for this worker
+    /// (a failure, or nobody listening).
+    fn decode(&self, work: Read, dec_tx: &crossbeam_channel::Sender<Decoded>) -> bool {
+        let (index, bytes) = match work {
+            Read::Repeat { index } => return dec_tx.send(Decoded::Repeat { index }).is_ok(),
+            Read::Bytes { index, bytes } => (index, bytes),
+        };
+        let decoded =
+            decode_and_analyse(&bytes, &self.seq.frames[index], self.config, self.analyser, self.planes);
+        if let Some(b) = Arc::into_inner(bytes) {
+            self.files.give(b);
         }
-        Err(reason) => {
-            ctx.failure.set(p.index, Error::Png { path, frame: crate::error::FrameLabel(sf.number), reason });
-            false
+        match decoded {
+            Ok((frame, stats, times)) => {
+                let d = Decoded::Frame { index, frame: Arc::new(frame), stats: Box::new(stats), times };
+                dec_tx.send(d).is_ok()
+            }
+            Err(e) => {
+                self.failure.set(index, e);
+                false
+            }
+        }
+    }
+
+    /// Renders, quantises and encodes one planned frame and sends it to the
+    /// writer; false when the run is over for this worker.
+    fn render(&self, p: Planned, enc_tx: &crossbeam_channel::Sender<Encoded>) -> bool {
+        let (size, encode) = (self.size, self.encode);
+        let mut times = p.times;
+        let t = Instant::now();
+        let target = CodesTarget {
+            bit_depth: encode.bit_depth,
+            data: self.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
+            pyramid: self.pyramid,
+            rows: self.rows,
+        };
+        let codes = render_codes_into(&p.frame, &p.stats, &p.plan, self.analyser, target);
+        times.render_ms = ms(t);
+        recycle(p.frame, self.planes);
+        let t = Instant::now();
+        let sf = &self.seq.frames[p.index];
+        let path = self.out.path(sf.number);
+        let encoded = encode_codes_into(&codes, encode.compression, self.pngs.take());
+        self.codes.give(codes.data);
+        match encoded {
+            Ok(bytes) => {
+                times.encode_ms = ms(t);
+                let report = FrameReport::new(
+                    &p.stats,
+                    &p.plan,
+                    &sf.path.to_string_lossy(),
+                    &path.to_string_lossy(),
+                    times,
+                );
+                enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
+            }
+            Err(reason) => {
+                let frame = crate::error::FrameLabel(sf.number);
+                self.failure.set(p.index, Error::Png { path, frame, reason });
+                false
+            }
         }
     }
 }
@@ -389,7 +376,23 @@ pub fn stream(
     let pyramid = Recycler::<f32>::new(36 * threads);
     let (planes, files, codes_pool, pngs, pyramid) = (&planes, &files, &codes_pool, &pngs, &pyramid);
 
+    let worker = Worker {
+        seq,
+        out,
+        config,
+        encode,
+        size,
+        rows,
+        analyser,
+        failure: &failure,
+        planes,
+        files,
+        codes: codes_pool,
+        pngs,
+        pyramid,
+    };
     std::thread::scope(|scope| {
+        let worker = &worker;
         // Read, in order: one file at a time, compared with the one before.
         {
             let (failure, permit_rx) = (&failure, permit_rx.clone());
@@ -438,16 +441,13 @@ pub fn stream(
         for _ in 0..threads {
             let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
             let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
-            let (failure, analyser, seq, out) = (&failure, analyser, seq, out);
             scope.spawn(move || {
                 // Dropped once there is nothing left to decode, so that the
                 // planner sees the end of the decoded frames.
                 let mut dec_tx = Some(dec_tx);
-                let ctx = RenderContext { seq, out, encode, size, rows, analyser, failure };
-                let pools = Pools { planes, codes: codes_pool, pngs, pyramid };
-                let render = |p: Planned| render_job(p, &ctx, pools, &enc_tx);
+                let render = |p: Planned| worker.render(p, &enc_tx);
                 loop {
-                    if failure.cancelled() {
+                    if worker.failure.cancelled() {
                         break;
                     }
                     let go_on = match plan_rx.try_recv() {
@@ -456,9 +456,7 @@ pub fn stream(
                         Err(_) => crossbeam_channel::select! {
                             recv(plan_rx) -> p => p.is_ok_and(render),
                             recv(read_rx) -> r => match (r, &dec_tx) {
-                                (Ok(work), Some(tx)) => {
-                                    decode_job(work, seq, config, analyser, planes, files, failure, tx)
-                                }
+                                (Ok(work), Some(tx)) => worker.decode(work, tx),
                                 _ => {
                                     dec_tx = None;
                                     true
