@@ -138,6 +138,7 @@ fn min_max(v: &[f32]) -> (f32, f32) {
     let (a, b) = tail.iter().fold((f32::INFINITY, 0.0f32), fold);
     (lo.iter().fold(a, |m, &x| m.min(x)), hi.iter().fold(b, |m, &x| m.max(x)))
 }
+
 impl Analyser {
     /// An analyser for `width × height` frames with horizontal field
     /// `fov_x_deg`; `glare` precomputes the veil weights.
