@@ -432,7 +432,8 @@ mod tests {
         // Dim texture, a lamp and a few values past the curve table; every
         // effect on; a width that leaves every vector loop a tail. Over 40°
         // the acuity rates pass 2 (per-pixel levels); over 2° at 300× they
-        // lie in [1, 2) (one level-1 run a row).
+        // lie in [1, 2) (one level-1 run a row). On a CPU without AVX2 both
+        // sides are the baseline path; this machine's CI has AVX2.
         let (w, h) = (97, 61);
         let px = |x: usize, y: usize, k: f32| {
             let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32) * k;

@@ -145,7 +145,7 @@ fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
 /// four samples at a time). Another sample gets some code, not a panic.
 /// The edge is compared as bits: non-negative floats order as their bits do
 /// (the top bucket's NaN edge lies above every one, as its float compare
-/// is false), and staying in the integer unit took 0.8–1.0 ms off a 1080p
+/// is false), and staying in the integer unit took 0.75–1.05 ms off a 1080p
 /// frame's 12–13 ms render (the quantiser was a third of it; docs/bench.md).
 #[inline(always)]
 fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
