@@ -173,8 +173,8 @@ impl Config {
         if !(a.histogram_tau_s > 0.0 && a.histogram_tau_s.is_finite()) {
             return bad(format!("--histogram-tau must be positive seconds, got {}", a.histogram_tau_s));
         }
-        if !(a.max_speed_ev_per_s > 0.0) {
-            return bad(format!("--max-speed must be positive EV per second, got {}", a.max_speed_ev_per_s));
+        if let Some(v) = a.max_speed_ev_per_s.filter(|v| !(*v > 0.0)) {
+            return bad(format!("--max-speed must be positive EV per second, got {v}"));
         }
         if !(a.ev_up_per_s > 0.0 && a.ev_down_per_s > 0.0) {
             return bad("--ev-up and --ev-down must be positive EV per second".into());

@@ -22,7 +22,7 @@
 //! let w = ward97::build(&ward97::Ward97Input {
 //!     global: &h.bins, ln_min: 1f64.ln(), ln_max: 50f64.ln(), lwa_cd_m2: 8.0,
 //!     ceiling: ward97::Ceiling::Linear, display: Display::default(),
-//!     world_threshold: &eyetone::curve::tvi::tvi_cd_m2,
+//!     world_threshold: &eyetone::curve::tvi::tvi_cd_m2, stop_fraction: ward97::TOLERANCE, may_give_up: true,
 //! });
 //! assert_eq!(w.mode, ward97::Ward97Mode::LinearFits);
 //! ```

@@ -215,9 +215,9 @@ struct CommonArgs {
     /// Time constant of the histogram-shape smoothing, seconds (noise and small flicker are averaged over it).
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     histogram_tau: f64,
-    /// Fastest the displayed adaptation may move, EV per second (1.5 keeps each 24 fps step under one display JND).
-    #[arg(long, default_value_t = 1.5, value_name = "EV/S")]
-    max_speed: f64,
+    /// Artistic limit: the displayed adaptation moves at most this many EV per second. Off by default, so the display follows the adaptation model; a limit departs from the model (a lights-off then shows no recovery).
+    #[arg(long, value_name = "EV/S")]
+    max_speed: Option<f64>,
     /// Veiling glare: auto runs it only where a bright source needs it.
     #[arg(long, value_enum, default_value_t = Mode::Auto)]
     glare: Mode,
@@ -464,6 +464,14 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
             fmt(s.m4),
             s.m4_frame.filter(|_| s.m4.is_some_and(|m| m > 0.0)).map_or(String::new(), |f| format!(" @{f}")),
         );
+    }
+    if !r.gated {
+        eprintln!(
+            "note: the input's light level is unknown (give --input or --report), so light changes count as flicker"
+        );
+    }
+    if r.shots.iter().any(|s| s.m2.is_some() && s.m2_scope == eyetone::metrics::M2Scope::AllPixels) {
+        eprintln!("note: M2 is over all pixels: without --input, static pixels cannot be told");
     }
     if let Some(p) = &a.json {
         pipeline::write_json(p, &r)?;

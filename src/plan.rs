@@ -27,6 +27,7 @@ use crate::stats::fovea::View;
 use crate::stats::histogram::{
     bin_lower_ln, grid_ln_max, grid_ln_min, LogHistogram, BINS_PER_LN, LUM_MIN_CD_M2,
 };
+use crate::stats::structure::Structure;
 use crate::stats::{FrameStats, HistPart};
 use serde::{Deserialize, Serialize};
 
@@ -42,17 +43,25 @@ pub const SCOTOPIC_BAND_LN: f64 = 0.2;
 pub const ACUITY_BAND: f64 = 0.05;
 /// Mal-adaptation (|ln A/G|) below which the human ceiling is the adapted one's.
 pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
+/// The ceiling loop's stopping fraction in sequences (see `curve`).
+pub const SEQUENCE_STOP_FRACTION: f64 = 1e-4;
+/// Time constant of a smoothing of the histogram curve relative to the
+/// eye's level, s (see `faded`). Off: a 0.1 s smoothing removed most of the
+/// ceiling loop's frame-to-frame jitter on static scenes but broke the
+/// curves' frame-rate invariance (0.2 % at 24 against 120 fps).
+pub const CURVE_TAU_S: Option<f64> = None;
+/// Seconds a new verdict of the ceiling loop (histogram or linear) must
+/// outweigh the old before the curve moves toward it.
+pub const MODE_HOLD_S: f64 = 0.25;
 /// Fraction of the histogram weight left out at each end of the adaptation target.
 pub const TARGET_TRIM: f64 = 0.05;
 /// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
 const RESPONSE_N: f64 = 0.73;
-/// Cut detection: structural change above which a frame is a cut outright.
-pub const CUT_HIGH: f64 = 0.5;
-/// Cut detection: structural change above which a log-mean jump of
-/// [`CUT_JUMP_EV`] makes a cut.
-pub const CUT_LOW: f64 = 0.2;
-/// See [`CUT_LOW`].
-pub const CUT_JUMP_EV: f64 = 1.0;
+/// Cut detection: a frame whose structure changed by more than this from
+/// the frame before (`1 − r`, [`Structure::change_from`]) starts a shot.
+/// Set high: a missed cut costs a short adaptation, a false one the very
+/// light change the user came for.
+pub const CUT_SCORE: f64 = 0.7;
 
 /// Why an effect ran or not on a frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,11 +89,24 @@ pub struct FramePlan {
     pub scotopic: EffectDecision,
     /// Acuity loss.
     pub acuity: EffectDecision,
-    /// Eye adaptation over the frame's own steady state (`A / G`): > 1 while
+    /// Displayed adaptation over the frame's target (`A / G`): > 1 while
     /// the eye is still light-adapted after a darkening.
     pub adaptation_ratio: f64,
-    /// The frame's adaptation target `G` (histogram log-mean), cd/m².
+    /// The frame's adaptation target `G` (the trimmed histogram log-mean the
+    /// eye steps toward), cd/m².
     pub target_cd_m2: f64,
+    /// The adaptation level the frame is displayed for, cd/m²: the model's
+    /// state ([`EyeReport::adaptation_cd_m2`]) unless `--max-speed` holds it.
+    #[serde(default)]
+    pub display_adaptation_cd_m2: f64,
+    /// Factor on the real luminance that colour loss sees: the cones'
+    /// sensitivity relative to the steady state (1 adapted, less when the
+    /// cones are light- or dark-adapted away from the frame).
+    #[serde(default = "one")]
+    pub colour_lum_scale: f64,
+    /// The same for acuity, from the whole eye's adaptation.
+    #[serde(default = "one")]
+    pub acuity_lum_scale: f64,
     /// The eye.
     pub eye: EyeReport,
     /// This frame starts a new shot.
@@ -94,6 +116,10 @@ pub struct FramePlan {
     /// How exactly rendering evaluates the curve.
     #[serde(default)]
     pub quality: crate::config::Quality,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -118,17 +144,26 @@ pub struct PlanState {
     eye: Option<State>,
     hist: Option<Smoothed>,
     tracks: [Track; 3],
-    prev_fovea_ln: Vec<f32>,
+    /// The previous frame's structure grid, for cut detection.
+    prev_structure: Structure,
     prev_log_mean_cd_m2: f64,
     frames: u64,
-    /// ln of the previous frame's adaptation target.
-    prev_ln_target: f64,
-    /// The previous frame's display adaptation ratio `A/G`.
-    prev_ratio: f64,
+    /// ln of the previous frame's displayed adaptation level (cd/m²), for
+    /// the opt-in `--max-speed`.
+    prev_ln_display: f64,
     /// Weight of the histogram curve against the linear fallback (fades).
     histogram_weight: f64,
     /// The last histogram-mode curve, for fading out of it.
     last_histogram: Option<ToneCurve>,
+    /// ln of the adaptation level (cd/m²) the last histogram curve was built at.
+    #[serde(default)]
+    last_histogram_ln_level: f64,
+    /// Seconds of evidence for histogram mode, 0 … [`MODE_HOLD_S`].
+    #[serde(default)]
+    mode_vote: f64,
+    /// Whether the curve is in histogram mode (after the hysteresis).
+    #[serde(default)]
+    histogram_mode: bool,
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -309,33 +344,6 @@ pub fn maladapted_penalty(lw: f64, a: f64, g: f64) -> f64 {
     (ln_thr(a) - ln_thr(g)).exp().max(1.0)
 }
 
-fn structure_change(prev: &[f32], cur: &[f32]) -> f64 {
-    if prev.len() != cur.len() || prev.is_empty() {
-        return 0.0;
-    }
-    let n = cur.len() as f64;
-    let ma = prev.iter().map(|&v| v as f64).sum::<f64>() / n;
-    let mb = cur.iter().map(|&v| v as f64).sum::<f64>() / n;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (&a, &b) in prev.iter().zip(cur) {
-        let (da, db) = (a as f64 - ma, b as f64 - mb);
-        sab += da * db;
-        saa += da * da;
-        sbb += db * db;
-    }
-    // Flat frames have no structure to compare.
-    let eps = 1e-6 * n;
-    match (saa > eps, sbb > eps) {
-        (false, false) => 0.0,
-        (true, true) => 1.0 - sab / (saa * sbb).sqrt(),
-        _ => 1.0,
-    }
-}
-
-fn ln_fovea(stats: &FrameStats) -> Vec<f32> {
-    stats.fovea_cd_m2.iter().map(|&v| v.max(LUM_MIN_CD_M2 as f32).ln()).collect()
-}
-
 impl Planner {
     /// A planner for a sequence of frames of `view`.
     pub fn new(config: &Config, view: View) -> Planner {
@@ -346,13 +354,15 @@ impl Planner {
                 eye: None,
                 hist: None,
                 tracks: [Track::default(); 3],
-                prev_fovea_ln: Vec::new(),
+                prev_structure: Structure::default(),
                 prev_log_mean_cd_m2: 0.0,
                 frames: 0,
-                prev_ln_target: 0.0,
-                prev_ratio: 1.0,
+                prev_ln_display: 0.0,
                 histogram_weight: 1.0,
                 last_histogram: None,
+                mode_vote: 0.0,
+                histogram_mode: false,
+                last_histogram_ln_level: 0.0,
             },
             pooled: None,
             index: 0,
@@ -389,9 +399,13 @@ impl Planner {
             for s in &all[1..n] {
                 add_into(&mut acc, &frame_hist(s, self.glare_hint()));
             }
-            let g = acc.log_mean_cd_m2();
-            self.state.eye = Some(State::steady(self.config.adaptation.model, g));
-            self.state.hist = Some(acc);
+            // The same target and relative shape a first frame would start from.
+            let g = acc.trimmed_log_mean_cd_m2(TARGET_TRIM);
+            let sr = all[..n].iter().map(|s| s.scotopic_ratio.ln()).sum::<f64>() / n as f64;
+            self.state.eye = Some(State::steady_receptors(self.config.adaptation.model, g, g * sr.exp()));
+            self.state.hist = Some(acc.shifted(-g.ln()));
+            self.state.prev_ln_display = g.ln();
+            self.state.prev_structure = all[n - 1].structure.clone();
             self.state.frames = 1; // the pre-roll stands in for a first frame
         }
     }
@@ -405,15 +419,16 @@ impl Planner {
     }
 
     fn is_cut(&self, stats: &FrameStats) -> bool {
-        if self.state.frames == 0 && self.state.prev_fovea_ln.is_empty() {
-            return false;
-        }
-        let score = structure_change(&self.state.prev_fovea_ln, &ln_fovea(stats));
+        let score = stats.structure.change_from(&self.state.prev_structure);
         self.is_cut_scored(stats, score)
     }
 
+    /// A cut: a frame named in `--cuts`, or (with detection on) a frame
+    /// whose edges do not match the frame before's at any small shift. The
+    /// light level plays no part: lights going off or on, a flash or a
+    /// sunrise change the level, not the edges.
     fn is_cut_scored(&self, stats: &FrameStats, score: f64) -> bool {
-        if self.state.frames == 0 && self.state.prev_fovea_ln.is_empty() {
+        if self.state.frames == 0 {
             return false;
         }
         if let Some(n) = stats.number {
@@ -421,29 +436,27 @@ impl Planner {
                 return true;
             }
         }
-        if !self.config.cuts.detect {
-            return false;
-        }
-        let jump_ev =
-            (stats.fovea_log_mean_cd_m2 / self.state.prev_log_mean_cd_m2.max(LUM_MIN_CD_M2)).log2().abs();
-        score > CUT_HIGH || (score > CUT_LOW && jump_ev > CUT_JUMP_EV)
+        self.config.cuts.detect && score > CUT_SCORE
     }
 
     fn remember(&mut self, stats: &FrameStats) {
-        self.state.prev_fovea_ln = ln_fovea(stats);
+        self.state.prev_structure = stats.structure.clone();
         self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
         self.state.frames += 1;
     }
 
     /// Plans the next frame, `dt_s` seconds after the previous one.
+    ///
+    /// The frame is shown to an observer in the state the model has after
+    /// the step: the displayed adaptation level is the model's
+    /// ([`FramePlan::display_adaptation_cd_m2`]), with no limit on top
+    /// unless `--max-speed` asks for one.
     pub fn plan(&mut self, stats: &FrameStats, dt_s: f64) -> FramePlan {
-        let cfg = &self.config;
         let first = self.state.eye.is_none();
-        let fovea_ln = ln_fovea(stats);
-        let cut_score = if first { 0.0 } else { structure_change(&self.state.prev_fovea_ln, &fovea_ln) };
+        let cut_score = if first { 0.0 } else { stats.structure.change_from(&self.state.prev_structure) };
         let cut = !first && self.is_cut_scored(stats, cut_score);
-        let reset = first || (cut && cfg.cuts.on_cut == OnCut::Reset);
-        let dt = dt_s * cfg.adaptation.time_scale;
+        let reset = first || (cut && self.config.cuts.on_cut == OnCut::Reset);
+        let dt = dt_s * self.config.adaptation.time_scale;
 
         // Skip-rule metrics on the unveiled frame histogram (as pcond does).
         let plain = frame_hist(stats, 0.0);
@@ -453,11 +466,74 @@ impl Planner {
         } else {
             0.0
         };
-        let l5 = plain.hist.quantile_cd_m2(0.05).unwrap_or(LUM_MIN_CD_M2);
+        let glare = self.decide_glare(stats, range_ln, reset, dt_s);
+        // The frame's histogram, with the veil at its strength; its log-mean is
+        // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
+        // small bright light, so a blinking lamp does not pump the frame).
+        let h = if glare.strength > 0.0 { frame_hist(stats, glare.strength) } else { plain.clone() };
+        let lwa_frame = h.log_mean_cd_m2();
+        let temporal = self.temporal();
+        let target = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
 
-        let glare_track = decide(
+        let eye = self.step_eye(stats, target, dt, reset);
+        let ratio = self.display_ratio(eye.adaptation_cd_m2, target, dt, reset);
+        let smoothed = self.histogram_shape(&h, target, ratio, dt, reset);
+
+        // Adaptation luminance of the eye in the frame's own terms, and the
+        // frame's steady state, for the fallbacks and the mal-adaptation penalty.
+        let (a, g) = if self.config.adaptation.model == Model::Shot {
+            let pooled = smoothed.log_mean_cd_m2();
+            (pooled, pooled)
+        } else {
+            (lwa_frame * ratio, lwa_frame)
+        };
+        // Colour loss and acuity see the real luminance through receptors at
+        // their own adaptation: full sensitivity in the steady state, less
+        // the further cones (colour) or the whole eye (acuity) are from it.
+        let (colour_scale, acuity_scale) = if temporal {
+            (
+                1.0 / maladapted_penalty(target, eye.cone_cd_m2, target),
+                1.0 / maladapted_penalty(target, ratio * target, target),
+            )
+        } else {
+            (1.0, 1.0)
+        };
+        let l5 = plain.hist.quantile_cd_m2(0.05).unwrap_or(LUM_MIN_CD_M2);
+        let (scotopic, acuity) = self.decide_eye_effects(l5 * colour_scale, l5 * acuity_scale, reset, dt_s);
+        let (curve, mode) = self.curve(&smoothed, a, g, ratio, reset, dt_s);
+
+        self.state.prev_structure = stats.structure.clone();
+        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
+        self.state.frames += 1;
+        self.index += 1;
+        FramePlan {
+            number: stats.number,
+            curve,
+            mode,
+            glare,
+            scotopic,
+            acuity,
+            adaptation_ratio: ratio,
+            target_cd_m2: target,
+            display_adaptation_cd_m2: ratio * target,
+            colour_lum_scale: colour_scale,
+            acuity_lum_scale: acuity_scale,
+            eye,
+            cut,
+            cut_score,
+            quality: self.config.quality,
+        }
+    }
+
+    fn temporal(&self) -> bool {
+        !matches!(self.config.adaptation.model, Model::None | Model::Shot)
+    }
+
+    /// Veiling glare's decision, on pcond's world-range rule with hysteresis.
+    fn decide_glare(&mut self, stats: &FrameStats, range_ln: f64, reset: bool, dt_s: f64) -> EffectDecision {
+        decide(
             &mut self.state.tracks[0],
-            cfg.effects.glare,
+            self.config.effects.glare,
             stats.fovea_veiled.is_some(),
             |on| {
                 if on {
@@ -469,109 +545,90 @@ impl Planner {
             reset,
             dt_s,
             format!("world range {range_ln:.2} ln units (veil needs ≥ {GLARE_MIN_RANGE_LN})"),
-        );
-        let glare_s = glare_track.strength;
+        )
+    }
 
-        // The frame's histogram, with the veil at its strength; its log-mean is
-        // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
-        // small bright light, so a blinking lamp does not pump the frame).
-        let h = if glare_s > 0.0 { frame_hist(stats, glare_s) } else { plain };
-        let lwa_frame = h.log_mean_cd_m2();
-        let model = cfg.adaptation.model;
-        let temporal = !matches!(model, Model::None | Model::Shot);
-        let g = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
-
-        // Advance the eye toward the target.
-        let eye = match (&mut self.state.eye, reset) {
+    /// Steps the eye toward the frame (cones to the photopic target, rods
+    /// to the scotopic one), or starts it in the frame's steady state.
+    fn step_eye(&mut self, stats: &FrameStats, target: f64, dt: f64, reset: bool) -> EyeReport {
+        let model = self.config.adaptation.model;
+        let sr = stats.scotopic_ratio;
+        let temporal = self.temporal();
+        match (&mut self.state.eye, reset) {
             (Some(e), false) if temporal => {
-                e.step(&cfg.adaptation, g, dt);
-                e.clone()
+                e.step_receptors(&self.config.adaptation, target, target * sr, dt)
             }
-            _ => {
-                let s = State::steady(model, g);
-                self.state.eye = Some(s.clone());
-                s
-            }
-        };
-        // How far the eye is from this frame's steady state.
-        let mut ratio = if temporal { (eye.adaptation_cd_m2() / g).clamp(1e-6, 1e6) } else { 1.0 };
-        // No overtaking: while the scene brightens, a lagging eye may not
-        // catch up faster than the scene moves (and symmetrically while it
-        // darkens), so the output never darkens as the input brightens (M3).
-        // The rod-to-cone hand-over of the Pattanaik model would otherwise
-        // shrink the lag during a steady sunrise. The eye's own state is
-        // untouched; only the ratio used for display is held.
-        if temporal && !reset {
-            let dg = g.ln() - self.state.prev_ln_target;
-            let prev = self.state.prev_ratio;
-            if dg > 0.0 && prev < 1.0 {
-                ratio = ratio.min(prev);
-            } else if dg < 0.0 && prev > 1.0 {
-                ratio = ratio.max(prev);
-            }
+            _ => self.state.eye = Some(State::steady_receptors(model, target, target * sr)),
         }
-        // The display's adaptation level moves at most `max_speed_ev_per_s`:
-        // a curve that moves by less than about one display JND per 24 fps
-        // frame does not visibly pump (SCIENCE.md §6, M4). The eye may be
-        // faster (Pattanaik's cone stage is 80 ms); what it shows is held to
-        // this speed, so a flash dazzles and the eye settles without strobing.
-        if temporal && !reset {
-            let max = cfg.adaptation.max_speed_ev_per_s * std::f64::consts::LN_2 * dt;
-            let prev_ln_a = self.state.prev_ln_target + self.state.prev_ratio.ln();
-            let ln_a = (g.ln() + ratio.ln()).clamp(prev_ln_a - max, prev_ln_a + max);
-            ratio = (ln_a - g.ln()).exp().clamp(1e-6, 1e6);
-        }
-        self.state.prev_ln_target = g.ln();
-        self.state.prev_ratio = ratio;
+        self.state.eye.as_ref().map_or_else(|| State::steady(model, target).report(), |e| e.report_at(sr))
+    }
 
-        // The histogram the curve is built from: the frame's own (none), the
-        // shot's pool (shot), or the smoothed shape placed at the eye's level.
-        let smoothed = match (&self.pooled, model) {
+    /// The displayed adaptation level over the frame's target: the model's
+    /// own (`A/G`), unless the opt-in `--max-speed` limits how fast it moves.
+    fn display_ratio(&mut self, a_cd_m2: f64, target: f64, dt: f64, reset: bool) -> f64 {
+        if !self.temporal() {
+            return 1.0;
+        }
+        let mut ln_a = a_cd_m2.max(LUM_MIN_CD_M2).ln();
+        if let (Some(v), false) = (self.config.adaptation.max_speed_ev_per_s, reset) {
+            let max = v * std::f64::consts::LN_2 * dt;
+            let prev = self.state.prev_ln_display;
+            ln_a = ln_a.clamp(prev - max, prev + max);
+        }
+        self.state.prev_ln_display = ln_a;
+        (ln_a - target.ln()).exp().clamp(1e-6, 1e6)
+    }
+
+    /// The histogram the curve is built from: the frame's own (none), the
+    /// shot's pool (shot), or the smoothed shape placed at the eye's level.
+    fn histogram_shape(&mut self, h: &Smoothed, target: f64, ratio: f64, dt: f64, reset: bool) -> Smoothed {
+        match (&self.pooled, self.config.adaptation.model) {
             (Some(p), Model::Shot) => {
                 let k = p.iter().rposition(|(i, _)| *i <= self.index).unwrap_or(0);
                 p[k].1.clone()
             }
-            _ if !temporal => h.clone(),
+            _ if !self.temporal() => h.clone(),
             _ => {
-                let rel = h.shifted(-g.ln());
-                let beta = -(-dt / cfg.adaptation.histogram_tau_s).exp_m1();
+                let rel = h.shifted(-target.ln());
+                let beta = -(-dt / self.config.adaptation.histogram_tau_s).exp_m1();
                 match (&mut self.state.hist, reset) {
                     (Some(hs), false) => hs.blend(&rel, beta),
                     _ => self.state.hist = Some(rel.clone()),
                 }
-                self.state.hist.as_ref().unwrap_or(&rel).shifted((g * ratio).ln())
+                self.state.hist.as_ref().unwrap_or(&rel).shifted((target * ratio).ln())
             }
-        };
-        // Adaptation luminance of the eye in the frame's own terms, and the
-        // frame's steady state, for the fallbacks and the mal-adaptation penalty.
-        let (a, g) = if model == Model::Shot {
-            let pooled = smoothed.log_mean_cd_m2();
-            (pooled, pooled)
-        } else {
-            (lwa_frame * ratio, lwa_frame)
-        };
+        }
+    }
 
-        // Effects that follow the eye: colour loss and blur see the frame as
-        // the currently adapted eye does (L · A/G).
-        let l5_eye = l5 * ratio;
+    /// Colour loss and acuity decisions, from the 5th-percentile luminance
+    /// as the cones (`l5_colour`) and the whole eye (`l5_acuity`) see it.
+    fn decide_eye_effects(
+        &mut self,
+        l5_colour: f64,
+        l5_acuity: f64,
+        reset: bool,
+        dt_s: f64,
+    ) -> (EffectDecision, EffectDecision) {
         let scot = decide(
             &mut self.state.tracks[1],
-            cfg.effects.scotopic,
+            self.config.effects.scotopic,
             true,
             |on| {
                 let band = if reset { 0.0 } else { SCOTOPIC_BAND_LN };
                 let lim = (PHOTOPIC_MIN_CD_M2 as f64).ln() + if on { band } else { -band };
-                l5_eye.ln() < lim
+                l5_colour.ln() < lim
             },
             reset,
             dt_s,
-            format!("5th-percentile luminance {l5_eye:.3e} cd/m² as adapted (colour loss below 5.62)"),
+            format!(
+                "5th-percentile luminance {l5_colour:.3e} cd/m² as the cones see it (colour loss below 5.62)"
+            ),
         );
         let display_cpd = self.view.display_cycles_per_degree();
-        let acuity_cpd = resolvable_cpd(l5_eye);
+        let acuity_cpd = resolvable_cpd(l5_acuity);
         let acu = decide(
             &mut self.state.tracks[2],
-            cfg.effects.acuity,
+            self.config.effects.acuity,
             true,
             |on| {
                 let band = if reset { 0.0 } else { ACUITY_BAND };
@@ -581,87 +638,174 @@ impl Planner {
             dt_s,
             format!("eye resolves {acuity_cpd:.1} cycles/degree, display shows {display_cpd:.1}"),
         );
+        (scot, acu)
+    }
 
-        // The curve.
-        let ceiling = cfg.ceiling;
-        let (curve, mode) = match cfg.operator {
+    /// The tone curve of the operator, for an eye at `a` in a frame whose
+    /// log-mean is `g` (both cd/m²), from the histogram `smoothed` placed at
+    /// the eye's level (`ratio` = A/G).
+    fn curve(
+        &mut self,
+        smoothed: &Smoothed,
+        a: f64,
+        g: f64,
+        ratio: f64,
+        reset: bool,
+        dt_s: f64,
+    ) -> (ToneCurve, String) {
+        let cfg = &self.config;
+        match cfg.operator {
             Operator::Ward97 => {
                 // Mal-adaptation within ±10 % counts as adapted (a dead zone,
                 // continuous at its edge): a small light toggling or render
                 // noise must not reshape the human ceiling every frame.
                 let m = (a / g).ln();
                 let a_pen = g * (m.signum() * (m.abs() - PENALTY_DEAD_ZONE_LN).max(0.0)).exp();
-                let thr = |lw: f64| tvi_cd_m2(lw) * maladapted_penalty(lw, a_pen, g);
-                let w = ward97::build(&ward97::Ward97Input {
+                // The histogram sits at the eye's level (bin `x` holds the
+                // frame's luminance `x/ratio`); the penalty is that of the eye
+                // at `a_pen` looking at that real luminance (Irawan et al. 2005).
+                let thr = |x: f64| tvi_cd_m2(x) * maladapted_penalty(x / ratio, a_pen, g);
+                let input = ward97::Ward97Input {
                     global: &smoothed.hist.bins,
                     ln_min: smoothed.ln_min,
                     ln_max: smoothed.ln_max,
                     lwa_cd_m2: a,
-                    ceiling,
+                    ceiling: cfg.ceiling,
                     display: cfg.display,
                     world_threshold: &thr,
-                });
-                let mut mode = serde_json::to_value(w.mode)
+                    // In a sequence the loop runs to its fixed point, a
+                    // smooth function of the histogram (pcond's 2.5 % stops
+                    // after a number of passes that flips as the scene drifts).
+                    stop_fraction: if self.temporal() { SEQUENCE_STOP_FRACTION } else { ward97::TOLERANCE },
+                    may_give_up: true,
+                };
+                let mut w = ward97::build(&input);
+                // Histogram mode held through a frame that would give up:
+                // the frame's own histogram curve, not a stale one.
+                if self.temporal() && self.state.histogram_mode && w.mode == ward97::Ward97Mode::LinearGaveUp
+                {
+                    let forced = ward97::build(&ward97::Ward97Input { may_give_up: false, ..input });
+                    if forced.mode == ward97::Ward97Mode::Histogram {
+                        w = forced;
+                        w.mode = ward97::Ward97Mode::LinearGaveUp;
+                        w.forced = true;
+                    }
+                }
+                let mode = serde_json::to_value(w.mode)
                     .ok()
                     .and_then(|v| v.as_str().map(String::from))
                     .unwrap_or_default();
-                let is_hist = w.mode == ward97::Ward97Mode::Histogram;
-                if !temporal {
-                    (w.curve, mode)
+                if self.temporal() {
+                    self.faded(w, mode, a, (ratio * g).ln(), reset, dt_s)
                 } else {
-                    // Fade between the histogram curve and the linear fallback
-                    // instead of switching, so a frame where the ceiling loop
-                    // starts or stops converging does not jump.
-                    let st = &mut self.state;
-                    let target = if is_hist { 1.0 } else { 0.0 };
-                    st.histogram_weight =
-                        if reset { target } else { fade(st.histogram_weight, target, dt_s) };
-                    if is_hist {
-                        st.last_histogram = Some(w.curve.clone());
-                    }
-                    let wt = st.histogram_weight;
-                    match &st.last_histogram {
-                        Some(hist) if wt > 0.0 && wt < 1.0 => {
-                            let linear = if is_hist {
-                                ward97::linear_fallback(a, ceiling, &cfg.display)
-                            } else {
-                                w.curve
-                            };
-                            mode = format!("{mode} (fading, histogram weight {wt:.2})");
-                            let blend = ToneCurve::Blend {
-                                low: Box::new(linear),
-                                high: Box::new(hist.clone()),
-                                weight: wt,
-                            };
-                            (blend, mode)
-                        }
-                        _ => (w.curve, mode),
-                    }
+                    (w.curve, mode)
                 }
             }
             Operator::Ward94 => (curve::ward94(a, &cfg.display), "ward94".into()),
             Operator::Tumblin99 => (curve::tumblin99(a, &cfg.display), "tumblin99".into()),
             Operator::Linear => (curve::log_mean_linear(a, &cfg.display), "linear".into()),
-        };
-
-        self.state.prev_fovea_ln = fovea_ln;
-        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
-        self.state.frames += 1;
-        self.index += 1;
-        FramePlan {
-            number: stats.number,
-            curve,
-            mode,
-            glare: glare_track,
-            scotopic: scot,
-            acuity: acu,
-            adaptation_ratio: ratio,
-            target_cd_m2: g,
-            eye: eye.report(),
-            cut,
-            cut_score,
-            quality: cfg.quality,
         }
+    }
+
+    /// Fades between the histogram curve and the linear fallback instead of
+    /// switching, so a frame where the ceiling loop starts or stops
+    /// converging does not jump; and decides which of the two the frame
+    /// wants with hysteresis in time: near the loop's give-up point its
+    /// outcome can flip from frame to frame on a static scene, and only a
+    /// verdict that holds for [`MODE_HOLD_S`] moves the curve.
+    ///
+    /// The histogram curve itself is smoothed over [`CURVE_TAU_S`] relative
+    /// to the eye's level `ln_level` (ln cd/m²), which it follows at once:
+    /// the ceiling loop's fixed point can move by a per cent of the display
+    /// range between two frames of a static scene whose histogram drifts
+    /// smoothly, and that would be visible flicker.
+    fn faded(
+        &mut self,
+        mut w: ward97::Ward97,
+        mut mode: String,
+        a: f64,
+        ln_level: f64,
+        reset: bool,
+        dt_s: f64,
+    ) -> (ToneCurve, String) {
+        // A curve the loop was asked not to give up on counts as a give-up
+        // verdict, but is a histogram curve to show.
+        let built_hist = w.mode == ward97::Ward97Mode::Histogram;
+        let hist_curve = built_hist || w.forced;
+        let st = &mut self.state;
+        if let (Some(tau), true, false, Some(prev)) = (CURVE_TAU_S, hist_curve, reset, &st.last_histogram) {
+            let beta = -(-dt_s / tau).exp_m1();
+            w.curve = smooth_histogram_curve(w.curve, prev, ln_level - st.last_histogram_ln_level, beta);
+        }
+        st.mode_vote = if reset {
+            if built_hist {
+                MODE_HOLD_S
+            } else {
+                0.0
+            }
+        } else {
+            (st.mode_vote + if built_hist { dt_s } else { -dt_s }).clamp(0.0, MODE_HOLD_S)
+        };
+        st.histogram_mode = if st.mode_vote >= MODE_HOLD_S {
+            true
+        } else if st.mode_vote <= 0.0 {
+            false
+        } else {
+            st.histogram_mode
+        };
+        // The histogram curve is taken while histogram mode holds; fading
+        // out, the last one stays, so a late fresh one cannot jump in.
+        if hist_curve && (st.histogram_mode || reset || st.last_histogram.is_none()) {
+            st.last_histogram = Some(w.curve.clone());
+            st.last_histogram_ln_level = ln_level;
+        }
+        let is_hist = st.histogram_mode && st.last_histogram.is_some();
+        if is_hist != built_hist {
+            mode = format!("{mode} (held: {})", if is_hist { "histogram" } else { "linear" });
+        }
+        let target = if is_hist { 1.0 } else { 0.0 };
+        st.histogram_weight = if reset { target } else { fade(st.histogram_weight, target, dt_s) };
+        let wt = st.histogram_weight;
+        let linear = || ward97::linear_fallback(a, self.config.ceiling, &self.config.display);
+        let linear_curve = if hist_curve { linear() } else { w.curve.clone() };
+        match &st.last_histogram {
+            Some(hist) if wt > 0.0 && wt < 1.0 => {
+                mode = format!("{mode} (fading, histogram weight {wt:.2})");
+                let blend = ToneCurve::Blend {
+                    low: Box::new(linear_curve),
+                    high: Box::new(hist.clone()),
+                    weight: wt,
+                };
+                (blend, mode)
+            }
+            Some(hist) if wt >= 1.0 => (if hist_curve { w.curve } else { hist.clone() }, mode),
+            _ => (linear_curve, mode),
+        }
+    }
+}
+
+/// `new`'s knots with the cumulative values moved from `prev`'s (shifted up
+/// by `shift_ln`, so it sits at the same place relative to the eye) toward
+/// `new`'s by `beta`. A convex blend of two monotone curves stays monotone.
+fn smooth_histogram_curve(new: ToneCurve, prev: &ToneCurve, shift_ln: f64, beta: f64) -> ToneCurve {
+    match (new, prev) {
+        (
+            ToneCurve::Histogram { ln_lo, ln_hi, cdf, ld_min_cd_m2, ld_max_cd_m2 },
+            ToneCurve::Histogram { .. },
+        ) => {
+            let n = (cdf.len() - 1).max(1) as f64;
+            let cdf = cdf
+                .iter()
+                .enumerate()
+                .map(|(j, &c)| {
+                    let ln_x = ln_lo + (ln_hi - ln_lo) * j as f64 / n;
+                    let p = prev.cdf_at((ln_x - shift_ln).exp());
+                    p + (c - p) * beta
+                })
+                .collect();
+            ToneCurve::Histogram { ln_lo, ln_hi, cdf, ld_min_cd_m2, ld_max_cd_m2 }
+        }
+        (new, _) => new,
     }
 }
 
@@ -739,14 +883,5 @@ mod tests {
         let p_dark = maladapted_penalty(0.05, 100.0, 0.1);
         let p_near = maladapted_penalty(0.05, 0.2, 0.1);
         assert!(p_dark > 5.0 && p_near < p_dark && p_near >= 1.0, "{p_dark} {p_near}");
-    }
-
-    #[test]
-    fn structure_change_ignores_uniform_scaling() {
-        let a: Vec<f32> = (0..100).map(|i| (i as f32 * 0.37).sin()).collect();
-        let b: Vec<f32> = a.iter().map(|v| v - 6.9).collect(); // ×1/1000 in ln
-        assert!(structure_change(&a, &b).abs() < 1e-9);
-        let c: Vec<f32> = (0..100).map(|i| (i as f32 * 1.91).cos()).collect();
-        assert!(structure_change(&a, &c) > CUT_LOW);
     }
 }

@@ -292,7 +292,7 @@ impl<'a> Renderer<'a> {
         // Acuity: blur at rates from the veiled foveal image as the eye sees it.
         let blur = if plan.acuity.ran {
             let s = plan.acuity.strength as f32;
-            let ratio = plan.adaptation_ratio;
+            let scale = plan.acuity_lum_scale;
             let mut rate: Vec<f32> = (0..ny)
                 .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
                 .map(|(cx, cy)| {
@@ -302,7 +302,7 @@ impl<'a> Renderer<'a> {
                         l = keep * l + glare_s * v[i];
                     }
                     let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
-                        / acuity::resolvable_cpd(l as f64 * ratio)) as f32;
+                        / acuity::resolvable_cpd(l as f64 * scale)) as f32;
                     if r > 1.0 {
                         1.0 + s * (r - 1.0)
                     } else {
@@ -323,7 +323,7 @@ impl<'a> Renderer<'a> {
             glare_s,
             keep,
             scot_s: if plan.scotopic.ran { plan.scotopic.strength as f32 } else { 0.0 },
-            ratio: plan.adaptation_ratio as f32,
+            ratio: plan.colour_lum_scale as f32,
             weights: frame.scotopic_weights,
             curve: CurveEval::new(&plan.curve, plan.quality),
             avx2: avx2 && crate::simd::avx2(),

@@ -60,8 +60,12 @@ pub struct FrameReport {
     pub mode: String,
     /// Whether a linear fallback was used.
     pub fallback: bool,
-    /// Combined adaptation luminance, cd/m².
+    /// Combined adaptation luminance of the model, cd/m².
     pub adaptation_cd_m2: f64,
+    /// The adaptation level the frame was displayed for, cd/m²: the
+    /// model's, unless `--max-speed` held it back.
+    #[serde(default)]
+    pub display_adaptation_cd_m2: f64,
     /// Cone adaptation, cd/m².
     pub cone_cd_m2: f64,
     /// Rod adaptation, cd/m².
@@ -111,6 +115,7 @@ impl FrameReport {
             fallback: !plan.curve.is_histogram(),
             mode: plan.mode.clone(),
             adaptation_cd_m2: plan.eye.adaptation_cd_m2,
+            display_adaptation_cd_m2: plan.display_adaptation_cd_m2,
             cone_cd_m2: plan.eye.cone_cd_m2,
             rod_cd_m2: plan.eye.rod_cd_m2,
             cone_bleach: plan.eye.cone_bleach,

@@ -87,7 +87,7 @@ proptest! {
         let r = ward97::build(&ward97::Ward97Input {
             global: &h.bins, ln_min: lo, ln_max: hi, lwa_cd_m2: 1.0,
             ceiling: if human { ward97::Ceiling::Human } else { ward97::Ceiling::Linear },
-            display: Display::default(), world_threshold: &tvi_cd_m2,
+            display: Display::default(), world_threshold: &tvi_cd_m2, stop_fraction: ward97::TOLERANCE, may_give_up: true,
         });
         prop_assert!(r.iterations <= ward97::MAX_ITERATIONS);
         let mut prev = -1.0;

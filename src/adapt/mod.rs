@@ -53,8 +53,11 @@ pub struct Params {
     pub ev_down_per_s: f64,
     /// Time constant of the histogram-shape smoothing, s (see `plan`).
     pub histogram_tau_s: f64,
-    /// Fastest the displayed adaptation level may move, EV/s (see `plan`).
-    pub max_speed_ev_per_s: f64,
+    /// An artistic limit on how fast the displayed adaptation level may
+    /// move, EV/s; `None` (the default) shows the model's state as it is.
+    /// A departure from the model, off unless asked for (see `plan`).
+    #[serde(default)]
+    pub max_speed_ev_per_s: Option<f64>,
 }
 
 impl Default for Params {
@@ -65,7 +68,7 @@ impl Default for Params {
             ev_up_per_s: 3.0,
             ev_down_per_s: 1.0,
             histogram_tau_s: 1.0,
-            max_speed_ev_per_s: 1.5,
+            max_speed_ev_per_s: None,
         }
     }
 }
@@ -218,16 +221,39 @@ impl State {
         }
     }
 
-    /// Advances the state by `dt_s` (already time-scaled) toward `g_cd_m2`.
+    /// Advances the state by `dt_s` (already time-scaled) toward `g_cd_m2`,
+    /// rods and cones alike (a grey scene: [`State::step_receptors`]).
     pub fn step(&mut self, params: &Params, g_cd_m2: f64, dt_s: f64) {
+        self.step_receptors(params, g_cd_m2, g_cd_m2, dt_s);
+    }
+
+    /// The steady state of `model` with cones under `g_cd_m2` and rods
+    /// under the scotopic luminance `g_rod_cd_m2` (Pattanaik's rods; the
+    /// one-luminance models take `g_cd_m2`).
+    pub fn steady_receptors(model: Model, g_cd_m2: f64, g_rod_cd_m2: f64) -> State {
+        let mut s = State::steady(model, g_cd_m2);
+        if let State::Pattanaik00 { rod_neural_cd_m2, rod_bleach, .. } = &mut s {
+            let g = sanitise(g_rod_cd_m2);
+            *rod_neural_cd_m2 = g;
+            *rod_bleach = bleach_steady(g, ROD_BLEACH_TAU_S, ROD_I0);
+        }
+        s
+    }
+
+    /// Advances the state by `dt_s` (already time-scaled): Pattanaik's
+    /// cones toward the photopic `g_cd_m2`, its rods toward the scotopic
+    /// `g_rod_cd_m2` (as in the paper and pfstmo); the one-luminance models
+    /// follow `g_cd_m2`.
+    pub fn step_receptors(&mut self, params: &Params, g_cd_m2: f64, g_rod_cd_m2: f64, dt_s: f64) {
         let g = sanitise(g_cd_m2);
         let dt = if dt_s.is_finite() { dt_s.max(0.0) } else { 0.0 };
         match self {
             State::Pattanaik00 { cone_neural_cd_m2, rod_neural_cd_m2, cone_bleach, rod_bleach } => {
+                let g_rod = sanitise(g_rod_cd_m2);
                 *cone_neural_cd_m2 = first_order_step(*cone_neural_cd_m2, g, dt, CONE_NEURAL_TAU_S);
-                *rod_neural_cd_m2 = first_order_step(*rod_neural_cd_m2, g, dt, ROD_NEURAL_TAU_S);
+                *rod_neural_cd_m2 = first_order_step(*rod_neural_cd_m2, g_rod, dt, ROD_NEURAL_TAU_S);
                 *cone_bleach = bleach_step(*cone_bleach, g, dt, CONE_BLEACH_TAU_S, CONE_I0);
-                *rod_bleach = bleach_step(*rod_bleach, g, dt, ROD_BLEACH_TAU_S, ROD_I0);
+                *rod_bleach = bleach_step(*rod_bleach, g_rod, dt, ROD_BLEACH_TAU_S, ROD_I0);
             }
             State::Scalar { lum_cd_m2 } => {
                 *lum_cd_m2 = match params.model {
@@ -240,14 +266,25 @@ impl State {
         }
     }
 
-    /// The eye's combined adaptation luminance and its parts.
+    /// The eye's combined adaptation luminance and its parts, for a grey
+    /// scene ([`State::report_at`] with ratio 1).
     pub fn report(&self) -> EyeReport {
+        self.report_at(1.0)
+    }
+
+    /// The eye's combined adaptation luminance (photopic cd/m²) and its
+    /// parts, in a scene whose scotopic luminance is `scotopic_ratio` times
+    /// its photopic one. The rods' adaptation (scotopic cd/m²) enters the
+    /// blend divided by that ratio, so in the steady state the combined
+    /// level is the photopic target whatever the scene's colour.
+    pub fn report_at(&self, scotopic_ratio: f64) -> EyeReport {
+        let sr = if scotopic_ratio.is_finite() && scotopic_ratio > 0.0 { scotopic_ratio } else { 1.0 };
         match *self {
             State::Pattanaik00 { cone_neural_cd_m2, rod_neural_cd_m2, cone_bleach, rod_bleach } => {
                 let cone = effective_adaptation(cone_neural_cd_m2, cone_bleach, CONE_BLEACH_TAU_S, CONE_I0);
                 let rod = effective_adaptation(rod_neural_cd_m2, rod_bleach, ROD_BLEACH_TAU_S, ROD_I0);
                 let s = rod_sensitivity(cone);
-                let a = ((1.0 - s) * cone.ln() + s * rod.ln()).exp();
+                let a = ((1.0 - s) * cone.ln() + s * (rod / sr).ln()).exp();
                 EyeReport { adaptation_cd_m2: a, cone_cd_m2: cone, rod_cd_m2: rod, cone_bleach, rod_bleach }
             }
             State::Scalar { lum_cd_m2 } => EyeReport {

@@ -66,6 +66,10 @@ pub struct Ward97 {
     pub iterations: usize,
     /// Fraction of the histogram trimmed by the ceiling.
     pub trimmed_fraction: f64,
+    /// A histogram curve built where pcond would have given up (set by
+    /// the caller that asked for it, see [`Ward97Input::may_give_up`]).
+    #[serde(default)]
+    pub forced: bool,
 }
 
 /// Inputs to [`build`]: a histogram on the global grid with its exact range.
@@ -84,6 +88,14 @@ pub struct Ward97Input<'a> {
     pub display: Display,
     /// `ΔLt` of the observer at world luminance `Lw` (steady state: [`tvi_cd_m2`]).
     pub world_threshold: &'a dyn Fn(f64) -> f64,
+    /// The ceiling loop stops once a pass trims no more than this fraction
+    /// of the total: pcond's [`TOLERANCE`], or less for sequences, where the
+    /// loop's stopping point must not move from frame to frame.
+    pub stop_fraction: f64,
+    /// Whether the loop may give up (pcond) when the ceilings leave less
+    /// than [`TOLERANCE`] of the histogram; a sequence holding histogram
+    /// mode through a frame or two that would give up asks it not to.
+    pub may_give_up: bool,
 }
 
 /// The linear fallback scale: `ΔLt(Lmid)/ΔLt(Lwa)` with the human ceiling
@@ -164,6 +176,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
         mode,
         iterations: 0,
         trimmed_fraction: 0.0,
+        forced: false,
     };
     let total0: f64 = input.global.iter().sum();
     if !(total0 > 0.0) || !input.ln_min.is_finite() || !input.ln_max.is_finite() {
@@ -195,7 +208,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
     let mut iterations = 0;
     loop {
         let (cdf, total) = cumulative(&h);
-        if total < tol {
+        if (input.may_give_up && total < tol) || !(total > 0.0) {
             let mut r = fallback(Ward97Mode::LinearGaveUp);
             r.iterations = iterations;
             return r;
@@ -219,7 +232,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
                 h[i] = ceiling;
             }
         }
-        if trimmed <= TOLERANCE * total || iterations >= MAX_ITERATIONS {
+        if trimmed <= input.stop_fraction * total || iterations >= MAX_ITERATIONS {
             return Ward97 {
                 curve: ToneCurve::Histogram {
                     ln_lo: lo,
@@ -231,6 +244,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
                 mode: Ward97Mode::Histogram,
                 iterations,
                 trimmed_fraction: 1.0 - (total - trimmed) / original,
+                forced: false,
             };
         }
     }
@@ -261,6 +275,8 @@ mod tests {
             ceiling,
             display: Display::default(),
             world_threshold: &tvi_cd_m2,
+            stop_fraction: TOLERANCE,
+            may_give_up: true,
         })
     }
 

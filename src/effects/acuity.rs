@@ -19,8 +19,11 @@ use rayon::prelude::*;
 
 /// Highest resolvable spatial frequency, cycles/degree, at adaptation `la_cd_m2`
 /// (Shaler 1937 fit): `a = 17.25 atan(1.4 log10 La + 0.35) + 25.72`.
+/// `La` is floored at 1e-7 cd/m², the bottom of the visible range: below
+/// about 6.6e-10 the fit would go negative.
 pub fn resolvable_cpd(la_cd_m2: f64) -> f64 {
-    17.25 * (1.4 * la_cd_m2.max(1e-12).log10() + 0.35).atan() + 25.72
+    let la = if la_cd_m2.is_nan() { 1e-7 } else { la_cd_m2.max(1e-7) };
+    17.25 * (1.4 * la.log10() + 0.35).atan() + 25.72
 }
 
 /// pcond's sampling-rate factor over pixels per degree (see the module comment).

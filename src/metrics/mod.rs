@@ -1,20 +1,39 @@
-//! Flicker and temporal-coherence metrics of a written PNG sequence
-//! (SCIENCE.md §6), for eyetone's output or any other tone mapper's.
+//! Flicker and temporal-coherence metrics of a written PNG sequence, for
+//! eyetone's output or any other tone mapper's (docs/science.md, "Flicker").
 //!
-//! - **M1** global flicker: `GBF_hf`, the RMS of the mean L* `b(t)` around
-//!   its ±0.25 s moving average, and `GBF_jump`, the largest `|b(t) − b(t−1)|`
-//!   while the input's log-mean moved < 0.05 EV;
+//! Flicker is the part of the output's change that the input does not
+//! explain *and* that is not smooth. An intended light change is content,
+//! and so is the eye's smooth recovery after it, so every metric but M3
+//! looks only where the input is static (its log-mean moved less than
+//! [`JUMP_STATIC_EV`] from frame to frame), and at the non-smooth part of
+//! the change:
+//!
+//! - **M1** global flicker, on the mean L* `b(t)`: `GBF_hf`, the RMS of `b`
+//!   minus a local quadratic fit over ±0.25 s, over frames whose whole
+//!   window is static; `GBF_jump`, the largest non-smooth step of `b` on
+//!   static input ([`non_smooth_step`]: an oscillation's size, or the part
+//!   of a step beyond twice the step before; a one-frame step of `h` reads
+//!   `h`, an adaptation settling reads nothing);
 //! - **M2** per-pixel flicker: over pixels whose input is static, the 95th
-//!   percentile of the RMS frame-to-frame ΔL*;
+//!   percentile of the RMS non-smooth step of each pixel's L* on static
+//!   input (a smooth global change scores nothing; a whole-frame pump
+//!   scores in every pixel); without the input it is computed over all
+//!   pixels and says so;
 //! - **M3** brightness reversals: the fraction of frames where the input key
 //!   moves > 0.1 EV, by no less than on the frame before (easing-off frames
 //!   are left out: there a lagging eye legitimately catches up), and the
 //!   output key moves the other way by > 0.02 EV;
-//! - **M4** the largest frame-to-frame tone-curve change at the luminances
-//!   present, in display JNDs (needs the run's `--report`).
+//! - **M4** curve jitter: on static input, the largest non-smooth step in
+//!   time of the tone curve's display value (clipped to [0, 1]) at the
+//!   luminances present, in display JNDs (needs the run's `--report`).
 //!
-//! All are computed per shot. The kernels are pure functions over slices so
-//! they can be tested on sequences with known answers.
+//! Static input is judged on a robust input level (the 5 %-trimmed mean of
+//! `ln L` with `--input`, else the report's adaptation target), so a small
+//! light toggling does not make the frame a light change.
+//!
+//! All are computed per shot; shots follow the report's cuts and `--cuts`.
+//! The kernels are pure functions over slices so they can be tested on
+//! sequences with known answers.
 
 pub mod svg;
 
@@ -48,6 +67,11 @@ pub struct FrameMeasure {
     pub output_key_ev: f64,
     /// log2 of the input's geometric-mean luminance (cd/m²), if known.
     pub input_key_ev: Option<f64>,
+    /// log2 of the input's robust level (cd/m²: the 5 %-trimmed geometric
+    /// mean, or the report's adaptation target), which decides whether
+    /// the input is static.
+    #[serde(default)]
+    pub input_level_ev: Option<f64>,
     /// log2 of the eye's adaptation luminance from the report, if known.
     pub adaptation_ev: Option<f64>,
     /// This frame starts a shot.
@@ -61,31 +85,52 @@ pub struct ShotMetrics {
     pub first: Option<i64>,
     /// Last frame number.
     pub last: Option<i64>,
-    /// M1: RMS of mean L* around its ±0.25 s moving average, L*.
+    /// M1: RMS of mean L* around its local quadratic trend over ±0.25 s,
+    /// on static input, L*.
     pub gbf_hf: f64,
-    /// M1: largest mean-L* step while the input was static, L*.
+    /// M1: largest second difference of mean L* on static input, L*.
     pub gbf_jump: f64,
     /// Frame of the largest step.
     pub gbf_jump_frame: Option<i64>,
-    /// M2: 95th percentile of per-pixel RMS ΔL* over static pixels.
+    /// M2: 95th percentile of the per-pixel RMS non-smooth ΔL*.
     pub m2: Option<f64>,
     /// Number of pixels M2 was computed over.
     pub m2_pixels: usize,
+    /// Which pixels M2 covers: the static ones (with `--input`) or all.
+    #[serde(default)]
+    pub m2_scope: M2Scope,
     /// M3: fraction of frames with a brightness reversal.
     pub m3: f64,
     /// Frames with a reversal.
     pub m3_frames: Vec<i64>,
-    /// M4: largest tone-curve step in display JNDs (with a report).
+    /// M4: largest second difference of the tone curve in time on static
+    /// input, in display JNDs (with a report).
     pub m4: Option<f64>,
     /// Frame of the largest curve step.
     pub m4_frame: Option<i64>,
 }
 
+/// Which pixels M2 was computed over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum M2Scope {
+    /// Pixels whose input is static (the input was given).
+    #[default]
+    StaticPixels,
+    /// Every pixel: without the input, static pixels cannot be told.
+    AllPixels,
+}
+
 /// The metrics of a whole sequence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlickerReport {
-    /// Frames per second used for the moving average.
+    /// Frames per second used for the local fits.
     pub fps: f64,
+    /// Whether every frame's input key was known (from `--input` or the
+    /// report), so the metrics could be limited to static input. When
+    /// false they count light changes as flicker.
+    #[serde(default)]
+    pub gated: bool,
     /// Per shot.
     pub shots: Vec<ShotMetrics>,
     /// Per frame.
@@ -103,6 +148,7 @@ impl FlickerReport {
             gbf_jump_frame: None,
             m2: None,
             m2_pixels: 0,
+            m2_scope: M2Scope::StaticPixels,
             m3: 0.0,
             m3_frames: vec![],
             m4: None,
@@ -117,6 +163,7 @@ impl FlickerReport {
             if let Some(m) = s.m2 {
                 w.m2 = Some(w.m2.map_or(m, |x: f64| x.max(m)));
                 w.m2_pixels += s.m2_pixels;
+                w.m2_scope = s.m2_scope;
             }
             w.m3 = w.m3.max(s.m3);
             w.m3_frames.extend(&s.m3_frames);
@@ -131,37 +178,96 @@ impl FlickerReport {
     }
 }
 
-/// M1 `GBF_hf`: RMS of `b` minus its centred moving average over `±half` frames
-/// (truncated at the ends).
-pub fn gbf_hf(b: &[f64], half: usize) -> f64 {
-    if b.len() < 2 {
-        return 0.0;
+/// Whether each frame's input is static: its key moved less than
+/// [`JUMP_STATIC_EV`] from the frame before (the first frame has no step
+/// and counts as static). All static when the input is unknown.
+pub fn static_steps(input_ev: Option<&[f64]>, n: usize) -> Vec<bool> {
+    match input_ev {
+        Some(k) => (0..n).map(|t| t == 0 || (k[t] - k[t - 1]).abs() < JUMP_STATIC_EV).collect(),
+        None => vec![true; n],
     }
-    let n = b.len();
-    let mut sum = 0.0;
-    for t in 0..n {
-        let lo = t.saturating_sub(half);
-        let hi = (t + half).min(n - 1);
-        let ma = b[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
-        sum += (b[t] - ma).powi(2);
-    }
-    (sum / n as f64).sqrt()
 }
 
-/// M1 `GBF_jump`: the largest `|b(t) − b(t−1)|` over frames whose input key
-/// moved less than [`JUMP_STATIC_EV`] (all frames when the input is unknown),
-/// with the index of that frame.
-pub fn gbf_jump(b: &[f64], input_ev: Option<&[f64]>) -> (f64, Option<usize>) {
-    let mut best = (0.0, None);
-    for t in 1..b.len() {
-        if let Some(k) = input_ev {
-            if (k[t] - k[t - 1]).abs() >= JUMP_STATIC_EV {
-                continue;
+/// The residual at `t` of a least-squares quadratic through `b[lo..=hi]`.
+fn quadratic_residual(b: &[f64], lo: usize, hi: usize, t: usize) -> f64 {
+    // Centred abscissae keep the normal equations well conditioned.
+    let c = t as f64;
+    let (mut s, mut m) = ([0.0f64; 5], [0.0f64; 3]);
+    for (i, &v) in b.iter().enumerate().take(hi + 1).skip(lo) {
+        let x = i as f64 - c;
+        let mut p = 1.0;
+        for (k, sk) in s.iter_mut().enumerate() {
+            *sk += p;
+            if k < 3 {
+                m[k] += p * v;
             }
+            p *= x;
         }
-        let d = (b[t] - b[t - 1]).abs();
+    }
+    // Solve [s0 s1 s2; s1 s2 s3; s2 s3 s4] a = m for a0 (the fit at t).
+    let det3 = |a: [[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let mat = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
+    let d = det3(mat);
+    if d.abs() < 1e-12 {
+        let mean = b[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
+        return b[t] - mean;
+    }
+    let a0 = det3([[m[0], s[1], s[2]], [m[1], s[2], s[3]], [m[2], s[3], s[4]]]) / d;
+    b[t] - a0
+}
+
+/// M1 `GBF_hf`: RMS of `b` minus its local quadratic fit over `±half`
+/// frames, over the frames whose whole window is static (`steady[t]`: the
+/// step into frame `t` was static). 0 when no window is.
+pub fn gbf_hf(b: &[f64], steady: &[bool], half: usize) -> f64 {
+    let n = b.len();
+    let (mut sum, mut count) = (0.0, 0usize);
+    for t in 0..n {
+        let (lo, hi) = (t.saturating_sub(half), (t + half).min(n - 1));
+        if hi - lo < 3 || !steady[lo + 1..=hi].iter().all(|&s| s) {
+            continue;
+        }
+        sum += quadratic_residual(b, lo, hi, t).powi(2);
+        count += 1;
+    }
+    if count > 0 {
+        (sum / count as f64).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The non-smooth part of the step `next` that follows the step `prev`.
+/// A change that turns back reads the smaller of the two steps (an
+/// oscillation's size); one that goes on in the same direction reads what
+/// it has more than doubled its speed by, so a step from rest of `h` reads
+/// `h`, while an adaptation settling or smoothly changing speed (a kink of
+/// the threshold curve, a luminance entering the display's range) reads
+/// nothing. ±h on alternate frames reads `2h`.
+#[inline]
+pub fn non_smooth_step(prev: f64, next: f64) -> f64 {
+    if prev * next < 0.0 {
+        prev.abs().min(next.abs())
+    } else {
+        (next.abs() - 2.0 * prev.abs()).max(0.0)
+    }
+}
+
+/// M1 `GBF_jump`: the largest [`non_smooth_step`] of `b` over frames whose
+/// steps in and out are static, with the index of that frame (the one the
+/// step leads into).
+pub fn gbf_jump(b: &[f64], steady: &[bool]) -> (f64, Option<usize>) {
+    let mut best = (0.0, None);
+    for t in 1..b.len().saturating_sub(1) {
+        if !(steady[t] && steady[t + 1]) {
+            continue;
+        }
+        let d = non_smooth_step(b[t] - b[t - 1], b[t + 1] - b[t]);
         if d > best.0 {
-            best = (d, Some(t));
+            best = (d, Some(t + 1));
         }
     }
     best
@@ -255,6 +361,115 @@ pub struct FlickerOptions {
     pub cuts: Vec<i64>,
 }
 
+/// Mean of the central 90 % of `v` (5 % trimmed at each end).
+fn trimmed_mean(v: &[f32]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_unstable_by(|a, b| a.total_cmp(b));
+    let k = s.len() / 20;
+    let mid = &s[k..s.len() - k];
+    mid.iter().map(|&x| x as f64).sum::<f64>() / mid.len().max(1) as f64
+}
+
+/// Per-pixel accumulators of one shot for M2.
+struct PixelFlicker {
+    /// The two frames before, as L*.
+    prev: [Option<Vec<f32>>; 2],
+    /// Whether the step into each of those frames was static.
+    prev_steady: [bool; 2],
+    /// Per pixel, the sum of squared non-smooth steps.
+    sum_sq: Vec<f64>,
+    /// Steps summed so far (the same for every pixel).
+    count: usize,
+    /// Per pixel, whether its input stayed within [`STATIC_PIXEL_LN`] on
+    /// every static step.
+    is_static: Vec<bool>,
+}
+
+impl PixelFlicker {
+    fn new(n: usize) -> PixelFlicker {
+        PixelFlicker {
+            prev: [None, None],
+            prev_steady: [false, false],
+            sum_sq: vec![0.0; n],
+            count: 0,
+            is_static: vec![true; n],
+        }
+    }
+
+    /// Takes the next frame's L* and whether the step into it was static.
+    fn push(&mut self, lstar: &[f32], steady: bool) {
+        if let [Some(p2), Some(p1)] = &self.prev {
+            if steady && self.prev_steady[1] {
+                for (((s, &a), &m), &c) in self.sum_sq.iter_mut().zip(p2).zip(p1).zip(lstar) {
+                    *s += non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
+                }
+                self.count += 1;
+            }
+        }
+        self.prev = [self.prev[1].take(), Some(lstar.to_vec())];
+        self.prev_steady = [self.prev_steady[1], steady];
+    }
+
+    /// Marks the pixels whose input moved on a static step.
+    fn input_step(&mut self, prev: &[f32], cur: &[f32]) {
+        for ((s, &a), &b) in self.is_static.iter_mut().zip(prev).zip(cur) {
+            if (b - a).abs() > STATIC_PIXEL_LN {
+                *s = false;
+            }
+        }
+    }
+
+    /// M2 and the number of pixels it covers (`gated`: only static pixels).
+    fn finish(&self, gated: bool) -> (Option<f64>, usize) {
+        if self.count == 0 {
+            return (None, 0);
+        }
+        let n = self.count as f64;
+        let mut rms: Vec<f64> = self
+            .sum_sq
+            .iter()
+            .zip(&self.is_static)
+            .filter(|(_, s)| !gated || **s)
+            .map(|(v, _)| (v / n).sqrt())
+            .collect();
+        let len = rms.len();
+        (p95(&mut rms), len)
+    }
+}
+
+/// The M1, M2 and M3 metrics of the shot `f` (its per-pixel accumulator `px`).
+fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bool) -> ShotMetrics {
+    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar).collect();
+    let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
+    let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
+    let level: Option<Vec<f64>> = f.iter().map(|m| m.input_level_ev).collect();
+    let steady = static_steps(level.as_deref(), f.len());
+    let half = (0.25 * fps).round() as usize;
+    let (jump, jt) = gbf_jump(&b, &steady);
+    let (m3, hits) = match &in_ev {
+        Some(k) => reversals(k, &out_ev),
+        None => (0.0, vec![]),
+    };
+    let (m2, m2_pixels) = px.finish(pixel_gated);
+    ShotMetrics {
+        first: f.first().and_then(|m| m.frame),
+        last: f.last().and_then(|m| m.frame),
+        gbf_hf: gbf_hf(&b, &steady, half),
+        gbf_jump: jump,
+        gbf_jump_frame: jt.and_then(|t| f[t].frame),
+        m2,
+        m2_pixels,
+        m2_scope: if pixel_gated { M2Scope::StaticPixels } else { M2Scope::AllPixels },
+        m3,
+        m3_frames: hits.iter().filter_map(|&t| f[t].frame).collect(),
+        m4: None,
+        m4_frame: None,
+    }
+}
+
 /// Measures a written PNG sequence.
 pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let seq = Sequence::discover_with(output, &["png"])?;
@@ -273,57 +488,18 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         }
     }
     let by_frame = |n: Option<i64>| opts.report.as_ref().and_then(|r| r.frames.iter().find(|f| f.frame == n));
-    let mut frames = Vec::with_capacity(seq.frames.len());
-    // Per shot accumulators for M2.
+    let mut frames: Vec<FrameMeasure> = Vec::with_capacity(seq.frames.len());
     let mut shots: Vec<ShotMetrics> = Vec::new();
     let mut shot_start = 0usize;
-    let mut prev_l: Option<Vec<f32>> = None;
+    let mut px: Option<PixelFlicker> = None;
     let mut prev_in: Option<Vec<f32>> = None;
-    let mut sq: Vec<f64> = Vec::new();
-    let mut count = 0usize;
-    let mut is_static: Vec<bool> = Vec::new();
-    let finish = |frames: &[FrameMeasure],
-                  start: usize,
-                  end: usize,
-                  sq: &[f64],
-                  count: usize,
-                  st: &[bool],
-                  shots: &mut Vec<ShotMetrics>| {
-        let f = &frames[start..end];
-        let b: Vec<f64> = f.iter().map(|m| m.mean_lstar).collect();
-        let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
-        let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
-        let half = (0.25 * fps).round() as usize;
-        let (jump, jt) = gbf_jump(&b, in_ev.as_deref());
-        let (m3, hits) = match &in_ev {
-            Some(k) => reversals(k, &out_ev),
-            None => (0.0, vec![]),
-        };
-        let mut rms: Vec<f64> = if count > 0 {
-            sq.iter().zip(st).filter(|(_, s)| **s).map(|(v, _)| (v / count as f64).sqrt()).collect()
-        } else {
-            vec![]
-        };
-        let m2_pixels = rms.len();
-        shots.push(ShotMetrics {
-            first: f.first().and_then(|m| m.frame),
-            last: f.last().and_then(|m| m.frame),
-            gbf_hf: gbf_hf(&b, half),
-            gbf_jump: jump,
-            gbf_jump_frame: jt.and_then(|t| f[t].frame),
-            m2: if count > 0 { p95(&mut rms) } else { None },
-            m2_pixels,
-            m3,
-            m3_frames: hits.iter().filter_map(|&t| f[t].frame).collect(),
-            m4: None,
-            m4_frame: None,
-        });
-    };
+    let pixel_gated = input.is_some();
     for (i, sf) in seq.frames.iter().enumerate() {
         let d = decode_png(&sf.path, sf.number)?;
         let rep = by_frame(sf.number);
         let cut = i > 0 && (rep.is_some_and(|r| r.cut) || sf.number.is_some_and(|n| opts.cuts.contains(&n)));
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
+        let mut input_level_ev = rep.map(|r| r.target_cd_m2.max(1e-7).log2());
         let mut in_ln: Option<Vec<f32>> = None;
         if let Some(inp) = &input {
             let f = &inp.frames[i];
@@ -334,89 +510,105 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             let ln: Vec<f32> = fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()).collect();
             let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
             input_key_ev = Some(mean / std::f64::consts::LN_2);
+            input_level_ev = Some(trimmed_mean(&ln) / std::f64::consts::LN_2);
             in_ln = Some(ln);
         }
         if cut {
-            finish(&frames, shot_start, i, &sq, count, &is_static, &mut shots);
+            if let Some(p) = &px {
+                shots.push(shot_metrics(&frames[shot_start..i], p, fps, pixel_gated));
+            }
             shot_start = i;
-            prev_l = None;
+            px = None;
             prev_in = None;
         }
-        if prev_l.as_ref().is_some_and(|p| p.len() != d.lstar.len()) {
+        if px.as_ref().is_some_and(|p| p.sum_sq.len() != d.lstar.len()) {
             return Err(Error::Png {
                 path: sf.path.clone(),
                 frame: FrameLabel(sf.number),
                 reason: "frame size differs from the previous frame".into(),
             });
         }
-        match &prev_l {
-            None => {
-                sq = vec![0.0; d.lstar.len()];
-                count = 0;
-                is_static = vec![true; d.lstar.len()];
+        let steady = match (frames.last(), input_level_ev) {
+            (Some(p), Some(k)) if i > shot_start => {
+                p.input_level_ev.is_some_and(|pk| (k - pk).abs() < JUMP_STATIC_EV)
             }
-            Some(p) => {
-                for ((s, &a), &b) in sq.iter_mut().zip(p).zip(&d.lstar) {
-                    *s += ((b - a) as f64).powi(2);
-                }
-                count += 1;
-                if let (Some(pi), Some(ci)) = (&prev_in, &in_ln) {
-                    for ((s, &a), &b) in is_static.iter_mut().zip(pi).zip(ci) {
-                        if (b - a).abs() > STATIC_PIXEL_LN {
-                            *s = false;
-                        }
-                    }
-                }
-            }
+            _ => true,
+        };
+        let acc = px.get_or_insert_with(|| PixelFlicker::new(d.lstar.len()));
+        if let (Some(pi), Some(ci), true) = (&prev_in, &in_ln, steady) {
+            acc.input_step(pi, ci);
         }
-        prev_l = Some(d.lstar);
+        acc.push(&d.lstar, steady);
         prev_in = in_ln;
         frames.push(FrameMeasure {
             frame: sf.number,
             mean_lstar: d.mean_lstar,
             output_key_ev: d.key_ev,
             input_key_ev,
+            input_level_ev,
             adaptation_ev: rep.map(|r| r.adaptation_cd_m2.max(1e-7).log2()),
             cut,
         });
     }
-    let n = frames.len();
-    finish(&frames, shot_start, n, &sq, count, &is_static, &mut shots);
-    // M4 from the report's curves.
+    if let Some(p) = &px {
+        shots.push(shot_metrics(&frames[shot_start..], p, fps, pixel_gated));
+    }
     if let Some(r) = &opts.report {
-        let ld_max = r.config.display.ld_max_cd_m2;
-        let ld_min = r.config.display.ld_min_cd_m2();
-        let mut shot = 0usize;
-        for w in r.frames.windows(2) {
-            if w[1].cut {
-                shot += 1;
+        curve_jitter(r, &opts.cuts, &mut shots);
+    }
+    let gated = frames.iter().all(|f| f.input_level_ev.is_some());
+    Ok(FlickerReport { fps, gated, shots, frames })
+}
+
+/// M4 from the report's curves: per shot, the largest non-smooth step in
+/// time of the display value (clipped to [0, 1], in cd/m² of the display)
+/// over the luminances the frame holds, in display JNDs, on static input.
+fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
+    let ld_max = r.config.display.ld_max_cd_m2;
+    let ld_min = r.config.display.ld_min_cd_m2();
+    let starts = |f: &crate::report::FrameReport| f.cut || f.frame.is_some_and(|n| cuts.contains(&n));
+    let still = |a: &crate::report::FrameReport, b: &crate::report::FrameReport| {
+        (b.target_cd_m2.max(1e-7) / a.target_cd_m2.max(1e-7)).log2().abs() < JUMP_STATIC_EV
+    };
+    // The shot of each frame: how many shots started after the first frame.
+    let shot_of: Vec<usize> = r
+        .frames
+        .iter()
+        .enumerate()
+        .scan(0usize, |n, (k, f)| {
+            *n += (k > 0 && starts(f)) as usize;
+            Some(*n)
+        })
+        .collect();
+    for (k, w) in r.frames.windows(3).enumerate() {
+        if starts(&w[1]) || starts(&w[2]) || !(still(&w[0], &w[1]) && still(&w[1], &w[2])) {
+            continue;
+        }
+        let shot = shot_of[k];
+        let (lo, hi) = (w[1].lum_min_cd_m2.max(1e-7) as f64, w[1].lum_max_cd_m2.max(1e-7) as f64);
+        let mut worst = 0.0f64;
+        for (j, ((&a, &b), &c)) in w[0].curve.iter().zip(&w[1].curve).zip(&w[2].curve).enumerate() {
+            let lw = (r.curve_ln_start + j as f64 * r.curve_ln_step).exp();
+            if lw < lo || lw > hi {
                 continue;
             }
-            let (lo, hi) = (w[1].lum_min_cd_m2.max(1e-7) as f64, w[1].lum_max_cd_m2.max(1e-7) as f64);
-            let mut worst = 0.0f64;
-            for (k, (&a, &b)) in w[0].curve.iter().zip(&w[1].curve).enumerate() {
-                let lw = (r.curve_ln_start + k as f64 * r.curve_ln_step).exp();
-                if lw < lo || lw > hi {
-                    continue;
-                }
-                let (la, lb) = (a as f64 * ld_max, b as f64 * ld_max);
-                let jnd = tvi_cd_m2(la.max(lb).max(ld_min));
-                worst = worst.max((lb - la).abs() / jnd);
-            }
-            if let Some(s) = shots.get_mut(shot) {
-                if s.m4.is_none_or(|m| worst > m) {
-                    s.m4 = Some(worst);
-                    s.m4_frame = w[1].frame;
-                }
-            }
+            let v = |x: f32| (x as f64).clamp(0.0, 1.0) * ld_max;
+            let (la, lb, lc) = (v(a), v(b), v(c));
+            let jnd = tvi_cd_m2(lb.max(ld_min));
+            worst = worst.max(non_smooth_step(lb - la, lc - lb) / jnd);
         }
-        for s in shots.iter_mut() {
-            if s.m4.is_none() {
-                s.m4 = Some(0.0);
+        if let Some(s) = shots.get_mut(shot) {
+            if s.m4.is_none_or(|m| worst > m) {
+                s.m4 = Some(worst);
+                s.m4_frame = w[1].frame;
             }
         }
     }
-    Ok(FlickerReport { fps, shots, frames })
+    for s in shots.iter_mut() {
+        if s.m4.is_none() {
+            s.m4 = Some(0.0);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -426,25 +618,42 @@ mod tests {
     #[test]
     fn constant_sequence_scores_zero() {
         let b = vec![50.0; 48];
-        assert_eq!(gbf_hf(&b, 6), 0.0);
-        assert_eq!(gbf_jump(&b, None).0, 0.0);
+        let steady = vec![true; 48];
+        assert_eq!(gbf_hf(&b, &steady, 6), 0.0);
+        assert_eq!(gbf_jump(&b, &steady).0, 0.0);
         let k = vec![3.0; 48];
         assert_eq!(reversals(&k, &k).0, 0.0);
     }
 
     #[test]
-    fn alternating_sequence_scores_the_formula() {
-        // b alternates 40, 60; window ±1 frame.
-        let b: Vec<f64> = (0..10).map(|t| if t % 2 == 0 { 40.0 } else { 60.0 }).collect();
-        // Interior: 60 against (40+60+40)/3 = 46.67, or 40 against 53.33 → ±40/3;
-        // the two ends average two frames (50) → ±10.
-        let interior = 40.0 / 3.0;
-        let want = ((8.0 * interior * interior + 2.0 * 100.0) / 10.0f64).sqrt();
-        assert!((gbf_hf(&b, 1) - want).abs() < 1e-12);
-        assert_eq!(gbf_jump(&b, None), (20.0, Some(1)));
-        // The same steps while the input moves a whole EV are not jumps.
-        let moving: Vec<f64> = (0..10).map(|t| t as f64).collect();
-        assert_eq!(gbf_jump(&b, Some(&moving)).0, 0.0);
+    fn alternation_is_flicker_and_a_smooth_recovery_is_not() {
+        // ±2 on alternate frames: every step turns back, 4 L*.
+        let b: Vec<f64> = (0..24).map(|t| if t % 2 == 0 { 48.0 } else { 52.0 }).collect();
+        let steady = vec![true; 24];
+        assert_eq!(gbf_jump(&b, &steady), (4.0, Some(2)));
+        assert!(gbf_hf(&b, &steady, 6) > 1.5, "{}", gbf_hf(&b, &steady, 6));
+        // An exponential recovery of 20 L* with τ = 0.08 s at 24 fps: 8 L*
+        // in its first frame, settling.
+        let rec: Vec<f64> = (0..48).map(|t| 40.0 - 20.0 * (-(t as f64) / (0.08 * 24.0)).exp()).collect();
+        assert_eq!(gbf_jump(&rec, &[true; 48]).0, 0.0);
+        let slow: Vec<f64> = (0..48).map(|t| 40.0 - 20.0 * (-(t as f64) / (0.4 * 24.0)).exp()).collect();
+        assert!(gbf_hf(&slow, &[true; 48], 6) < 0.1, "{}", gbf_hf(&slow, &[true; 48], 6));
+        // A one-frame step of h reads h.
+        let step: Vec<f64> = (0..10).map(|t| if t < 5 { 30.0 } else { 33.0 }).collect();
+        assert!((gbf_jump(&step, &[true; 10]).0 - 3.0).abs() < 1e-12);
+        // The same step while the input moves is content, not a jump.
+        let k: Vec<f64> = (0..10).map(|t| if t < 5 { 0.0 } else { 5.0 }).collect();
+        let moving = static_steps(Some(&k), 10);
+        assert_eq!(gbf_jump(&step, &moving).0, 0.0);
+        assert_eq!(gbf_hf(&step, &moving, 2), 0.0);
+    }
+
+    #[test]
+    fn quadratic_residual_is_zero_on_a_parabola() {
+        let b: Vec<f64> = (0..13).map(|t| 3.0 + 0.5 * t as f64 - 0.1 * (t * t) as f64).collect();
+        for t in 0..13usize {
+            assert!(quadratic_residual(&b, t.saturating_sub(6), (t + 6).min(12), t).abs() < 1e-9);
+        }
     }
 
     #[test]

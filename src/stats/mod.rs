@@ -8,12 +8,14 @@
 
 pub mod fovea;
 pub mod histogram;
+pub mod structure;
 
 use crate::effects::glare::{VeilWeights, VEIL_KEEP};
 use crate::input::{BadPixels, Frame};
 use fovea::{SamplePattern, View};
 use histogram::{LogHistogram, LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use serde::{Deserialize, Serialize};
+use structure::Structure;
 
 /// One part of a frame's histogram with its exact range and log sum.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -75,6 +77,17 @@ pub struct FrameStats {
     pub lum_max_cd_m2: f32,
     /// Pixels sanitised to 0 on input.
     pub bad: BadPixels,
+    /// High-pass log luminance on a grid finer than the cells, for cut detection.
+    #[serde(default)]
+    pub structure: Structure,
+    /// Scotopic over photopic luminance of the frame (geometric mean over
+    /// the histogram's samples; 1 for grey): what drives the rods.
+    #[serde(default = "one")]
+    pub scotopic_ratio: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Precomputed, per-view state for analysing the frames of one sequence.
@@ -84,8 +97,13 @@ pub struct Analyser {
     pub view: View,
     samples: SamplePattern,
     veil: Option<VeilWeights>,
-    /// [`View::cell_cols`] of every cell column, as `cells_x + 1` edges.
+    /// The structure grid: blocks per cell across and down (2 where the
+    /// frame has the pixels, else 1), so a cell is a union of blocks.
+    fine: (usize, usize),
+    /// Column edges of the structure grid's blocks, `nx + 1` of them.
     col_edges: Vec<usize>,
+    /// Row edges of the structure grid's blocks, `ny + 1` of them.
+    row_edges: Vec<usize>,
 }
 
 /// `Σ term(chunk, k)` over eight-wide chunks, accumulated in f64 over eight
@@ -144,12 +162,18 @@ impl Analyser {
     /// `fov_x_deg`; `glare` precomputes the veil weights.
     pub fn new(width: usize, height: usize, fov_x_deg: f64, glare: bool) -> Analyser {
         let view = View::new(width, height, fov_x_deg);
-        let col_edges = (0..view.cells_x).map(|cx| view.cell_cols(cx).0).chain([view.width]).collect();
+        let k = |cells: usize, px: usize| if 2 * cells <= px { 2 } else { 1 };
+        let fine = (k(view.cells_x, width), k(view.cells_y, height));
+        // Block edges at ceil(b · W / n), as the cells' (View::cell_cols):
+        // with n twice the cells, every other edge is a cell edge.
+        let edges = |n: usize, px: usize| (0..=n).map(|b| (b * px).div_ceil(n.max(1))).collect::<Vec<_>>();
         Analyser {
             samples: SamplePattern::new(&view),
             veil: glare.then(|| VeilWeights::new(&view)),
+            col_edges: edges(fine.0 * view.cells_x, width),
+            row_edges: edges(fine.1 * view.cells_y, height),
+            fine,
             view,
-            col_edges,
         }
     }
 
@@ -181,8 +205,8 @@ impl Analyser {
     pub fn rows(&self) -> RowStats<'_> {
         RowStats {
             analyser: self,
-            cells: vec![0.0; self.view.cells()],
-            first_cell_row: 0,
+            blocks: vec![0.0; self.view.cells() * self.fine.0 * self.fine.1],
+            block_row: 0,
             values: vec![0.0; self.samples.index.len()],
             next_sample: 0,
             next_row: 0,
@@ -191,10 +215,12 @@ impl Analyser {
         }
     }
 
-    /// Statistics from the foveal image `fov` and the accumulated parts.
+    /// Statistics from the foveal image `fov`, the structure grid and the
+    /// accumulated parts.
     fn stats_from(
         &self,
         fov: Vec<f32>,
+        structure: Structure,
         values: &[f32],
         (lum_min, lum_max): (f32, f32),
         frame: &Frame,
@@ -217,6 +243,7 @@ impl Analyser {
         for (&v, &w) in values.iter().zip(&self.samples.weight) {
             samples.add(v as f64, w);
         }
+        let scotopic_ratio = self.scotopic_ratio(values, frame);
         FrameStats {
             number: frame.number,
             width: frame.width,
@@ -230,6 +257,33 @@ impl Analyser {
             lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
             lum_max_cd_m2: lum_max,
             bad: frame.bad,
+            structure,
+            scotopic_ratio,
+        }
+    }
+
+    /// `exp(mean ln(Ys/Y))` over the samples with light, weighted as in the
+    /// histogram, with `Ys` the normalised scotopic luminance (grey: Ys = Y),
+    /// clamped to [1e-3, 1e3]; 1 without samples or planes.
+    fn scotopic_ratio(&self, values: &[f32], frame: &Frame) -> f64 {
+        let n = frame.width * frame.height;
+        if frame.rgb.iter().any(|p| p.len() != n) {
+            return 1.0;
+        }
+        let w = frame.scotopic_weights;
+        let (mut sw, mut swl) = (0.0f64, 0.0f64);
+        for ((&y, &i), &wt) in values.iter().zip(&self.samples.index).zip(&self.samples.weight) {
+            let i = i as usize;
+            let ys = w[0] * frame.rgb[0][i] + w[1] * frame.rgb[1][i] + w[2] * frame.rgb[2][i];
+            if (y as f64) >= LUM_MIN_CD_M2 && ys > 0.0 {
+                sw += wt;
+                swl += wt * (ys as f64 / y as f64).ln();
+            }
+        }
+        if sw > 0.0 {
+            (swl / sw).exp().clamp(1e-3, 1e3)
+        } else {
+            1.0
         }
     }
 }
@@ -240,10 +294,10 @@ impl Analyser {
 #[derive(Debug)]
 pub struct RowStats<'a> {
     analyser: &'a Analyser,
-    /// Per foveal cell, the sum of its pixels so far.
-    cells: Vec<f64>,
-    /// The first cell row whose pixel rows are not all in yet.
-    first_cell_row: usize,
+    /// Per block of the structure grid, the sum of its pixels so far.
+    blocks: Vec<f64>,
+    /// The structure grid's block row of the next pixel row.
+    block_row: usize,
     /// Each histogram sample's luminance, in the pattern's order.
     values: Vec<f32>,
     /// The next sample of [`SamplePattern::by_index`] to take.
@@ -265,18 +319,14 @@ impl RowStats<'_> {
             return;
         }
         self.next_row = y + 1;
-        while self.first_cell_row < view.cells_y && view.cell_rows(self.first_cell_row).1 <= y {
-            self.first_cell_row += 1;
+        let an = self.analyser;
+        while an.row_edges[self.block_row + 1] <= y {
+            self.block_row += 1;
         }
-        for cy in self.first_cell_row..view.cells_y {
-            if view.cell_rows(cy).0 > y {
-                break;
-            }
-            // The cells' column edges, worked out once (two divisions a cell a row otherwise).
-            let cells = &mut self.cells[cy * view.cells_x..][..view.cells_x];
-            for (sum, x) in cells.iter_mut().zip(self.analyser.col_edges.windows(2)) {
-                *sum += sum_f64(&lum[x[0]..x[1]]);
-            }
+        let nx = an.col_edges.len() - 1;
+        let blocks = &mut self.blocks[self.block_row * nx..][..nx];
+        for (sum, x) in blocks.iter_mut().zip(an.col_edges.windows(2)) {
+            *sum += sum_f64(&lum[x[0]..x[1]]);
         }
         let pattern = &self.analyser.samples;
         let row_start = (y * w) as u32;
@@ -301,15 +351,28 @@ impl RowStats<'_> {
     /// size and sanitised-pixel counts come from `frame`.
     pub fn finish(self, frame: &Frame) -> FrameStats {
         debug_assert!(self.complete(), "every row of the view taken");
-        let view = &self.analyser.view;
+        let an = self.analyser;
+        let view = &an.view;
+        let ((kx, ky), nx, ny) = (an.fine, an.col_edges.len() - 1, an.row_edges.len() - 1);
+        let area = |x: usize, y: usize| {
+            ((an.col_edges[x + 1] - an.col_edges[x]) * (an.row_edges[y + 1] - an.row_edges[y])).max(1) as f64
+        };
+        let means: Vec<f64> = (0..nx * ny).map(|i| self.blocks[i] / area(i % nx, i / nx)).collect();
         let fov = (0..view.cells())
             .map(|i| {
-                let ((x0, x1), (y0, y1)) =
-                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
-                (self.cells[i] / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
+                let (cx, cy) = (i % view.cells_x, i / view.cells_x);
+                let ((x0, x1), (y0, y1)) = (view.cell_cols(cx), view.cell_rows(cy));
+                let mut sum = 0.0;
+                for by in ky * cy..ky * cy + ky {
+                    for bx in kx * cx..kx * cx + kx {
+                        sum += self.blocks[by * nx + bx];
+                    }
+                }
+                (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
             })
             .collect();
-        self.analyser.stats_from(fov, &self.values, (self.lo, self.hi), frame)
+        let structure = Structure::from_block_means(nx, ny, &means);
+        an.stats_from(fov, structure, &self.values, (self.lo, self.hi), frame)
     }
 }
 
@@ -352,8 +415,32 @@ mod tests {
             let an = Analyser::new(w, h, fov_deg, true);
             let stats = an.analyse(&frame);
             let fov = foveal_image(&frame.lum_cd_m2, &an.view);
+            // The cells are sums of the structure grid's blocks: the same
+            // pixels added in another order.
+            for (a, b) in stats.fovea_cd_m2.iter().zip(&fov) {
+                assert!((a - b).abs() <= 1e-6 * b.abs().max(1e-3), "{w}x{h}: {a} vs {b}");
+            }
+            let (nx, ny) = (an.col_edges.len() - 1, an.row_edges.len() - 1);
+            let means: Vec<f64> = (0..nx * ny)
+                .map(|i| {
+                    let (x0, x1) = (an.col_edges[i % nx], an.col_edges[i % nx + 1]);
+                    let (y0, y1) = (an.row_edges[i / nx], an.row_edges[i / nx + 1]);
+                    let mut s = 0.0f64;
+                    for y in y0..y1 {
+                        s += sum_f64(&frame.lum_cd_m2[y * w + x0..y * w + x1]);
+                    }
+                    s / ((x1 - x0) * (y1 - y0)) as f64
+                })
+                .collect();
+            let structure = Structure::from_block_means(nx, ny, &means);
             let values: Vec<f32> = an.samples.index.iter().map(|&i| frame.lum_cd_m2[i as usize]).collect();
-            let want = an.stats_from(fov, &values, min_max(&frame.lum_cd_m2), &frame);
+            let want = an.stats_from(
+                stats.fovea_cd_m2.clone(),
+                structure,
+                &values,
+                min_max(&frame.lum_cd_m2),
+                &frame,
+            );
             assert_eq!(stats, want, "{w}x{h}");
         }
     }
