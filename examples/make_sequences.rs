@@ -74,6 +74,48 @@ fn room(x: usize, y: usize) -> Rgb {
     c
 }
 
+/// The room lit by ceiling lights of strength `ceiling` (1 = on) and by a
+/// small table lamp and the window, which stay lit: lights never go off as
+/// a uniform scaling.
+fn room_partial(x: usize, y: usize, ceiling: f32) -> Rgb {
+    let (fx, fy) = (x as f32 / W as f32, y as f32 / H as f32);
+    let grain = 0.9 + 0.1 * ((fx * 23.0).sin() * (fy * 17.0).cos());
+    let albedo = if fy > 0.7 {
+        let stripe = 0.8 + 0.2 * ((fx * 40.0).sin() * 0.5 + 0.5);
+        (0.55 * stripe, 0.42 * stripe, 0.3 * stripe)
+    } else {
+        (0.75, 0.72, 0.65)
+    };
+    // Ceiling lights: even light from above, brighter near the ceiling.
+    let from_above = 50.0 * (1.2 - 0.5 * fy) * ceiling;
+    // A small lamp on the left: a local pool of light.
+    let d2 = (fx - 0.12).powi(2) * 3.0 + (fy - 0.6).powi(2) * 2.0;
+    let pool = 6.0 / (1.0 + 60.0 * d2);
+    let mut c = scale(albedo, (from_above + pool) * grain);
+    if (0.68..0.9).contains(&fx) && (0.15..0.55).contains(&fy) {
+        let sky = 40.0 - 50.0 * (fy - 0.15);
+        c = (sky * 0.8, sky * 0.9, sky * 1.2);
+        if fy > 0.45 {
+            c = (3.0 * grain, 5.0 * grain, 2.5 * grain);
+        }
+    }
+    if (0.35..0.6).contains(&fx) && (0.62..0.65).contains(&fy) {
+        c = scale((0.3, 0.2, 0.12), (from_above + pool) * 0.8);
+    }
+    if (0.37..0.58).contains(&fx) && (0.65..0.9).contains(&fy) {
+        c = scale(grey(0.25 * grain), 0.02 * from_above + 0.3 * pool);
+    }
+    // The lamp's shade and bulb.
+    if (fx - 0.12).abs() < 0.025 && (0.5..0.56).contains(&fy) {
+        c = (250.0, 210.0, 140.0);
+    }
+    // Ceiling light fittings: bright when on.
+    if ((fx * 4.0).fract() - 0.5).abs() < 0.06 && fy < 0.04 {
+        c = grey(5e3 * ceiling + 0.05);
+    }
+    c
+}
+
 /// Outdoor view at dawn: sky, hills, ground; `level` scales everything, and a
 /// sun disk rises with `sun_y` (fraction of the height of its centre).
 fn landscape(x: usize, y: usize, level: f32, sun_y: f32) -> Rgb {
@@ -147,6 +189,8 @@ fn quantise(v: f32) -> f16 {
 fn write(dir: &Path, frame: usize, float: bool, f: impl Fn(usize, usize) -> Rgb + Sync) {
     let mut attrs = LayerAttributes::named("");
     attrs.frames_per_second = Some((24, 1));
+    // The scenes are in cd/m²: 1.0 is 1 cd/m².
+    attrs.white_luminance = Some(1.0);
     attrs.software_name = Some(Text::from("eyetone make_sequences"));
     let pixels = |p: Vec2<usize>| {
         let (r, g, b) = f(p.x(), p.y());
@@ -176,6 +220,41 @@ fn sequence(name: &str, frames: usize, float: bool, f: impl Fn(usize, usize, usi
         write(&dir, t + 1, float, |x, y| f(x, y, t));
     }
     println!("sequences/{name}: {frames} frames");
+}
+
+/// A real image from `../shared/corpus` as a 160 × 90 frame: centre crop to
+/// 16:9, box-filtered, its log-mean set to `key_cd_m2`.
+fn corpus_image(file: &str, key_cd_m2: f64) -> Vec<Rgb> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
+    let path = root.join(file);
+    let opts = eyetone::input::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
+    let f = eyetone::input::read_frame(&path, None, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let (fw, fh) = (f.width as f64, f.height as f64);
+    let (cw, ch) = if fw / fh > 16.0 / 9.0 { (fh * 16.0 / 9.0, fh) } else { (fw, fw * 9.0 / 16.0) };
+    let (x0, y0) = ((fw - cw) / 2.0, (fh - ch) / 2.0);
+    let mut out = vec![(0.0f32, 0.0f32, 0.0f32); W * H];
+    for y in 0..H {
+        for x in 0..W {
+            let (ax, bx) =
+                ((x0 + cw * x as f64 / W as f64) as usize, (x0 + cw * (x + 1) as f64 / W as f64) as usize);
+            let (ay, by) =
+                ((y0 + ch * y as f64 / H as f64) as usize, (y0 + ch * (y + 1) as f64 / H as f64) as usize);
+            let (mut s, mut n) = ([0.0f64; 3], 0.0);
+            for yy in ay..by.max(ay + 1).min(f.height) {
+                for xx in ax..bx.max(ax + 1).min(f.width) {
+                    for (c, p) in s.iter_mut().zip(&f.rgb) {
+                        *c += p[yy * f.width + xx] as f64;
+                    }
+                    n += 1.0;
+                }
+            }
+            out[y * W + x] = ((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32);
+        }
+    }
+    let lum = |c: &Rgb| (0.2126 * c.0 + 0.7152 * c.1 + 0.0722 * c.2).max(1e-6) as f64;
+    let key = (out.iter().map(|c| lum(c).ln()).sum::<f64>() / out.len() as f64).exp();
+    let k = (key_cd_m2 / key) as f32;
+    out.iter().map(|&c| scale(c, k)).collect()
 }
 
 fn main() {
@@ -222,6 +301,47 @@ fn main() {
     sequence("night-street", 48, false, |x, y, t| {
         let n = 1.0 + (hash(x as u64, y as u64, 2000 + t as u64) - 0.5) * 0.04;
         scale(night(x, y), n)
+    });
+    // Partial lights-off: the ceiling lights go off (1000×) in one frame at
+    // frame 25; the table lamp and the window stay lit.
+    sequence("partial-lights-off", 72, false, |x, y, t| room_partial(x, y, if t < 24 { 1.0 } else { 1e-3 }));
+    // Lights on: the same room, the ceiling lights coming on (1000×) at frame 25.
+    sequence("lights-on", 72, false, |x, y, t| room_partial(x, y, if t < 24 { 1e-3 } else { 1.0 }));
+    // Fast sunrise: the sky rises five decades in one second (frames 7–31),
+    // with a sun disk at half float's largest value, 65504 cd/m².
+    sequence("fast-sunrise", 48, false, |x, y, t| {
+        let s = ((t as f32 - 6.0) / 24.0).clamp(0.0, 1.0);
+        let level = 1e-2 * 10f32.powf(5.0 * s);
+        let c = landscape(x, y, level, 0.75 - 0.35 * s);
+        if c.0 >= 2000.0 * level * 0.999 {
+            (65504.0, 65504.0, 65504.0)
+        } else {
+            c
+        }
+    });
+    // Cut reel: 14 shots of 6 frames, real photographs from ../shared/corpus
+    // and eyetone's own scenes, each shot panning slowly, with same-brightness
+    // cuts (equal log-means) and dark-to-bright cuts between them.
+    let shots: Vec<Vec<Rgb>> = vec![
+        corpus_image("openexr-images/Tiles/GoldenGate.exr", 300.0),
+        corpus_image("openexr-images/ScanLines/Carrots.exr", 300.0),
+        (0..W * H).map(|i| night(i % W, i / W)).collect(),
+        corpus_image("openexr-images/ScanLines/Cannon.exr", 800.0),
+        corpus_image("radiance/test/renders/vase.hdr", 800.0),
+        (0..W * H).map(|i| room(i % W, i / W)).collect(),
+        corpus_image("tonemapper/data/example_images/cornell_box.exr", 30.0),
+        (0..W * H).map(|i| scale(room(i % W, i / W), 1e-3)).collect(),
+        corpus_image("radiance/resources/evalglare/testimage.hdr", 2000.0),
+        corpus_image("radiance/test/renders/flower.hdr", 2000.0),
+        (0..W * H).map(|i| landscape(i % W, i / W, 10.0, 0.5)).collect(),
+        corpus_image("openexr-images/MultiView/Fog.exr", 0.05),
+        corpus_image("openexr-images/Tiles/GoldenGate.exr", 0.05),
+        corpus_image("openexr-images/ScanLines/Carrots.exr", 5000.0),
+    ];
+    sequence("cut-reel", 6 * shots.len(), false, |x, y, t| {
+        // A pan of one pixel a frame, left to right, within each shot.
+        let img = &shots[t / 6];
+        img[y * W + (x + 5 - t % 6).min(W - 1)]
     });
     // Blink: the static room with one small indicator light (1 % of the pixels,
     // 12 × 12, ~50 cd/m² when on, brighter than the walls around it)

@@ -1,0 +1,123 @@
+//! Issue 15: light transitions as the eye lives them. The display follows
+//! the adaptation model, light changes are never taken for cuts, and real
+//! cuts are found. On the shipped sequences (made by `examples/make_sequences`).
+
+mod util;
+use serde_json::Value;
+use util::*;
+
+/// Maps `name` with `extra` options; returns the report and the flicker JSON.
+fn run(name: &str, extra: &[&str]) -> (Value, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    let report = dir.path().join("r.json");
+    let json = dir.path().join("m.json");
+    let input = seq(name);
+    let mut args =
+        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    eyetone_ok(&args);
+    eyetone_ok(&[
+        "flicker",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let r = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    (r, serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap())
+}
+
+fn mean_lstar(m: &Value) -> Vec<f64> {
+    m["frames"].as_array().unwrap().iter().map(|f| f["mean_lstar"].as_f64().unwrap()).collect()
+}
+
+#[test]
+fn the_cut_reel_has_its_thirteen_cuts_and_nothing_else() {
+    let (r, _) = run("cut-reel", &[]);
+    let cuts: Vec<i64> = r["cuts"].as_array().unwrap().iter().map(|c| c.as_i64().unwrap()).collect();
+    let want: Vec<i64> = (1..14).map(|k| 6 * k + 1).collect();
+    assert_eq!(cuts, want);
+}
+
+#[test]
+fn light_changes_are_never_cuts() {
+    for name in [
+        "lights-off",
+        "partial-lights-off",
+        "lights-on",
+        "fast-sunrise",
+        "sunrise",
+        "flash",
+        "blink",
+        "noisy-static",
+    ] {
+        let (r, _) = run(name, &[]);
+        assert_eq!(r["cuts"].as_array().unwrap().len(), 0, "{name}: {}", r["cuts"]);
+        let worst = r["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["cut_score"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        // Margin under the threshold (0.7): the partial lights-off scores 0.56.
+        assert!(worst < 0.6, "{name}: cut score {worst}");
+    }
+}
+
+#[test]
+fn the_displayed_level_is_the_models_state() {
+    for model in ["pattanaik00", "krawczyk05", "ev-speed"] {
+        for name in ["lights-off", "fast-sunrise"] {
+            let (r, _) = run(name, &["--adaptation", model]);
+            for f in r["frames"].as_array().unwrap() {
+                let (shown, eye) = (
+                    f["display_adaptation_cd_m2"].as_f64().unwrap(),
+                    f["adaptation_cd_m2"].as_f64().unwrap(),
+                );
+                assert!(
+                    (shown / eye - 1.0).abs() <= 1e-6,
+                    "{model} {name} frame {}: {shown} vs {eye}",
+                    f["frame"]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn max_speed_is_an_opt_in_limit() {
+    let (r, m) = run("lights-off", &["--max-speed", "1.5"]);
+    let b = mean_lstar(&m);
+    // Held to 1.5 EV/s the display cannot follow the eye after the drop.
+    let f = &r["frames"][30];
+    assert!(f["display_adaptation_cd_m2"].as_f64().unwrap() > 2.0 * f["adaptation_cd_m2"].as_f64().unwrap());
+    let (_, free) = run("lights-off", &[]);
+    assert!(mean_lstar(&free)[40] > b[40] + 0.5, "{} vs {}", mean_lstar(&free)[40], b[40]);
+}
+
+#[test]
+fn partial_lights_off_blinds_then_recovers() {
+    let (_, m) = run("partial-lights-off", &[]);
+    let b = mean_lstar(&m);
+    // Frame 25 (index 24) is the first dark frame; 24 fps.
+    assert!(b[23] - b[24] >= 15.0, "drop {} → {}", b[23], b[24]);
+    assert!(b[24 + 24] >= b[24] + 2.0, "recovery within 1 s: {} → {}", b[24], b[48]);
+    let (_, k) = run("partial-lights-off", &["--adaptation", "krawczyk05"]);
+    let bk = mean_lstar(&k);
+    assert!((bk[48] - b[48]).abs() >= 2.0, "models differ 1 s after the drop: {} vs {}", bk[48], b[48]);
+}
+
+#[test]
+fn a_fast_sunrise_and_lights_on_are_not_white() {
+    // The rise starts at frame 7 (sunrise) and 25 (lights on): from 0.5 s on,
+    // no frame is washed out.
+    for (name, from) in [("fast-sunrise", 6 + 12), ("lights-on", 24 + 12)] {
+        let (_, m) = run(name, &[]);
+        let b = mean_lstar(&m);
+        for (t, &v) in b.iter().enumerate().skip(from) {
+            assert!(v <= 90.0, "{name} frame {}: mean L* {v}", t + 1);
+        }
+    }
+}
