@@ -12,12 +12,12 @@ trap 'rm -rf "$tmp"' EXIT
   echo "# Flicker metrics of eyetone's output on the shipped sequences"
   echo
   echo "Made by \`scripts/flicker-table.sh\` (default options except \`--adaptation\`)."
-  echo "GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS ΔL* over static pixels,"
-  echo "M3 = fraction of frames with a brightness reversal, M4 = largest curve step in display JNDs."
+  echo "On static input only (README, Measuring flicker): GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS non-smooth ΔL* over static pixels,"
+  echo "M3 = fraction of frames with a brightness reversal, M4 = largest back-and-forth curve step in display JNDs (the cut reel: its last shot)."
   echo
   echo "| sequence | adaptation | GBF_hf | GBF_jump | M2 | M3 | M4 |"
   echo "|---|---|---|---|---|---|---|"
-  for s in lights-off sunrise noisy-static flash night-street blink; do
+  for s in lights-off partial-lights-off lights-on sunrise fast-sunrise noisy-static flash night-street blink cut-reel; do
     for m in pattanaik00 krawczyk05 ev-speed shot none; do
       d="$tmp/$s-$m"
       "$bin" map "sequences/$s/frame.%04d.exr" -o "$d/f.%04d.png" -q --adaptation "$m" --report "$d.json"

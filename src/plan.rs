@@ -45,14 +45,10 @@ pub const ACUITY_BAND: f64 = 0.05;
 pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
 /// The ceiling loop's stopping fraction in sequences (see `curve`).
 pub const SEQUENCE_STOP_FRACTION: f64 = 1e-4;
-/// Time constant of a smoothing of the histogram curve relative to the
-/// eye's level, s (see `faded`). Off: a 0.1 s smoothing removed most of the
-/// ceiling loop's frame-to-frame jitter on static scenes but broke the
-/// curves' frame-rate invariance (0.2 % at 24 against 120 fps).
-pub const CURVE_TAU_S: Option<f64> = None;
-/// Seconds a new verdict of the ceiling loop (histogram or linear) must
-/// outweigh the old before the curve moves toward it.
-pub const MODE_HOLD_S: f64 = 0.25;
+/// What the ceilings must leave of the histogram for its curve to be used
+/// alone in a sequence (below, it is blended with the linear fallback, see
+/// [`histogram_weight`]).
+pub const BLEND_FULL_FRACTION: f64 = 0.10;
 /// Fraction of the histogram weight left out at each end of the adaptation target.
 pub const TARGET_TRIM: f64 = 0.05;
 /// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
@@ -155,15 +151,9 @@ pub struct PlanState {
     histogram_weight: f64,
     /// The last histogram-mode curve, for fading out of it.
     last_histogram: Option<ToneCurve>,
-    /// ln of the adaptation level (cd/m²) the last histogram curve was built at.
+    /// Whether the last frame's curve was built in histogram mode.
     #[serde(default)]
-    last_histogram_ln_level: f64,
-    /// Seconds of evidence for histogram mode, 0 … [`MODE_HOLD_S`].
-    #[serde(default)]
-    mode_vote: f64,
-    /// Whether the curve is in histogram mode (after the hysteresis).
-    #[serde(default)]
-    histogram_mode: bool,
+    was_histogram: bool,
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -360,9 +350,7 @@ impl Planner {
                 prev_ln_display: 0.0,
                 histogram_weight: 1.0,
                 last_histogram: None,
-                mode_vote: 0.0,
-                histogram_mode: false,
-                last_histogram_ln_level: 0.0,
+                was_histogram: false,
             },
             pooled: None,
             index: 0,
@@ -560,7 +548,10 @@ impl Planner {
             }
             _ => self.state.eye = Some(State::steady_receptors(model, target, target * sr)),
         }
-        self.state.eye.as_ref().map_or_else(|| State::steady(model, target).report(), |e| e.report_at(sr))
+        self.state
+            .eye
+            .as_ref()
+            .map_or_else(|| State::steady(model, target).report(), |e| e.report_at(sr, Some(target)))
     }
 
     /// The displayed adaptation level over the frame's target: the model's
@@ -665,7 +656,8 @@ impl Planner {
                 // frame's luminance `x/ratio`); the penalty is that of the eye
                 // at `a_pen` looking at that real luminance (Irawan et al. 2005).
                 let thr = |x: f64| tvi_cd_m2(x) * maladapted_penalty(x / ratio, a_pen, g);
-                let input = ward97::Ward97Input {
+                let temporal = self.temporal();
+                let w = ward97::build(&ward97::Ward97Input {
                     global: &smoothed.hist.bins,
                     ln_min: smoothed.ln_min,
                     ln_max: smoothed.ln_max,
@@ -675,30 +667,15 @@ impl Planner {
                     world_threshold: &thr,
                     // In a sequence the loop runs to its fixed point, a
                     // smooth function of the histogram (pcond's 2.5 % stops
-                    // after a number of passes that flips as the scene drifts).
-                    stop_fraction: if self.temporal() { SEQUENCE_STOP_FRACTION } else { ward97::TOLERANCE },
-                    may_give_up: true,
-                };
-                let mut w = ward97::build(&input);
-                // Histogram mode held through a frame that would give up:
-                // the frame's own histogram curve, not a stale one.
-                if self.temporal() && self.state.histogram_mode && w.mode == ward97::Ward97Mode::LinearGaveUp
-                {
-                    let forced = ward97::build(&ward97::Ward97Input { may_give_up: false, ..input });
-                    if forced.mode == ward97::Ward97Mode::Histogram {
-                        w = forced;
-                        w.mode = ward97::Ward97Mode::LinearGaveUp;
-                        w.forced = true;
-                    }
-                }
-                let mode = serde_json::to_value(w.mode)
-                    .ok()
-                    .and_then(|v| v.as_str().map(String::from))
-                    .unwrap_or_default();
-                if self.temporal() {
-                    self.faded(w, mode, a, (ratio * g).ln(), reset, dt_s)
+                    // after a number of passes that flips as the scene
+                    // drifts), and never gives up (see `blended`).
+                    stop_fraction: if temporal { SEQUENCE_STOP_FRACTION } else { ward97::TOLERANCE },
+                    may_give_up: !temporal,
+                });
+                if temporal {
+                    self.blended(w, a, reset, dt_s)
                 } else {
-                    (w.curve, mode)
+                    (w.curve, mode_name(w.mode))
                 }
             }
             Operator::Ward94 => (curve::ward94(a, &cfg.display), "ward94".into()),
@@ -707,106 +684,59 @@ impl Planner {
         }
     }
 
-    /// Fades between the histogram curve and the linear fallback instead of
-    /// switching, so a frame where the ceiling loop starts or stops
-    /// converging does not jump; and decides which of the two the frame
-    /// wants with hysteresis in time: near the loop's give-up point its
-    /// outcome can flip from frame to frame on a static scene, and only a
-    /// verdict that holds for [`MODE_HOLD_S`] moves the curve.
-    ///
-    /// The histogram curve itself is smoothed over [`CURVE_TAU_S`] relative
-    /// to the eye's level `ln_level` (ln cd/m²), which it follows at once:
-    /// the ceiling loop's fixed point can move by a per cent of the display
-    /// range between two frames of a static scene whose histogram drifts
-    /// smoothly, and that would be visible flicker.
-    fn faded(
-        &mut self,
-        mut w: ward97::Ward97,
-        mut mode: String,
-        a: f64,
-        ln_level: f64,
-        reset: bool,
-        dt_s: f64,
-    ) -> (ToneCurve, String) {
-        // A curve the loop was asked not to give up on counts as a give-up
-        // verdict, but is a histogram curve to show.
-        let built_hist = w.mode == ward97::Ward97Mode::Histogram;
-        let hist_curve = built_hist || w.forced;
+    /// The curve of a sequence frame: the histogram curve, the linear
+    /// fallback, or a blend of the two. pcond gives up on the histogram
+    /// when the ceilings leave less than 2.5 % of it, a switch that lands
+    /// on one frame and moves the whole curve at once (a mal-adapted eye
+    /// recovering crosses it). Here the loop never gives up, and the
+    /// histogram curve's weight is a smooth step of what the ceilings
+    /// leave, 0 at pcond's 2.5 % and 1 from [`BLEND_FULL_FRACTION`] up; a
+    /// change of mode that no such fraction measures (the scene coming to
+    /// fit the display) fades over [`EFFECT_FADE_S`].
+    fn blended(&mut self, w: ward97::Ward97, a: f64, reset: bool, dt_s: f64) -> (ToneCurve, String) {
+        let hist = w.mode == ward97::Ward97Mode::Histogram;
+        let target = if hist { histogram_weight(w.remaining_fraction) } else { 0.0 };
+        let mut mode = if hist && w.remaining_fraction < ward97::TOLERANCE {
+            "linear_gave_up".to_string()
+        } else {
+            mode_name(w.mode)
+        };
         let st = &mut self.state;
-        if let (Some(tau), true, false, Some(prev)) = (CURVE_TAU_S, hist_curve, reset, &st.last_histogram) {
-            let beta = -(-dt_s / tau).exp_m1();
-            w.curve = smooth_histogram_curve(w.curve, prev, ln_level - st.last_histogram_ln_level, beta);
-        }
-        st.mode_vote = if reset {
-            if built_hist {
-                MODE_HOLD_S
-            } else {
-                0.0
-            }
-        } else {
-            (st.mode_vote + if built_hist { dt_s } else { -dt_s }).clamp(0.0, MODE_HOLD_S)
-        };
-        st.histogram_mode = if st.mode_vote >= MODE_HOLD_S {
-            true
-        } else if st.mode_vote <= 0.0 {
-            false
-        } else {
-            st.histogram_mode
-        };
-        // The histogram curve is taken while histogram mode holds; fading
-        // out, the last one stays, so a late fresh one cannot jump in.
-        if hist_curve && (st.histogram_mode || reset || st.last_histogram.is_none()) {
-            st.last_histogram = Some(w.curve.clone());
-            st.last_histogram_ln_level = ln_level;
-        }
-        let is_hist = st.histogram_mode && st.last_histogram.is_some();
-        if is_hist != built_hist {
-            mode = format!("{mode} (held: {})", if is_hist { "histogram" } else { "linear" });
-        }
-        let target = if is_hist { 1.0 } else { 0.0 };
+        // The weight moves toward its target at most 1 per EFFECT_FADE_S: what
+        // the ceilings leave can change by several per cent in a frame while
+        // the eye adapts fast, and the two curves differ by tens of L*.
         st.histogram_weight = if reset { target } else { fade(st.histogram_weight, target, dt_s) };
+        st.was_histogram = hist;
+        if hist {
+            st.last_histogram = Some(w.curve.clone());
+        }
         let wt = st.histogram_weight;
-        let linear = || ward97::linear_fallback(a, self.config.ceiling, &self.config.display);
-        let linear_curve = if hist_curve { linear() } else { w.curve.clone() };
+        let linear = if hist {
+            ward97::linear_fallback(a, self.config.ceiling, &self.config.display)
+        } else {
+            w.curve
+        };
         match &st.last_histogram {
-            Some(hist) if wt > 0.0 && wt < 1.0 => {
-                mode = format!("{mode} (fading, histogram weight {wt:.2})");
-                let blend = ToneCurve::Blend {
-                    low: Box::new(linear_curve),
-                    high: Box::new(hist.clone()),
-                    weight: wt,
-                };
-                (blend, mode)
+            Some(h) if wt >= 1.0 => (h.clone(), mode),
+            Some(h) if wt > 0.0 => {
+                mode = format!("{mode} (blend, histogram weight {wt:.2})");
+                (ToneCurve::Blend { low: Box::new(linear), high: Box::new(h.clone()), weight: wt }, mode)
             }
-            Some(hist) if wt >= 1.0 => (if hist_curve { w.curve } else { hist.clone() }, mode),
-            _ => (linear_curve, mode),
+            _ => (linear, mode),
         }
     }
 }
 
-/// `new`'s knots with the cumulative values moved from `prev`'s (shifted up
-/// by `shift_ln`, so it sits at the same place relative to the eye) toward
-/// `new`'s by `beta`. A convex blend of two monotone curves stays monotone.
-fn smooth_histogram_curve(new: ToneCurve, prev: &ToneCurve, shift_ln: f64, beta: f64) -> ToneCurve {
-    match (new, prev) {
-        (
-            ToneCurve::Histogram { ln_lo, ln_hi, cdf, ld_min_cd_m2, ld_max_cd_m2 },
-            ToneCurve::Histogram { .. },
-        ) => {
-            let n = (cdf.len() - 1).max(1) as f64;
-            let cdf = cdf
-                .iter()
-                .enumerate()
-                .map(|(j, &c)| {
-                    let ln_x = ln_lo + (ln_hi - ln_lo) * j as f64 / n;
-                    let p = prev.cdf_at((ln_x - shift_ln).exp());
-                    p + (c - p) * beta
-                })
-                .collect();
-            ToneCurve::Histogram { ln_lo, ln_hi, cdf, ld_min_cd_m2, ld_max_cd_m2 }
-        }
-        (new, _) => new,
-    }
+/// The weight of the histogram curve against the linear fallback when the
+/// ceilings leave `remaining` of the histogram: a smooth step from pcond's
+/// give-up point ([`ward97::TOLERANCE`]) to [`BLEND_FULL_FRACTION`].
+pub fn histogram_weight(remaining: f64) -> f64 {
+    let x = ((remaining - ward97::TOLERANCE) / (BLEND_FULL_FRACTION - ward97::TOLERANCE)).clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+fn mode_name(mode: ward97::Ward97Mode) -> String {
+    serde_json::to_value(mode).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
 }
 
 fn add_into(acc: &mut Smoothed, h: &Smoothed) {

@@ -10,8 +10,10 @@
 //!   whose sensitivity `B∞(L)/L` equals the current `B/A_neural`: after a
 //!   bright scene the bleached pigment keeps the eye light-adapted and it
 //!   recovers with the bleaching time constant; an unbleached eye adapts in
-//!   the neural time. Rods and cones are blended in log by rod sensitivity
-//!   `σ = 0.04/(0.04 + A_cone)` (Krawczyk et al. 2005's weight).
+//!   the neural time. Cones follow the frame's photopic level, rods its
+//!   scotopic level. Rods and cones are blended in log by rod sensitivity
+//!   `σ = 0.04/(0.04 + L)` (Krawczyk et al. 2005's weight) at the scene's
+//!   level `L` ([`State::report_at`]).
 //! - [`Model::Krawczyk05`]: Krawczyk, Myszkowski & Seidel 2005 — linear
 //!   luminance filtered with `τ(A) = σ 0.4 s + (1 − σ) 0.1 s`. Because τ
 //!   depends on the state, the step is solved exactly from the closed-form
@@ -269,21 +271,27 @@ impl State {
     /// The eye's combined adaptation luminance and its parts, for a grey
     /// scene ([`State::report_at`] with ratio 1).
     pub fn report(&self) -> EyeReport {
-        self.report_at(1.0)
+        self.report_at(1.0, None)
     }
 
     /// The eye's combined adaptation luminance (photopic cd/m²) and its
-    /// parts, in a scene whose scotopic luminance is `scotopic_ratio` times
-    /// its photopic one. The rods' adaptation (scotopic cd/m²) enters the
-    /// blend divided by that ratio, so in the steady state the combined
-    /// level is the photopic target whatever the scene's colour.
-    pub fn report_at(&self, scotopic_ratio: f64) -> EyeReport {
+    /// parts, in a scene of level `scene_cd_m2` whose scotopic luminance is
+    /// `scotopic_ratio` times its photopic one. The rods' adaptation
+    /// (scotopic cd/m²) enters the blend divided by that ratio, so in the
+    /// steady state the combined level is the photopic target whatever the
+    /// scene's colour. The blend's rod weight `σ = 0.04/(0.04 + L)` is
+    /// taken at the scene's level (which receptors see this light), or at
+    /// the cones' without one: weighted by a receptor's own state, the
+    /// weight moves toward the still-bleached rods as the cones adapt after
+    /// a lights-off, and the level rises again for a second.
+    pub fn report_at(&self, scotopic_ratio: f64, scene_cd_m2: Option<f64>) -> EyeReport {
+        let scene = scene_cd_m2.filter(|v| v.is_finite() && *v > 0.0);
         let sr = if scotopic_ratio.is_finite() && scotopic_ratio > 0.0 { scotopic_ratio } else { 1.0 };
         match *self {
             State::Pattanaik00 { cone_neural_cd_m2, rod_neural_cd_m2, cone_bleach, rod_bleach } => {
                 let cone = effective_adaptation(cone_neural_cd_m2, cone_bleach, CONE_BLEACH_TAU_S, CONE_I0);
                 let rod = effective_adaptation(rod_neural_cd_m2, rod_bleach, ROD_BLEACH_TAU_S, ROD_I0);
-                let s = rod_sensitivity(cone);
+                let s = rod_sensitivity(scene.unwrap_or(cone));
                 let a = ((1.0 - s) * cone.ln() + s * (rod / sr).ln()).exp();
                 EyeReport { adaptation_cd_m2: a, cone_cd_m2: cone, rod_cd_m2: rod, cone_bleach, rod_bleach }
             }

@@ -63,8 +63,8 @@ pub enum ToneCurve {
         /// Display peak, cd/m².
         ld_max_cd_m2: f64,
     },
-    /// A fade between two curves: display value `(1 − w) low + w high`
-    /// (a convex blend of monotone curves is monotone).
+    /// A fade between two curves: display value `(1 − w) low + w high`, each
+    /// clipped to 1 first (a convex blend of monotone curves is monotone).
     Blend {
         /// The curve at weight 0.
         low: Box<ToneCurve>,
@@ -116,8 +116,12 @@ impl ToneCurve {
             ToneCurve::Linear { ld_max_cd_m2, .. } | ToneCurve::Power { ld_max_cd_m2, .. } => {
                 self.display_lum_cd_m2(lw_cd_m2) / ld_max_cd_m2
             }
+            // Each curve clipped to what the display shows before the blend:
+            // a linear fallback far above white must not pull the blend up
+            // to white until the weight is all but 1.
             ToneCurve::Blend { low, high, weight } => {
-                (1.0 - weight) * low.display_value(lw_cd_m2) + weight * high.display_value(lw_cd_m2)
+                (1.0 - weight) * low.display_value(lw_cd_m2).min(1.0)
+                    + weight * high.display_value(lw_cd_m2).min(1.0)
             }
         }
     }

@@ -66,10 +66,9 @@ pub struct Ward97 {
     pub iterations: usize,
     /// Fraction of the histogram trimmed by the ceiling.
     pub trimmed_fraction: f64,
-    /// A histogram curve built where pcond would have given up (set by
-    /// the caller that asked for it, see [`Ward97Input::may_give_up`]).
+    /// Fraction of the histogram the ceilings left (1 without trimming).
     #[serde(default)]
-    pub forced: bool,
+    pub remaining_fraction: f64,
 }
 
 /// Inputs to [`build`]: a histogram on the global grid with its exact range.
@@ -134,7 +133,17 @@ pub fn rebin(global: &[f64], dmin: f64, dmax: f64, lo: f64, hi: f64) -> Vec<f64>
         let a = bin_lower_ln(j).max(dmin).max(lo);
         let b = (bin_lower_ln(j) + 1.0 / BINS_PER_LN).min(dmax).min(hi);
         if b <= a {
-            let k = (((a - lo) / db) as usize).min(BINS - 1);
+            // Wholly outside the data range (a smoothed histogram's range
+            // eases behind its weights): to the end bin at that side. Below,
+            // that is the bin holding `dmin`, which sits on a bin edge in
+            // pcond's range (exactly one bin above `lo`): the index is taken
+            // from just inside, or rounding would send the weight to bin 0
+            // on one frame and bin 1 on the next.
+            let k = if a <= dmin.max(lo) {
+                (((dmin.max(lo) - lo) / db + 1e-6) as usize).min(BINS - 1)
+            } else {
+                BINS - 1
+            };
             out[k] += m;
             continue;
         }
@@ -176,7 +185,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
         mode,
         iterations: 0,
         trimmed_fraction: 0.0,
-        forced: false,
+        remaining_fraction: 0.0,
     };
     let total0: f64 = input.global.iter().sum();
     if !(total0 > 0.0) || !input.ln_min.is_finite() || !input.ln_max.is_finite() {
@@ -211,6 +220,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
         if (input.may_give_up && total < tol) || !(total > 0.0) {
             let mut r = fallback(Ward97Mode::LinearGaveUp);
             r.iterations = iterations;
+            r.remaining_fraction = total / original;
             return r;
         }
         iterations += 1;
@@ -244,7 +254,7 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
                 mode: Ward97Mode::Histogram,
                 iterations,
                 trimmed_fraction: 1.0 - (total - trimmed) / original,
-                forced: false,
+                remaining_fraction: (total - trimmed) / original,
             };
         }
     }

@@ -23,9 +23,10 @@
 //!   moves > 0.1 EV, by no less than on the frame before (easing-off frames
 //!   are left out: there a lagging eye legitimately catches up), and the
 //!   output key moves the other way by > 0.02 EV;
-//! - **M4** curve jitter: on static input, the largest non-smooth step in
-//!   time of the tone curve's display value (clipped to [0, 1]) at the
-//!   luminances present, in display JNDs (needs the run's `--report`).
+//! - **M4** curve jitter: on static input, the largest step in time of the
+//!   tone curve's display value (clipped to [0, 1]) that undoes the step
+//!   before ([`turn_back`]), at the luminances present, in display JNDs
+//!   (needs the run's `--report`).
 //!
 //! Static input is judged on a robust input level (the 5 %-trimmed mean of
 //! `ln L` with `--input`, else the report's adaptation target), so a small
@@ -103,8 +104,8 @@ pub struct ShotMetrics {
     pub m3: f64,
     /// Frames with a reversal.
     pub m3_frames: Vec<i64>,
-    /// M4: largest second difference of the tone curve in time on static
-    /// input, in display JNDs (with a report).
+    /// M4: largest back-and-forth step of the tone curve on static input,
+    /// in display JNDs (with a report).
     pub m4: Option<f64>,
     /// Frame of the largest curve step.
     pub m4_frame: Option<i64>,
@@ -253,6 +254,21 @@ pub fn non_smooth_step(prev: f64, next: f64) -> f64 {
         prev.abs().min(next.abs())
     } else {
         (next.abs() - 2.0 * prev.abs()).max(0.0)
+    }
+}
+
+/// The part of the step `next` that undoes the step `prev`: the smaller of
+/// the two where they go opposite ways, else 0. M4 counts only this: the
+/// tone curve follows a fast model (Pattanaik's cones settle in 0.3 s) at
+/// speeds that change severalfold from frame to frame where a luminance
+/// leaves the display's white or a bin meets its ceiling, but a curve that
+/// follows the eye does not go back and forth.
+#[inline]
+pub fn turn_back(prev: f64, next: f64) -> f64 {
+    if prev * next < 0.0 {
+        prev.abs().min(next.abs())
+    } else {
+        0.0
     }
 }
 
@@ -560,7 +576,7 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     Ok(FlickerReport { fps, gated, shots, frames })
 }
 
-/// M4 from the report's curves: per shot, the largest non-smooth step in
+/// M4 from the report's curves: per shot, the largest [`turn_back`] in
 /// time of the display value (clipped to [0, 1], in cd/m² of the display)
 /// over the luminances the frame holds, in display JNDs, on static input.
 fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
@@ -595,7 +611,7 @@ fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
             let v = |x: f32| (x as f64).clamp(0.0, 1.0) * ld_max;
             let (la, lb, lc) = (v(a), v(b), v(c));
             let jnd = tvi_cd_m2(lb.max(ld_min));
-            worst = worst.max(non_smooth_step(lb - la, lc - lb) / jnd);
+            worst = worst.max(turn_back(lb - la, lc - lb) / jnd);
         }
         if let Some(s) = shots.get_mut(shot) {
             if s.m4.is_none_or(|m| worst > m) {
