@@ -51,11 +51,7 @@ fn lights_off_drops_on_the_drop_frame_then_rises_monotonically() {
     assert!(b[71] > b[24] + 0.2, "detail comes back: {} → {}", b[24], b[71]);
 }
 
-/// Open (issue 15): with the display following the model, the switch from
-/// the histogram curve to the linear fallback while the eye recovers moves
-/// the curve by more than a JND at once.
 #[test]
-#[ignore = "issue 15: M4 7.1 JND at the histogram-to-linear switch after lights-off"]
 fn lights_off_curve_moves_smoothly() {
     let m = run("lights-off", &[]);
     assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
@@ -115,10 +111,7 @@ fn the_flash_dazzles_without_strobing_the_curve() {
     assert!((none[25] - none[23]).abs() < 0.5, "per-frame mapping forgets the flash: {}", none[25]);
 }
 
-/// Open (issue 15): the linear fallback's scale follows the piecewise tvi,
-/// whose kinks change the recovery's speed at once.
 #[test]
-#[ignore = "issue 15: M4 2.8 JND after the flash (tvi kinks in the linear fallback)"]
 fn the_flash_recovery_is_under_one_jnd() {
     let m = run("flash", &[]);
     assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));

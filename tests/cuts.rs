@@ -1,0 +1,251 @@
+//! Issue 15: cut detection that light changes do not fool. A test set of
+//! light transitions made here (not the shipped sequences), on synthetic
+//! rooms and on real photographs from `../shared/corpus`, none of which
+//! may be taken for a cut; and cuts between every pair of real images,
+//! all of which must be found.
+
+use eyetone::colour::Chromaticities;
+use eyetone::config::Config;
+use eyetone::input::{read_frame, Frame, ReadOptions};
+use eyetone::plan::Planner;
+use eyetone::stats::Analyser;
+use std::path::Path;
+
+const W: usize = 192;
+const H: usize = 108;
+
+type Image = Vec<[f32; 3]>;
+
+fn hash(a: u64, b: u64) -> f32 {
+    let mut z = a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z ^= z >> 31;
+    z = z.wrapping_mul(0xD6E8_FEB8_6659_FD93);
+    ((z >> 40) as f32) / (1u64 << 24) as f32
+}
+
+/// A room: walls with panels, a floor, a window and a lamp, `w` pixels wide
+/// (wider than the frame, for pans).
+fn room(w: usize) -> Image {
+    (0..w * H)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 / W as f32, (i / w) as f32 / H as f32);
+            let panel = if ((x * 7.0).fract() < 0.08) || ((y * 5.0).fract() < 0.08) { 0.4 } else { 1.0 };
+            let v = if y > 0.72 { 0.35 * (0.8 + 0.2 * (x * 50.0).sin()) } else { 0.7 * panel };
+            let mut c = [v * 40.0, v * 36.0, v * 30.0];
+            if (0.6..0.8).contains(&(x % 1.3)) && (0.15..0.5).contains(&y) {
+                c = [30.0, 35.0, 45.0];
+            }
+            if ((x % 1.3) - 0.25).abs() < 0.02 && (y - 0.4).abs() < 0.04 {
+                c = [2e4, 1.8e4, 1.4e4];
+            }
+            c
+        })
+        .collect()
+}
+
+/// A real image from the corpus as a `W × H` frame (centre crop, box filter).
+fn corpus(file: &str) -> Option<Image> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus").join(file);
+    let f =
+        read_frame(&path, None, &ReadOptions { nits_per_unit: Some(100.0), ..Default::default() }).ok()?;
+    let (fw, fh) = (f.width as f64, f.height as f64);
+    let (cw, ch) = if fw / fh > W as f64 / H as f64 {
+        (fh * W as f64 / H as f64, fh)
+    } else {
+        (fw, fw * H as f64 / W as f64)
+    };
+    let (x0, y0) = ((fw - cw) / 2.0, (fh - ch) / 2.0);
+    Some(
+        (0..W * H)
+            .map(|i| {
+                let (x, y) = (i % W, i / W);
+                let ax = (x0 + cw * x as f64 / W as f64) as usize;
+                let bx = ((x0 + cw * (x + 1) as f64 / W as f64) as usize).max(ax + 1).min(f.width);
+                let ay = (y0 + ch * y as f64 / H as f64) as usize;
+                let by = ((y0 + ch * (y + 1) as f64 / H as f64) as usize).max(ay + 1).min(f.height);
+                let mut s = [0.0f64; 3];
+                for yy in ay..by {
+                    for xx in ax..bx {
+                        for (c, p) in s.iter_mut().zip(&f.rgb) {
+                            *c += p[yy * f.width + xx] as f64;
+                        }
+                    }
+                }
+                let n = ((bx - ax) * (by - ay)) as f64;
+                [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
+            })
+            .collect(),
+    )
+}
+
+fn scaled(img: &Image, k: impl Fn(usize, usize) -> f32) -> Image {
+    img.iter().enumerate().map(|(i, c)| c.map(|v| v * k(i % W, i / W))).collect()
+}
+
+/// The frames of a sequence where eyetone (default options) starts a
+/// shot, and the largest cut score after the first frame.
+fn scored(frames: &[Image]) -> (Vec<usize>, f64) {
+    let an = Analyser::new(W, H, 40.0, true);
+    let mut p = Planner::new(&Config::default(), an.view.clone());
+    let (mut out, mut hi) = (Vec::new(), 0.0f64);
+    for (t, img) in frames.iter().enumerate() {
+        let planes = [0, 1, 2].map(|c| img.iter().map(|px| px[c]).collect::<Vec<f32>>());
+        let f = Frame::from_rgb(Some(t as i64), "t".into(), W, H, planes, &Chromaticities::REC709, 1.0);
+        let plan = p.plan(&an.analyse(&f), 1.0 / 24.0);
+        if plan.cut {
+            out.push(t);
+        }
+        if t > 0 {
+            hi = hi.max(plan.cut_score);
+        }
+    }
+    (out, hi)
+}
+
+/// Light transitions: (name, frames). None of them is a cut.
+fn transitions() -> Vec<(String, Vec<Image>)> {
+    let wide = room(W + 48);
+    let crop = |img: &Image, dx: usize| -> Image {
+        (0..W * H).map(|i| img[(i / W) * (W + 48) + i % W + dx]).collect()
+    };
+    let base = crop(&wide, 0);
+    let t48 = 0..48usize;
+    let mut v: Vec<(String, Vec<Image>)> = vec![
+        (
+            "lights off 1000x".into(),
+            t48.clone().map(|t| scaled(&base, |_, _| if t < 24 { 1.0 } else { 1e-3 })).collect(),
+        ),
+        (
+            "partial lights off (window stays)".into(),
+            t48.clone()
+                .map(|t| {
+                    scaled(&base, |x, y| {
+                        if t < 24 || ((0.6..0.8).contains(&(x as f32 / W as f32)) && y < H / 2) {
+                            1.0
+                        } else {
+                            1e-3
+                        }
+                    })
+                })
+                .collect(),
+        ),
+        (
+            "lights on 1000x".into(),
+            t48.clone().map(|t| scaled(&base, |_, _| if t < 24 { 1e-3 } else { 1.0 })).collect(),
+        ),
+        (
+            "dimmer ramp".into(),
+            t48.clone().map(|t| scaled(&base, |_, _| 10f32.powf(-3.0 * t as f32 / 47.0))).collect(),
+        ),
+        (
+            "flash".into(),
+            t48.clone().map(|t| scaled(&base, |_, _| if t == 24 { 1.0 } else { 0.01 })).collect(),
+        ),
+        (
+            "strobe".into(),
+            t48.clone().map(|t| scaled(&base, |_, _| if t % 2 == 0 { 1.0 } else { 0.1 })).collect(),
+        ),
+        (
+            "pan during a lights-off".into(),
+            t48.clone().map(|t| scaled(&crop(&wide, t), |_, _| if t < 24 { 1.0 } else { 1e-3 })).collect(),
+        ),
+        (
+            "noise with fireflies".into(),
+            t48.clone()
+                .map(|t| {
+                    scaled(&base, |x, y| {
+                        let h = hash((y * W + x) as u64, t as u64);
+                        if h > 0.998 {
+                            1e3
+                        } else {
+                            0.74 + 0.52 * h
+                        }
+                    })
+                })
+                .collect(),
+        ),
+        (
+            "zones switching on one by one".into(),
+            t48.clone()
+                .map(|t| scaled(&base, |x, _| if t >= 8 * (1 + 3 * x / W) { 1.0 } else { 1e-2 }))
+                .collect(),
+        ),
+        (
+            "a shadow sweeping across".into(),
+            t48.clone().map(|t| scaled(&base, |x, _| if x < t * W / 47 { 0.05 } else { 1.0 })).collect(),
+        ),
+    ];
+    for (file, what) in [
+        ("openexr-images/Tiles/GoldenGate.exr", "GoldenGate"),
+        ("openexr-images/ScanLines/Carrots.exr", "Carrots"),
+        ("radiance/test/renders/vase.hdr", "vase"),
+    ] {
+        let Some(img) = corpus(file) else { continue };
+        v.push((
+            format!("{what}: exposure drop 1000x"),
+            t48.clone().map(|t| scaled(&img, |_, _| if t < 24 { 1.0 } else { 1e-3 })).collect(),
+        ));
+        v.push((
+            format!("{what}: sunrise over 5 decades"),
+            t48.clone().map(|t| scaled(&img, |_, _| 10f32.powf(5.0 * t as f32 / 47.0 - 4.0))).collect(),
+        ));
+        v.push((
+            format!("{what}: left half dims 100x"),
+            t48.clone().map(|t| scaled(&img, |x, _| if t >= 24 && x < W / 2 { 0.01 } else { 1.0 })).collect(),
+        ));
+    }
+    v
+}
+
+#[test]
+fn light_transitions_are_not_cuts() {
+    let set = transitions();
+    assert!(set.len() >= 12, "{} transitions", set.len());
+    let mut false_cuts = Vec::new();
+    for (name, frames) in &set {
+        let (c, hi) = scored(frames);
+        eprintln!("{name}: highest cut score {hi:.2}");
+        if !c.is_empty() {
+            false_cuts.push(format!("{name}: {c:?}"));
+        }
+    }
+    assert!(false_cuts.is_empty(), "taken for cuts: {false_cuts:?}");
+}
+
+#[test]
+fn cuts_between_real_images_are_found() {
+    let files = [
+        "openexr-images/Tiles/GoldenGate.exr",
+        "openexr-images/ScanLines/Carrots.exr",
+        "openexr-images/ScanLines/Cannon.exr",
+        "radiance/test/renders/vase.hdr",
+        "radiance/test/renders/flower.hdr",
+        "openexr-images/MultiView/Fog.exr",
+    ];
+    let images: Vec<Image> = files.iter().filter_map(|f| corpus(f)).collect();
+    if images.len() < 2 {
+        eprintln!("skipped: ../shared/corpus is not here");
+        return;
+    }
+    let mut missed = Vec::new();
+    let mut n = 0;
+    for (i, a) in images.iter().enumerate() {
+        for (j, b) in images.iter().enumerate() {
+            if i == j {
+                continue;
+            }
+            // Same brightness and 1000x apart: four frames of each.
+            for k in [1.0f32, 1e-3] {
+                let frames: Vec<Image> =
+                    (0..8).map(|t| if t < 4 { a.clone() } else { scaled(b, |_, _| k) }).collect();
+                n += 1;
+                let (c, score) = scored(&frames);
+                eprintln!("{} -> {} (x{k}): cut score {score:.2}", files[i], files[j]);
+                if c != vec![4] {
+                    missed.push(format!("{} -> {} (x{k}): {c:?}", files[i], files[j]));
+                }
+            }
+        }
+    }
+    assert!(missed.is_empty(), "{} of {n} cuts wrong: {missed:?}", missed.len());
+}
