@@ -45,6 +45,8 @@ pub const ACUITY_BAND: f64 = 0.05;
 pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
 /// The ceiling loop's stopping fraction in sequences (see `curve`).
 pub const SEQUENCE_STOP_FRACTION: f64 = 1e-4;
+/// Seconds the histogram curve's weight takes to move from 0 to 1 at most.
+pub const BLEND_FADE_S: f64 = 0.5;
 /// What the ceilings must leave of the histogram for its curve to be used
 /// alone in a sequence (below, it is blended with the linear fallback, see
 /// [`histogram_weight`]).
@@ -673,7 +675,31 @@ impl Planner {
                     may_give_up: !temporal,
                 });
                 if temporal {
-                    self.blended(w, a, reset, dt_s)
+                    // The blend's weight is the scene's, not the eye's: what the
+                    // ceilings of a steadily adapted observer leave of the same
+                    // shape placed at the frame's own level. Measured on the
+                    // mal-adapted build it rose and fell again within a quarter
+                    // second of a partial lights-off, swinging the bright end
+                    // of the curve back and forth.
+                    let remaining = if (ratio - 1.0).abs() > 1e-12 || a_pen != g {
+                        let steady = smoothed.shifted(-ratio.ln());
+                        let tvi = |x: f64| tvi_cd_m2(x);
+                        ward97::build(&ward97::Ward97Input {
+                            global: &steady.hist.bins,
+                            ln_min: steady.ln_min,
+                            ln_max: steady.ln_max,
+                            lwa_cd_m2: g,
+                            ceiling: cfg.ceiling,
+                            display: cfg.display,
+                            world_threshold: &tvi,
+                            stop_fraction: SEQUENCE_STOP_FRACTION,
+                            may_give_up: false,
+                        })
+                        .remaining_fraction
+                    } else {
+                        w.remaining_fraction
+                    };
+                    self.blended(w, remaining, a, reset, dt_s)
                 } else {
                     (w.curve, mode_name(w.mode))
                 }
@@ -689,23 +715,31 @@ impl Planner {
     /// when the ceilings leave less than 2.5 % of it, a switch that lands
     /// on one frame and moves the whole curve at once (a mal-adapted eye
     /// recovering crosses it). Here the loop never gives up, and the
-    /// histogram curve's weight is a smooth step of what the ceilings
-    /// leave, 0 at pcond's 2.5 % and 1 from [`BLEND_FULL_FRACTION`] up; a
+    /// histogram curve's weight is a smooth step of what the ceilings of a
+    /// steadily adapted observer leave (`remaining`), 0 at pcond's 2.5 %
+    /// and 1 from [`BLEND_FULL_FRACTION`] up; a
     /// change of mode that no such fraction measures (the scene coming to
     /// fit the display) fades over [`EFFECT_FADE_S`].
-    fn blended(&mut self, w: ward97::Ward97, a: f64, reset: bool, dt_s: f64) -> (ToneCurve, String) {
+    fn blended(
+        &mut self,
+        w: ward97::Ward97,
+        remaining: f64,
+        a: f64,
+        reset: bool,
+        dt_s: f64,
+    ) -> (ToneCurve, String) {
         let hist = w.mode == ward97::Ward97Mode::Histogram;
-        let target = if hist { histogram_weight(w.remaining_fraction) } else { 0.0 };
-        let mut mode = if hist && w.remaining_fraction < ward97::TOLERANCE {
+        let target = if hist { histogram_weight(remaining) } else { 0.0 };
+        let mut mode = if hist && remaining < ward97::TOLERANCE {
             "linear_gave_up".to_string()
         } else {
             mode_name(w.mode)
         };
         let st = &mut self.state;
-        // The weight moves toward its target at most 1 per EFFECT_FADE_S: what
-        // the ceilings leave can change by several per cent in a frame while
-        // the eye adapts fast, and the two curves differ by tens of L*.
-        st.histogram_weight = if reset { target } else { fade(st.histogram_weight, target, dt_s) };
+        // The weight moves toward its target at most 1 per BLEND_FADE_S: the
+        // two curves can differ by tens of L*.
+        st.histogram_weight =
+            if reset { target } else { fade_over(st.histogram_weight, target, dt_s, BLEND_FADE_S) };
         st.was_histogram = hist;
         if hist {
             st.last_histogram = Some(w.curve.clone());
@@ -749,7 +783,12 @@ fn add_into(acc: &mut Smoothed, h: &Smoothed) {
 
 /// Moves `value` linearly toward `target`, covering 0 → 1 in [`EFFECT_FADE_S`].
 fn fade(value: f64, target: f64, dt_s: f64) -> f64 {
-    let step = dt_s.max(0.0) / EFFECT_FADE_S;
+    fade_over(value, target, dt_s, EFFECT_FADE_S)
+}
+
+/// Moves `value` linearly toward `target`, covering 0 → 1 in `span_s`.
+fn fade_over(value: f64, target: f64, dt_s: f64, span_s: f64) -> f64 {
+    let step = dt_s.max(0.0) / span_s;
     if value < target {
         (value + step).min(target)
     } else {

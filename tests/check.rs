@@ -25,7 +25,7 @@ fn transitions_pass_check_under_every_temporal_model() {
         ("lights-off", &["pattanaik00", "krawczyk05", "ev-speed"][..]),
         ("lights-on", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("flash", &["pattanaik00", "krawczyk05", "ev-speed"]),
-        ("partial-lights-off", &["krawczyk05", "ev-speed"]),
+        ("partial-lights-off", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("fast-sunrise", &["ev-speed"]),
         ("blink", &["pattanaik00"]),
     ] {

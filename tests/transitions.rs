@@ -104,6 +104,12 @@ fn partial_lights_off_blinds_then_recovers() {
     // Frame 25 (index 24) is the first dark frame; 24 fps.
     assert!(b[23] - b[24] >= 15.0, "drop {} → {}", b[23], b[24]);
     assert!(b[24 + 24] >= b[24] + 2.0, "recovery within 1 s: {} → {}", b[24], b[48]);
+    // And it keeps rising: no dip of more than 0.3 L* below the best so far.
+    let mut best = b[24];
+    for (t, &v) in b.iter().enumerate().skip(25) {
+        assert!(v >= best - 0.3, "dipped at frame {}: {v} after {best}", t + 1);
+        best = best.max(v);
+    }
     let (_, k) = run("partial-lights-off", &["--adaptation", "krawczyk05"]);
     let bk = mean_lstar(&k);
     assert!((bk[48] - b[48]).abs() >= 2.0, "models differ 1 s after the drop: {} vs {}", bk[48], b[48]);
