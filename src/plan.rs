@@ -107,6 +107,10 @@ pub struct FramePlan {
     pub acuity_lum_scale: f64,
     /// The eye.
     pub eye: EyeReport,
+    /// The adaptation model's own state after the step (what
+    /// [`PlanState::eye`] holds).
+    #[serde(default)]
+    pub eye_state: Option<State>,
     /// This frame starts a new shot.
     pub cut: bool,
     /// Structural change from the previous frame (0 … 2), for cut detection.
@@ -156,6 +160,30 @@ pub struct PlanState {
     /// Whether the last frame's curve was built in histogram mode.
     #[serde(default)]
     was_histogram: bool,
+}
+
+impl PlanState {
+    /// The adaptation model's state after the last frame planned (`None`
+    /// before the first).
+    pub fn eye(&self) -> Option<&State> {
+        self.eye.as_ref()
+    }
+}
+
+/// Plans one frame, `dt_s` after the frame whose state is `state`, for an
+/// observer in that state: what [`Planner::resume`] and one
+/// [`Planner::plan`] give, with the state after it. Render the plan with
+/// [`crate::render::render`] or [`crate::render::render_codes`].
+pub fn plan_for_state(
+    config: &Config,
+    view: View,
+    state: PlanState,
+    stats: &FrameStats,
+    dt_s: f64,
+) -> (FramePlan, PlanState) {
+    let mut p = Planner::resume(config, view, state);
+    let plan = p.plan(stats, dt_s);
+    (plan, p.state)
 }
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
@@ -364,6 +392,15 @@ impl Planner {
         &self.state
     }
 
+    /// A planner that continues from `state` (from [`Planner::state`], here
+    /// or in another process): its next [`Planner::plan`] gives the frame
+    /// the bytes an uninterrupted run gives it. Not for `--adaptation shot`,
+    /// which pools whole shots ([`Planner::prime`]).
+    pub fn resume(config: &Config, view: View, state: PlanState) -> Planner {
+        let index = state.frames as usize;
+        Planner { config: config.clone(), view, state, pooled: None, index }
+    }
+
     /// For `--adaptation shot` (all frames known in advance) and pre-roll:
     /// gives the planner the statistics of the whole sequence, or of its first
     /// frames. `shot` pools per shot; pre-roll pools the first N frames into
@@ -509,6 +546,7 @@ impl Planner {
             colour_lum_scale: colour_scale,
             acuity_lum_scale: acuity_scale,
             eye,
+            eye_state: self.state.eye.clone(),
             cut,
             cut_score,
             quality: self.config.quality,

@@ -74,6 +74,10 @@ pub struct FrameReport {
     pub cone_bleach: f64,
     /// Unbleached rod fraction.
     pub rod_bleach: f64,
+    /// The adaptation model's state after this frame (receptor levels and
+    /// bleaching), from which the next frame is planned.
+    #[serde(default)]
+    pub eye_state: Option<crate::adapt::State>,
     /// A cut starts here.
     pub cut: bool,
     /// Structural change score used by cut detection.
@@ -120,6 +124,7 @@ impl FrameReport {
             rod_cd_m2: plan.eye.rod_cd_m2,
             cone_bleach: plan.eye.cone_bleach,
             rod_bleach: plan.eye.rod_bleach,
+            eye_state: plan.eye_state.clone(),
             cut: plan.cut,
             cut_score: plan.cut_score,
             glare: plan.glare.clone(),
