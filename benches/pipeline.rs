@@ -314,15 +314,13 @@ fn main() {
             name,
             colour: colours[i % colours.len()],
             points: pts.clone(),
-            right_axis: false,
         })
         .collect();
-    let svg = eyetone::metrics::svg::plot(
+    let svg = eyetone::metrics::svg::panels(
         "eyetone presets: time against error (ZIP input; points exact, balanced, fast)",
         "wall time per frame, ms (2 cores)",
-        "max ΔL* against exact",
-        "",
-        &series,
+        &[eyetone::metrics::svg::Panel { y_label: "max ΔL* against exact", y_range: None, series }],
+        &[],
     );
     if !only.is_empty() {
         return;

@@ -477,43 +477,36 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
         pipeline::write_json(p, &r)?;
     }
     if let Some(p) = &a.plot {
-        use eyetone::metrics::svg::{plot, Series};
+        use eyetone::metrics::svg::{panels, Panel, Series};
         let t = |i: usize| i as f64 / r.fps;
-        let mut series = vec![Series {
-            name: "output mean L*",
-            colour: "#d62728",
-            points: r.frames.iter().enumerate().map(|(i, f)| (t(i), f.mean_lstar)).collect(),
-            right_axis: false,
-        }];
-        if r.frames.iter().any(|f| f.input_key_ev.is_some()) {
-            series.push(Series {
-                name: "input log-mean (log2 cd/m²)",
-                colour: "#1f77b4",
-                points: r
-                    .frames
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, f)| f.input_key_ev.map(|v| (t(i), v)))
-                    .collect(),
-                right_axis: true,
-            });
-        }
+        let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
+        let series = |name, colour, f: &dyn Fn(&eyetone::metrics::FrameMeasure) -> Option<f64>| Series {
+            name,
+            colour,
+            points: r.frames.iter().enumerate().filter_map(|(i, m)| f(m).map(|v| (t(i), v))).collect(),
+        };
+        let mut level = vec![series("input log-mean", "#1f77b4", &|m| m.input_key_ev.map(log10))];
         if r.frames.iter().any(|f| f.adaptation_ev.is_some()) {
-            series.push(Series {
-                name: "adaptation (log2 cd/m²)",
-                colour: "#2ca02c",
-                points: r
-                    .frames
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, f)| f.adaptation_ev.map(|v| (t(i), v)))
-                    .collect(),
-                right_axis: true,
-            });
+            level.push(series("eye's adaptation", "#2ca02c", &|m| m.adaptation_ev.map(log10)));
         }
+        if r.frames.iter().any(|f| f.cone_ev.is_some()) {
+            level.push(series("cones", "#9467bd", &|m| m.cone_ev.map(log10)));
+            level.push(series("rods", "#8c564b", &|m| m.rod_ev.map(log10)));
+        }
+        let mut list = Vec::new();
+        if level.iter().any(|s| !s.points.is_empty()) {
+            level.retain(|s| !s.points.is_empty());
+            list.push(Panel { y_label: "log10 cd/m²", y_range: None, series: level });
+        }
+        list.push(Panel {
+            y_label: "output mean L*",
+            y_range: Some((0.0, 100.0)),
+            series: vec![series("output mean L*", "#d62728", &|m| Some(m.mean_lstar))],
+        });
+        let cuts: Vec<f64> = r.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
         let title =
             p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| a.output.clone());
-        let svg = plot(&title, "time (s)", "mean L*", "log2 cd/m²", &series);
+        let svg = panels(&title, "time (s)", &list, &cuts);
         std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(r)

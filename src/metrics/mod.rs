@@ -75,6 +75,12 @@ pub struct FrameMeasure {
     pub input_level_ev: Option<f64>,
     /// log2 of the eye's adaptation luminance from the report, if known.
     pub adaptation_ev: Option<f64>,
+    /// log2 of the cones' adaptation (cd/m²) from the report, if known.
+    #[serde(default)]
+    pub cone_ev: Option<f64>,
+    /// log2 of the rods' adaptation (scotopic cd/m²) from the report, if known.
+    #[serde(default)]
+    pub rod_ev: Option<f64>,
     /// This frame starts a shot.
     pub cut: bool,
 }
@@ -563,6 +569,8 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             input_key_ev,
             input_level_ev,
             adaptation_ev: rep.map(|r| r.adaptation_cd_m2.max(1e-7).log2()),
+            cone_ev: rep.map(|r| r.cone_cd_m2.max(1e-7).log2()),
+            rod_ev: rep.map(|r| r.rod_cd_m2.max(1e-7).log2()),
             cut,
         });
     }

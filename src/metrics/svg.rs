@@ -1,5 +1,7 @@
-//! A minimal SVG line plot (hand-written: three polylines do not justify a
-//! plotting crate's compile time in CI).
+//! SVG time plots: panels stacked on one shared time axis, each with its own
+//! labelled y axis and round-numbered ticks, and cuts drawn across all of
+//! them. Hand-written: a few polylines do not justify a plotting crate's
+//! compile time in CI.
 
 use std::fmt::Write;
 
@@ -9,116 +11,171 @@ pub struct Series<'a> {
     pub name: &'a str,
     /// CSS colour.
     pub colour: &'a str,
-    /// Points.
+    /// Points (non-finite `y` are left out).
     pub points: Vec<(f64, f64)>,
-    /// Plot on the right-hand axis.
-    pub right_axis: bool,
 }
 
-/// Renders series into an SVG document (left axis and right axis scaled separately).
-pub fn plot(
-    title: &str,
-    x_label: &str,
-    left_label: &str,
-    right_label: &str,
-    series: &[Series<'_>],
-) -> String {
-    let (w, h, m) = (800.0, 400.0, 60.0);
-    let xs = series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+/// One panel: its y axis and the series drawn on it.
+pub struct Panel<'a> {
+    /// The y axis' label, with its unit.
+    pub y_label: &'a str,
+    /// A fixed y range, or `None` to fit the data.
+    pub y_range: Option<(f64, f64)>,
+    /// The series.
+    pub series: Vec<Series<'a>>,
+}
+
+/// Round tick values covering `[a, b]` (1, 2 or 5 times a power of ten apart).
+pub fn ticks(a: f64, b: f64, at_most: usize) -> Vec<f64> {
+    if !(b > a) || !a.is_finite() || !b.is_finite() {
+        return vec![a];
+    }
+    let raw = (b - a) / at_most.max(1) as f64;
+    let p = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|s| *s >= raw).unwrap_or(10.0 * p);
+    let first = (a / step).ceil() as i64;
+    let last = (b / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+fn tick_label(v: f64, step: f64) -> String {
+    let digits = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
+    format!("{v:.digits$}")
+}
+
+/// Renders `panels` stacked on one time axis, with a vertical line at each
+/// of `marks` (cuts, in x units).
+pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -> String {
+    let (w, ph, left, right, top, gap) = (820.0, 180.0, 70.0, 20.0, 48.0, 40.0);
+    let height = top + panels.len() as f64 * (ph + gap) + 30.0;
+    let xs = panels.iter().flat_map(|p| p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
     let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let range = |right: bool| {
-        let ys = series.iter().filter(|s| s.right_axis == right).flat_map(|s| s.points.iter().map(|p| p.1));
-        let (a, b) = ys
-            .filter(|y| y.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
-        if a.is_finite() {
-            if b > a {
-                (a, b)
-            } else {
-                (a - 1.0, a + 1.0)
-            }
-        } else {
-            (0.0, 1.0)
-        }
-    };
-    let (l0, l1) = range(false);
-    let (r0, r1) = range(true);
-    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
-    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
-    let py = |y: f64, a: f64, b: f64| h - m - (y - a) / (b - a) * (h - 2.0 * m);
+    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
+    let px = |x: f64| left + (x - x0) / (x1 - x0) * (w - left - right);
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = write!(
-        s,
-        r#"<rect width="100%" height="100%" fill="white"/><text x="{}" y="20" text-anchor="middle" font-size="14">{title}</text>"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{height}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="20" text-anchor="middle" font-size="14">{title}</text>"#,
         w / 2.0
     );
-    let _ = write!(
-        s,
-        r#"<line x1="{m}" y1="{}" x2="{}" y2="{}" stroke="black"/><line x1="{m}" y1="{m}" x2="{m}" y2="{}" stroke="black"/><line x1="{}" y1="{m}" x2="{}" y2="{}" stroke="black"/>"#,
-        h - m,
-        w - m,
-        h - m,
-        h - m,
-        w - m,
-        w - m,
-        h - m
-    );
-    for k in 0..=4 {
-        let f = k as f64 / 4.0;
-        let (yl, yr, xv) = (l0 + f * (l1 - l0), r0 + f * (r1 - r0), x0 + f * (x1 - x0));
+    let xt = ticks(x0, x1, 10);
+    let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
+    for (k, p) in panels.iter().enumerate() {
+        let y_top = top + k as f64 * (ph + gap);
+        let (y0, y1) = p.y_range.unwrap_or_else(|| {
+            let ys = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)).filter(|y| y.is_finite());
+            let (a, b) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+            match (a.is_finite(), b > a) {
+                (true, true) => (a - 0.05 * (b - a), b + 0.05 * (b - a)),
+                (true, false) => (a - 1.0, a + 1.0),
+                _ => (0.0, 1.0),
+            }
+        });
+        let py = |y: f64| y_top + ph - (y - y0) / (y1 - y0) * ph;
         let _ = write!(
             s,
-            r#"<text x="{}" y="{}" text-anchor="end">{yl:.1}</text><text x="{}" y="{}">{yr:.1}</text><text x="{}" y="{}" text-anchor="middle">{xv:.2}</text>"#,
-            m - 5.0,
-            py(yl, l0, l1) + 4.0,
-            w - m + 5.0,
-            py(yr, r0, r1) + 4.0,
-            px(xv),
-            h - m + 16.0
+            r##"<g class="panel"><rect x="{left}" y="{y_top}" width="{}" height="{ph}" fill="none" stroke="#444"/>"##,
+            w - left - right
         );
+        let yt = ticks(y0, y1, 5);
+        let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
+        for &v in &yt {
+            let _ = write!(
+                s,
+                r##"<line x1="{left}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
+                w - right,
+                left - 5.0,
+                py(v) + 4.0,
+                tick_label(v, ystep),
+                y = py(v)
+            );
+        }
+        for &v in &xt {
+            let _ = write!(
+                s,
+                r##"<line x1="{x:.1}" x2="{x:.1}" y1="{y_top}" y2="{}" stroke="#eee"/>"##,
+                y_top + ph,
+                x = px(v)
+            );
+        }
+        for &m in marks {
+            let _ = write!(
+                s,
+                r##"<line x1="{x:.1}" x2="{x:.1}" y1="{y_top}" y2="{}" stroke="#999" stroke-dasharray="4 3"/>"##,
+                y_top + ph,
+                x = px(m)
+            );
+        }
+        let _ = write!(
+            s,
+            r#"<text x="16" y="{c}" transform="rotate(-90 16 {c})" text-anchor="middle">{}</text>"#,
+            p.y_label,
+            c = y_top + ph / 2.0
+        );
+        let mut legend_x = left + 8.0;
+        for se in &p.series {
+            let pts: Vec<String> = se
+                .points
+                .iter()
+                .filter(|q| q.1.is_finite())
+                .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y.clamp(y0, y1))))
+                .collect();
+            let _ = write!(
+                s,
+                r#"<polyline fill="none" stroke="{}" stroke-width="2" points="{}"/><rect x="{legend_x}" y="{}" width="14" height="3" fill="{}"/><text x="{}" y="{}">{}</text>"#,
+                se.colour,
+                pts.join(" "),
+                y_top - 9.0,
+                se.colour,
+                legend_x + 18.0,
+                y_top - 5.0,
+                se.name
+            );
+            legend_x += 26.0 + 7.0 * se.name.len() as f64;
+        }
+        s.push_str("</g>");
+        // Time ticks under every panel: they share the axis.
+        for &v in &xt {
+            let _ = write!(
+                s,
+                r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
+                px(v),
+                y_top + ph + 14.0,
+                tick_label(v, xstep)
+            );
+        }
     }
     let _ = write!(
         s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{x_label}</text><text x="15" y="{}" transform="rotate(-90 15 {})" text-anchor="middle">{left_label}</text><text x="{}" y="{}" transform="rotate(90 {} {})" text-anchor="middle">{right_label}</text>"#,
-        w / 2.0,
-        h - 15.0,
-        h / 2.0,
-        h / 2.0,
-        w - 15.0,
-        h / 2.0,
-        w - 15.0,
-        h / 2.0
+        r#"<text x="{}" y="{}" text-anchor="middle">{x_label}</text></svg>"#,
+        (left + w - right) / 2.0,
+        height - 6.0
     );
-    for (i, se) in series.iter().enumerate() {
-        let (a, b) = if se.right_axis { (r0, r1) } else { (l0, l1) };
-        let pts: Vec<String> = se
-            .points
-            .iter()
-            .filter(|p| p.1.is_finite())
-            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y, a, b)))
-            .collect();
-        let _ = write!(
-            s,
-            r#"<polyline fill="none" stroke="{}" stroke-width="2" points="{}"/>"#,
-            se.colour,
-            pts.join(" ")
-        );
-        let _ = write!(
-            s,
-            r#"<rect x="{}" y="{}" width="12" height="3" fill="{}"/><text x="{}" y="{}">{}{}</text>"#,
-            m + 10.0,
-            m + 10.0 + 16.0 * i as f64,
-            se.colour,
-            m + 28.0,
-            m + 15.0 + 16.0 * i as f64,
-            se.name,
-            if se.right_axis { " (right)" } else { "" }
-        );
-    }
-    s.push_str("</svg>\n");
+    s.push('\n');
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_cover_the_range() {
+        assert_eq!(ticks(0.0, 3.0, 6), vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
+        assert_eq!(ticks(-7.3, 2.1, 5), vec![-6.0, -4.0, -2.0, 0.0, 2.0]);
+        assert_eq!(tick_label(0.5, 0.5), "0.5");
+        assert_eq!(tick_label(20.0, 20.0), "20");
+    }
+
+    #[test]
+    fn one_panel_group_per_panel_and_a_line_per_cut() {
+        let p = |label| Panel {
+            y_label: label,
+            y_range: None,
+            series: vec![Series { name: "a", colour: "red", points: vec![(0.0, 1.0), (1.0, 2.0)] }],
+        };
+        let svg = panels("t", "time (s)", &[p("x"), p("y")], &[0.5]);
+        assert_eq!(svg.matches(r#"<g class="panel">"#).count(), 2);
+        assert_eq!(svg.matches("stroke-dasharray").count(), 2);
+    }
 }
