@@ -257,7 +257,37 @@ fn corpus_image(file: &str, key_cd_m2: f64) -> Vec<Rgb> {
     out.iter().map(|&c| scale(c, k)).collect()
 }
 
+/// `tests/data/carrots-relative.exr`: the corpus' Carrots photograph (a
+/// relative, scene-linear EXR with no `whiteLuminance`) box-filtered to
+/// 160 pixels wide, its values unscaled and no calibration written.
+fn relative_test_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let src = root.join("../shared/corpus/openexr-images/ScanLines/Carrots.exr");
+    let opts = eyetone::input::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
+    let f = eyetone::input::read_frame(&src, None, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let (w, h) = (160usize, 160 * f.height / f.width);
+    let k = f.width / w;
+    let px = |p: Vec2<usize>| {
+        let mut s = [0.0f32; 3];
+        for y in p.y() * k..(p.y() + 1) * k {
+            for x in p.x() * k..(p.x() + 1) * k {
+                for (c, plane) in s.iter_mut().zip(&f.rgb) {
+                    *c += plane[y.min(f.height - 1) * f.width + x.min(f.width - 1)];
+                }
+            }
+        }
+        let n = (k * k) as f32;
+        (f16::from_f32(s[0] / n), f16::from_f32(s[1] / n), f16::from_f32(s[2] / n))
+    };
+    let layer =
+        Layer::new((w, h), LayerAttributes::named(""), Encoding::SMALL_LOSSLESS, SpecificChannels::rgb(px));
+    let out = root.join("tests/data/carrots-relative.exr");
+    Image::from_layer(layer).write().non_parallel().to_file(&out).expect("write test file");
+    println!("tests/data/carrots-relative.exr: {w} x {h}");
+}
+
 fn main() {
+    relative_test_file();
     // Lights off: the lamp-lit room for 1 s, then everything 1000× darker for 2 s.
     sequence("lights-off", 72, false, |x, y, t| {
         let c = room(x, y);

@@ -239,7 +239,7 @@ struct CommonArgs {
     /// Display dynamic range Ldmax/Ldmin.
     #[arg(long, default_value_t = 100.0, value_name = "RATIO")]
     ld_range: f64,
-    /// cd/m² per unit of input (default 1 for EXR, 179 for Radiance .hdr).
+    /// cd/m² per unit of input. Default: the file's own (an EXR's whiteLuminance, 179 for Radiance .hdr); an EXR without one is taken as relative, 1.0 = 100 cd/m² (SDR reference white), and the run says so.
     #[arg(long, value_name = "CD/M2")]
     nits_per_unit: Option<f64>,
     /// Frames per second (default: the file's framesPerSecond attribute, else 24).
@@ -429,6 +429,21 @@ impl Progress for Bar {
             }
         }
     }
+
+    fn calibration(&self, first: &Path, c: &eyetone::input::Calibration) {
+        if c.source == eyetone::input::CalibrationSource::Assumed {
+            let note = format!(
+                "eyetone: note: {} has no calibration (no whiteLuminance attribute): taking 1.0 as {} cd/m², \
+                 the SDR reference white. If the file is in cd/m², give --nits-per-unit 1 (or the right scale).",
+                first.display(),
+                c.nits_per_unit
+            );
+            match &self.0 {
+                Some(b) => b.println(note),
+                None => eprintln!("{note}"),
+            }
+        }
+    }
 }
 
 fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
@@ -510,6 +525,16 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
         std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(r)
+}
+
+/// `1, 2, 3, … 40` for a long list of frame numbers.
+fn frame_list(frames: &[i64]) -> String {
+    let shown: Vec<String> = frames.iter().take(5).map(|f| f.to_string()).collect();
+    if frames.len() > 5 {
+        format!("{}, … {}", shown.join(", "), frames[frames.len() - 1])
+    } else {
+        shown.join(", ")
+    }
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -615,6 +640,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             if let Some(p) = &a.report {
                 pipeline::write_json(p, &report)?;
+            }
+            if let Some(c) = report.calibration.as_ref().filter(|c| !c.disagreeing_frames.is_empty()) {
+                eprintln!(
+                    "eyetone: note: {} frame(s) carry another calibration than the first ({}): all were read at {} cd/m² per unit",
+                    c.disagreeing_frames.len(),
+                    frame_list(&c.disagreeing_frames),
+                    c.nits_per_unit
+                );
             }
             if !a.quiet {
                 let secs = started.elapsed().as_secs_f64();

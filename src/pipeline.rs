@@ -19,10 +19,11 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
+use crate::input::{Calibration, CalibrationSource};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::{render_codes_into, CodesTarget, Rows};
-use crate::report::{FrameReport, Report, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
+use crate::report::{FrameReport, Report, RunCalibration, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, RecvTimeoutError};
@@ -39,6 +40,8 @@ pub trait Progress: Sync {
     fn begin(&self, _frames: usize) {}
     /// Frame `number` was written to `path`.
     fn frame_written(&self, _number: Option<i64>, _path: &Path) {}
+    /// The whole run is read with `calibration`, decided by its first frame `first`.
+    fn calibration(&self, _first: &Path, _calibration: &Calibration) {}
 }
 
 /// A [`Progress`] that ignores everything.
@@ -194,6 +197,7 @@ impl Worker<'_> {
         };
         let codes = render_codes_into(&p.frame, &p.stats, &p.plan, self.analyser, target);
         times.render_ms = ms(t);
+        let file_nits_per_unit = p.frame.file_nits_per_unit;
         recycle(p.frame, self.planes);
         let t = Instant::now();
         let sf = &self.seq.frames[p.index];
@@ -203,13 +207,14 @@ impl Worker<'_> {
         match encoded {
             Ok(bytes) => {
                 times.encode_ms = ms(t);
-                let report = FrameReport::new(
+                let mut report = FrameReport::new(
                     &p.stats,
                     &p.plan,
                     &sf.path.to_string_lossy(),
                     &path.to_string_lossy(),
                     times,
                 );
+                report.file_nits_per_unit = file_nits_per_unit;
                 enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
             }
             Err(reason) => {
@@ -283,6 +288,12 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     // The header is enough to set up: every frame, the first included, is
     // decoded once, in parallel, by the pipeline.
     let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
+    // The first frame's calibration holds for the whole sequence.
+    let calibration = first.calibration;
+    progress.calibration(&seq.frames[0].path, &calibration);
+    let mut run_config = config.clone();
+    run_config.read.nits_per_unit = Some(calibration.nits_per_unit);
+    let config = &run_config;
     let dt_s = frame_time_s(config.fps, first.fps);
     let analyser = Analyser::new(
         first.width,
@@ -303,9 +314,21 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     let reports =
         stream(&seq, &out, config, job.encode, job.threads, &analyser, size, &mut plan_fn, progress)?;
     let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
+    // Frames whose own calibration is not the one the run took from the first.
+    let first_file = reports.first().and_then(|r| r.file_nits_per_unit);
+    let disagreeing_frames = match calibration.source {
+        CalibrationSource::Option => Vec::new(),
+        _ => reports.iter().filter(|r| r.file_nits_per_unit != first_file).filter_map(|r| r.frame).collect(),
+    };
     Ok(Report {
         version: REPORT_VERSION,
         eyetone: env!("CARGO_PKG_VERSION").into(),
+        calibration: Some(RunCalibration {
+            nits_per_unit: calibration.nits_per_unit,
+            source: calibration.source,
+            first_frame: seq.frames[0].path.to_string_lossy().into(),
+            disagreeing_frames,
+        }),
         config: config.clone(),
         fps: 1.0 / dt_s,
         curve_ln_start: grid_ln_min(),

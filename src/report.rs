@@ -92,6 +92,10 @@ pub struct FrameReport {
     pub curve: Vec<f32>,
     /// Stage times.
     pub times: StageTimes,
+    /// The input file's own calibration (cd/m² per unit: an EXR's
+    /// `whiteLuminance`, Radiance's 179), if it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file_nits_per_unit: Option<f64>,
 }
 
 impl FrameReport {
@@ -132,8 +136,23 @@ impl FrameReport {
             acuity: plan.acuity.clone(),
             curve,
             times,
+            file_nits_per_unit: None,
         }
     }
+}
+
+/// The calibration a run was read with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunCalibration {
+    /// cd/m² per unit of input.
+    pub nits_per_unit: f64,
+    /// Where it came from: `option`, `file` or `assumed`.
+    pub source: crate::input::CalibrationSource,
+    /// The frame that decided it (the first).
+    pub first_frame: String,
+    /// Frames whose own calibration differs from the first's (read with the
+    /// first's all the same).
+    pub disagreeing_frames: Vec<i64>,
 }
 
 /// The whole report.
@@ -143,6 +162,9 @@ pub struct Report {
     pub version: u32,
     /// eyetone's version.
     pub eyetone: String,
+    /// The calibration the input was read with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<RunCalibration>,
     /// The configuration that ran.
     pub config: Config,
     /// Frames per second used.

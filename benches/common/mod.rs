@@ -29,7 +29,10 @@ pub fn make_frames(dir: &Path, w: usize, h: usize, n: usize, compression: Compre
             (f16::from_f32(v * 1.1), f16::from_f32(v), f16::from_f32(v * 0.8))
         };
         let enc = Encoding { compression, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-        let layer = Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(px));
+        // The bench frames are in cd/m².
+        let mut attrs = LayerAttributes::named("");
+        attrs.white_luminance = Some(1.0);
+        let layer = Layer::new((w, h), attrs, enc, SpecificChannels::rgb(px));
         Image::from_layer(layer)
             .write()
             .non_parallel()

@@ -111,12 +111,15 @@ struct Header {
     size: (usize, usize),
     chroma: Chromaticities,
     fps: Option<f64>,
+    /// The `whiteLuminance` attribute, cd/m² of RGB (1, 1, 1).
+    white_luminance: Option<f64>,
 }
 
 /// The frame an OpenEXR file holds, from its header alone.
 pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
     let h = header(file)?;
-    Ok(super::FrameInfo { width: h.size.0, height: h.size.1, fps: h.fps })
+    let calibration = super::Calibration::resolve(file.opts.nits_per_unit, h.white_luminance);
+    Ok(super::FrameInfo { width: h.size.0, height: h.size.1, fps: h.fps, calibration })
 }
 
 /// Reads and checks an OpenEXR file's header.
@@ -194,14 +197,17 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
         .frames_per_second
         .filter(|r| r.1 > 0 && r.0 > 0)
         .map(|r| r.0 as f64 / r.1 as f64);
-    Ok(Header { size: (dw, dh), chroma, fps, cand, meta })
+    // cd/m² of RGB (1, 1, 1), the standard attribute of an absolute file.
+    let white_luminance =
+        header.own_attributes.white_luminance.map(|v| v as f64).filter(|v| v.is_finite() && *v > 0.0);
+    Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta })
 }
 
 /// Decodes an OpenEXR file.
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
-    let Header { meta, cand, size: (dw, dh), chroma, fps } = header(file)?;
+    let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance } = header(file)?;
     let header = &meta.headers[cand.part];
     let display = header.shared_attributes.display_window;
 
@@ -250,8 +256,16 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
         }
         rgb
     };
-    let nits_per_unit = opts.nits_per_unit.unwrap_or(1.0);
-    Ok(Pixels { width: dw, height: dh, rgb, primaries: chroma, nits_per_unit, fps })
+    let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
+    Ok(Pixels {
+        width: dw,
+        height: dh,
+        rgb,
+        primaries: chroma,
+        calibration,
+        file_nits_per_unit: white_luminance,
+        fps,
+    })
 }
 
 /// Data-window planes with the data window's size and origin.

@@ -25,7 +25,9 @@ struct Header {
 /// The frame a Radiance file holds, from its header alone.
 pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
     let h = header(file)?;
-    Ok(super::FrameInfo { width: h.width, height: h.height, fps: None })
+    let calibration =
+        super::Calibration::resolve(file.opts.nits_per_unit, Some(super::RADIANCE_NITS_PER_UNIT));
+    Ok(super::FrameInfo { width: h.width, height: h.height, fps: None, calibration })
 }
 
 /// Reads and checks a Radiance file's header.
@@ -137,8 +139,9 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             (*r, *g, *b) = (v[0] as f32, v[1] as f32, v[2] as f32);
         }
     }
-    let nits_per_unit = opts.nits_per_unit.unwrap_or(179.0);
-    Ok(Pixels { width: w, height: h, rgb, primaries, nits_per_unit, fps: None })
+    let file_nits = Some(super::RADIANCE_NITS_PER_UNIT);
+    let calibration = super::Calibration::resolve(opts.nits_per_unit, file_nits);
+    Ok(Pixels { width: w, height: h, rgb, primaries, calibration, file_nits_per_unit: file_nits, fps: None })
 }
 
 /// Decodes one scanline starting at `p`; returns the position after it.

@@ -22,11 +22,54 @@ use std::path::{Path, PathBuf};
 /// rejected before anything is allocated): 2^28 ≈ 16k × 16k.
 pub const MAX_PIXELS: usize = 1 << 28;
 
+/// cd/m² taken for 1.0 of a relative EXR (one with no `whiteLuminance`
+/// and no `--nits-per-unit`): SDR reference white, as `ffmpeg`'s tone
+/// mapping takes it. Renders and photographs merged to HDR are relative.
+pub const ASSUMED_NITS_PER_UNIT: f64 = 100.0;
+/// cd/m² per unit of a Radiance picture: its luminous efficacy, 179 lm/W
+/// (the picture's `EXPOSURE` lines are divided out on decoding, as pcond does).
+pub const RADIANCE_NITS_PER_UNIT: f64 = 179.0;
+
+/// Where a calibration came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationSource {
+    /// `--nits-per-unit` (or [`ReadOptions::nits_per_unit`]).
+    Option,
+    /// The file: an EXR's `whiteLuminance`, or Radiance's 179 lm/W.
+    File,
+    /// Neither: [`ASSUMED_NITS_PER_UNIT`].
+    Assumed,
+}
+
+/// The cd/m² of one unit of a file's values, and where that came from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// cd/m² per unit.
+    pub nits_per_unit: f64,
+    /// Where it came from.
+    pub source: CalibrationSource,
+}
+
+impl Calibration {
+    /// The option if given, else the file's own value, else the assumption.
+    pub fn resolve(option: Option<f64>, file: Option<f64>) -> Calibration {
+        match (option, file) {
+            (Some(v), _) => Calibration { nits_per_unit: v, source: CalibrationSource::Option },
+            (None, Some(v)) => Calibration { nits_per_unit: v, source: CalibrationSource::File },
+            (None, None) => {
+                Calibration { nits_per_unit: ASSUMED_NITS_PER_UNIT, source: CalibrationSource::Assumed }
+            }
+        }
+    }
+}
+
 /// How to read input files.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReadOptions {
-    /// cd/m² per unit of input; `None` means 1 for EXR and 179 for Radiance
-    /// pictures (Radiance's luminous efficacy, lm/W).
+    /// cd/m² per unit of input; `None` takes the file's own calibration (an
+    /// EXR's `whiteLuminance`, Radiance's 179 lm/W), and for a relative EXR
+    /// [`ASSUMED_NITS_PER_UNIT`] ([`Calibration::resolve`]).
     pub nits_per_unit: Option<f64>,
     /// Layer (EXR part name, view or channel prefix) to read; `None` = the first RGB or Y layer.
     pub layer: Option<String>,
@@ -66,6 +109,11 @@ pub struct Frame {
     pub fps: Option<f64>,
     /// Pixels that were sanitised to 0.
     pub bad: BadPixels,
+    /// The calibration the frame was scaled with.
+    pub calibration: Calibration,
+    /// The file's own calibration (an EXR's `whiteLuminance`, Radiance's
+    /// 179 lm/W), whether or not it was used.
+    pub file_nits_per_unit: Option<f64>,
 }
 
 impl Frame {
@@ -197,6 +245,8 @@ impl Frame {
             scotopic_weights: colour::scotopic_weights_rec709(primaries),
             fps: None,
             bad,
+            calibration: Calibration::resolve(Some(nits_per_unit), None),
+            file_nits_per_unit: None,
         }
     }
 }
@@ -261,11 +311,13 @@ fn decode(
         px.height,
         px.rgb,
         &px.primaries,
-        px.nits_per_unit,
+        px.calibration.nits_per_unit,
         pool,
         rows,
     );
     frame.fps = px.fps;
+    frame.calibration = px.calibration;
+    frame.file_nits_per_unit = px.file_nits_per_unit;
     Ok(frame)
 }
 
@@ -278,8 +330,10 @@ pub(crate) struct Pixels {
     height: usize,
     rgb: [Vec<f32>; 3],
     primaries: Chromaticities,
-    /// cd/m² per unit of the file's values.
-    nits_per_unit: f64,
+    /// cd/m² per unit of the file's values, as used.
+    calibration: Calibration,
+    /// The file's own cd/m² per unit, if it says.
+    file_nits_per_unit: Option<f64>,
     fps: Option<f64>,
 }
 
@@ -294,6 +348,8 @@ pub struct FrameInfo {
     pub height: usize,
     /// The file's `framesPerSecond` attribute, if it has one.
     pub fps: Option<f64>,
+    /// The calibration the frame is read with (the options' and the file's).
+    pub calibration: Calibration,
 }
 
 /// Reads one frame file's header (the checks of [`read_frame`] that need no
