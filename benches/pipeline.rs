@@ -116,7 +116,7 @@ fn io_floor(input: &str, out: &Path) -> f64 {
         for p in fr.rgb {
             planes.give(p);
         }
-        let c = Codes { width, height, bit_depth: BitDepth::Eight, data };
+        let c = Codes { width, height, bit_depth: BitDepth::Eight, data, channels: 3 };
         let png = encode_codes_into(&c, eyetone::output::Compression::Fast, pngs.take()).unwrap();
         codes.give(c.data);
         write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &png, f.number).unwrap();

@@ -248,6 +248,9 @@ struct CommonArgs {
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
     layer: Option<String>,
+    /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.
+    #[arg(long, value_enum, default_value_t = AlphaArg::Keep)]
+    alpha: AlphaArg,
     /// File of frame numbers that start a new shot (one per line).
     #[arg(long, value_name = "FILE")]
     cuts: Option<PathBuf>,
@@ -302,6 +305,11 @@ enum Mode {
     Off,
 }
 #[derive(ValueEnum, Clone, Copy, Debug)]
+enum AlphaArg {
+    Keep,
+    Drop,
+}
+#[derive(ValueEnum, Clone, Copy, Debug)]
 enum OnCutArg {
     Reset,
     Adapt,
@@ -333,7 +341,14 @@ impl CommonArgs {
             Effects { glare: mode(self.glare), scotopic: mode(self.scotopic), acuity: mode(self.acuity) }
         };
         Ok(Config {
-            read: ReadOptions { nits_per_unit: self.nits_per_unit, layer: self.layer.clone() },
+            read: ReadOptions {
+                nits_per_unit: self.nits_per_unit,
+                layer: self.layer.clone(),
+                alpha: match self.alpha {
+                    AlphaArg::Keep => eyetone::input::AlphaMode::Keep,
+                    AlphaArg::Drop => eyetone::input::AlphaMode::Drop,
+                },
+            },
             fov_deg: self.fov,
             display: Display { ld_max_cd_m2: self.ld_max, ld_range: self.ld_range },
             operator: match self.operator {
@@ -453,7 +468,7 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
     };
     let opts = eyetone::metrics::FlickerOptions {
         input: a.input.clone(),
-        read: ReadOptions { nits_per_unit: a.nits_per_unit, layer: None },
+        read: ReadOptions { nits_per_unit: a.nits_per_unit, ..Default::default() },
         report,
         fps: a.fps,
         cuts: match &a.cuts {

@@ -235,7 +235,11 @@ fn render_codes_simd(
     if let Some(blur) = r.blur {
         blur.recycle(pyramid);
     }
-    Codes { width: w, height: frame.height, bit_depth, data }
+    let codes = Codes { width: w, height: frame.height, bit_depth, data, channels: 3 };
+    match r.alpha {
+        Some(alpha) => codes.with_alpha(alpha),
+        None => codes,
+    }
 }
 
 /// Per-thread working rows of [`Renderer::row`], reused from row to row.
@@ -248,6 +252,8 @@ struct RowScratch {
     blur: acuity::BlurScratch,
     cells: Vec<f32>,
     veil: Vec<f32>,
+    /// `1/α` per pixel of an image with alpha (0 where α is 0).
+    inv_alpha: Vec<f32>,
 }
 
 /// Everything a frame's rows need, prepared once: the planes, the acuity
@@ -255,6 +261,8 @@ struct RowScratch {
 struct Renderer<'a> {
     width: usize,
     planes: &'a [Vec<f32>; 3],
+    /// Premultiplied alpha of the frame, if it has it and keeps it.
+    alpha: Option<&'a [f32]>,
     blur: Option<acuity::Blur>,
     veil: Option<(Vec<f32>, CellUpsampler)>,
     glare_s: f32,
@@ -318,6 +326,7 @@ impl<'a> Renderer<'a> {
         Renderer {
             width: w,
             planes: &frame.rgb,
+            alpha: frame.alpha.as_deref().filter(|a| a.len() == w * h),
             blur,
             veil: veil.map(|v| (v, CellUpsampler::new(nx, ny, w, h))),
             glare_s,
@@ -387,17 +396,32 @@ impl<'a> Renderer<'a> {
             }
         }
         let y709 = crate::colour::REC709_Y;
-        let luminance = |lum: &mut Vec<f32>, r: &[f32], g: &[f32], b: &[f32]| {
+        // With alpha, the planes are premultiplied (the image over black,
+        // which the blur and veil work on); the curve and colour loss see
+        // each pixel's own luminance `L/α`, and the row leaves as straight
+        // colour, divided by α again (PNG alpha is straight).
+        if let Some(alpha) = self.alpha {
+            s.inv_alpha.clear();
+            s.inv_alpha
+                .extend(alpha[y * w..(y + 1) * w].iter().map(|&a| if a > 0.0 { 1.0 / a } else { 0.0 }));
+        }
+        let straight = self.alpha.is_some();
+        let luminance = |lum: &mut Vec<f32>, r: &[f32], g: &[f32], b: &[f32], inv: &[f32]| {
             lum.clear();
             lum.extend(r.iter().zip(g).zip(b).map(|((&r, &g), &b)| y709[0] * r + y709[1] * g + y709[2] * b));
+            if straight {
+                for (l, &k) in lum.iter_mut().zip(inv) {
+                    *l *= k;
+                }
+            }
         };
-        luminance(&mut s.lum, r, g, b);
+        luminance(&mut s.lum, r, g, b, &s.inv_alpha);
         if self.scot_s > 0.0 {
             let (ratio, weights, strength) = (self.ratio, &self.weights, self.scot_s);
             for (((r, g), b), &lum) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
                 [*r, *g, *b] = scotopic::apply([*r, *g, *b], lum * ratio, weights, strength);
             }
-            luminance(&mut s.lum, r, g, b);
+            luminance(&mut s.lum, r, g, b, &s.inv_alpha);
         }
         // `v(L)/L` per pixel (0 where there is no light), then the scaling.
         self.curve.scale_row(&mut s.lum);
@@ -411,6 +435,11 @@ impl<'a> Renderer<'a> {
                 0.0
             }
         };
+        if straight {
+            for (k, &i) in s.lum.iter_mut().zip(&s.inv_alpha) {
+                *k *= i;
+            }
+        }
         for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
             *r = clean(*r, k);
             *g = clean(*g, k);

@@ -24,7 +24,7 @@ struct Outcome {
 }
 
 fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Outcome {
-    let opts = ReadOptions { nits_per_unit: Some(1.0), layer: None };
+    let opts = ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
     let input = read_frame(&data().join(scene).join("input.exr"), None, &opts).unwrap();
     let reference = read_frame(&data().join(scene).join(format!("{variant}.exr")), None, &opts).unwrap();
     let config = Config {

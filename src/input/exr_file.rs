@@ -214,27 +214,22 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     // The common files (RGB or Y, half or float, no subsampling) are decoded
     // block by block straight into the planes; the rest by the crate's
     // image reader.
-    let (data, size, origin) = match read_blocks(bytes, &cand, header, pool) {
-        Some(planes) => (
-            planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?,
-            header.layer_size,
-            header.own_attributes.layer_position,
-        ),
-        None => read_image(bytes, &cand, &chroma, pool).map_err(err)?,
+    let want_alpha = opts.alpha == super::AlphaMode::Keep;
+    let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha) {
+        Some(planes) => {
+            let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
+            (rgb, alpha, header.layer_size, header.own_attributes.layer_position)
+        }
+        None => read_image(bytes, &cand, &chroma, pool, want_alpha).map_err(err)?,
     };
     // Place the data window inside the display window (usually they coincide
     // and the planes are taken as they are).
     let ox = origin.x() as i64 - display.position.x() as i64;
     let oy = origin.y() as i64 - display.position.y() as i64;
-    let rgb = if ox == 0
-        && oy == 0
-        && size.x() == dw
-        && size.y() == dh
-        && data.iter().all(|p| p.len() == dw * dh)
-    {
-        data
-    } else {
-        let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| pool.take_filled(dw * dh, 0.0));
+    let aligned = ox == 0 && oy == 0 && size.x() == dw && size.y() == dh;
+    // Data-window planes placed in the display window (pixels outside the
+    // data window are black and, with alpha, transparent).
+    let place = |src: &[f32], dst: &mut [f32]| {
         for y in 0..size.y() {
             let ty = y as i64 + oy;
             if ty < 0 || ty >= dh as i64 {
@@ -245,17 +240,31 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             if x0 >= x1 {
                 continue;
             }
-            for (dst, src) in rgb.iter_mut().zip(data.iter()) {
-                let s = &src[y * size.x() + x0..y * size.x() + x1];
-                let start = ty as usize * dw + (x0 as i64 + ox) as usize;
-                dst[start..start + (x1 - x0)].copy_from_slice(s);
-            }
+            let start = ty as usize * dw + (x0 as i64 + ox) as usize;
+            dst[start..start + (x1 - x0)].copy_from_slice(&src[y * size.x() + x0..y * size.x() + x1]);
+        }
+    };
+    let rgb = if aligned && data.iter().all(|p| p.len() == dw * dh) {
+        data
+    } else {
+        let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| pool.take_filled(dw * dh, 0.0));
+        for (dst, src) in rgb.iter_mut().zip(data.iter()) {
+            place(src, dst);
         }
         for p in data {
             pool.give(p);
         }
         rgb
     };
+    let alpha = alpha.map(|a| {
+        if aligned && a.len() == dw * dh {
+            a
+        } else {
+            let mut out = vec![0.0; dw * dh];
+            place(&a, &mut out);
+            out
+        }
+    });
     let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
     Ok(Pixels {
         width: dw,
@@ -265,11 +274,14 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
         calibration,
         file_nits_per_unit: white_luminance,
         fps,
+        alpha,
     })
 }
 
 /// Data-window planes with the data window's size and origin.
-type DataWindow = ([Vec<f32>; 3], Vec2<usize>, Vec2<i32>);
+type DataWindow = ([Vec<f32>; 3], Option<Vec<f32>>, Vec2<usize>, Vec2<i32>);
+/// The colour planes and, if read, the alpha plane of a data window.
+type Planes = ([Vec<f32>; 3], Option<Vec<f32>>);
 
 /// The chosen channels of `bytes` as data-window planes, with the data
 /// window's size and origin, by the `exr` crate's image reader (every case
@@ -279,6 +291,7 @@ fn read_image(
     cand: &Candidate,
     chroma: &Chromaticities,
     pool: &Recycler<f32>,
+    want_alpha: bool,
 ) -> std::result::Result<DataWindow, String> {
     let image = exr::prelude::read()
         .no_deep_data()
@@ -344,7 +357,11 @@ fn read_image(
             luminance_chroma_to_rgb(&y, &ry, s_ry, &by, s_by, size, chroma)
         }
     };
-    Ok((data, size, origin))
+    let alpha = match want_alpha.then(|| plane("A")).flatten() {
+        Some((a, sa)) if sa == Vec2(1, 1) && a.len() == full => Some(a),
+        _ => None,
+    };
+    Ok((data, alpha, size, origin))
 }
 
 /// The chosen channels of `bytes` as data-window planes, decoded block by
@@ -358,13 +375,18 @@ fn read_blocks(
     cand: &Candidate,
     header: &exr::meta::header::Header,
     pool: &Recycler<f32>,
-) -> Option<std::result::Result<[Vec<f32>; 3], String>> {
-    let bases: &[&str] = match cand.kind {
+    want_alpha: bool,
+) -> Option<std::result::Result<Planes, String>> {
+    let colour: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],
         Kind::Lum => &["Y"],
         Kind::LumChroma => return None,
     };
     let list = &header.channels.list;
+    let has =
+        |base: &str| list.iter().any(|c| split_channel(&c.name.to_string()) == (cand.prefix.as_str(), base));
+    let with_alpha = want_alpha && has("A");
+    let bases: Vec<&str> = colour.iter().copied().chain(with_alpha.then_some("A")).collect();
     // Channel index in the part → plane, and whether its samples are half.
     let mut target: Vec<Option<(usize, bool)>> = vec![None; list.len()];
     for (k, base) in bases.iter().enumerate() {
@@ -440,13 +462,15 @@ fn read_blocks(
             row.fill(0.0);
         }
     }
-    Some(Ok(match <[Vec<f32>; 3]>::try_from(planes) {
+    let alpha = if with_alpha { planes.pop() } else { None };
+    let rgb = match <[Vec<f32>; 3]>::try_from(planes) {
         Ok(rgb) => rgb,
         Err(mut one) => {
             let y = one.pop().unwrap_or_default();
             [pool.take_copy(&y), pool.take_copy(&y), y]
         }
-    }))
+    };
+    Some(Ok((rgb, alpha)))
 }
 
 /// Every half value as f32 (256 KB, built once): exact, and several times
@@ -509,17 +533,23 @@ mod tests {
         let header = &meta.headers[cand.part];
         let pool = Recycler::new(0);
         let panicked = || "decoder panicked".to_string();
-        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, &pool)))
+        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, &pool, true)))
             .unwrap_or_else(|_| Some(Err(panicked())))?;
         let general =
-            catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, &pool)))
+            catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, &pool, true)))
                 .unwrap_or_else(|_| Err(panicked()));
         Some(match (fast, general) {
-            (Ok(a), Ok((b, size, origin))) => {
+            (Ok((a, aa)), Ok((b, ba, size, origin))) => {
                 assert_eq!((size, origin), (header.layer_size, header.own_attributes.layer_position));
-                a.iter().zip(&b).all(|(a, b)| {
+                let same = |a: &Vec<f32>, b: &Vec<f32>| {
                     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-                })
+                };
+                a.iter().zip(&b).all(|(a, b)| same(a, b))
+                    && match (&aa, &ba) {
+                        (Some(x), Some(y)) => same(x, y),
+                        (None, None) => true,
+                        _ => false,
+                    }
             }
             (Err(_), Err(_)) => true,
             (a, b) => panic!("one decoder failed: blocks {:?}, image {:?}", a.err(), b.err()),
@@ -678,7 +708,7 @@ mod tests {
             let meta =
                 exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false).unwrap();
             let cand = choose(&candidates(&meta), None).unwrap();
-            read_blocks(&bytes, &cand, &meta.headers[cand.part], pool).unwrap().unwrap()
+            read_blocks(&bytes, &cand, &meta.headers[cand.part], pool, true).unwrap().unwrap().0
         };
         let dirty = Recycler::new(8);
         for _ in 0..8 {

@@ -141,7 +141,16 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     }
     let file_nits = Some(super::RADIANCE_NITS_PER_UNIT);
     let calibration = super::Calibration::resolve(opts.nits_per_unit, file_nits);
-    Ok(Pixels { width: w, height: h, rgb, primaries, calibration, file_nits_per_unit: file_nits, fps: None })
+    Ok(Pixels {
+        width: w,
+        height: h,
+        rgb,
+        primaries,
+        calibration,
+        file_nits_per_unit: file_nits,
+        fps: None,
+        alpha: None,
+    })
 }
 
 /// Decodes one scanline starting at `p`; returns the position after it.

@@ -73,6 +73,20 @@ pub struct ReadOptions {
     pub nits_per_unit: Option<f64>,
     /// Layer (EXR part name, view or channel prefix) to read; `None` = the first RGB or Y layer.
     pub layer: Option<String>,
+    /// Whether an EXR's alpha channel (`A` of the layer) is read and written.
+    #[serde(default)]
+    pub alpha: AlphaMode,
+}
+
+/// What to do with an input's alpha channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AlphaMode {
+    /// Read it and write RGBA PNGs with straight alpha.
+    #[default]
+    Keep,
+    /// Ignore it: the premultiplied colour, as over black, in RGB PNGs.
+    Drop,
 }
 
 /// Pixels that were not finite or negative and were set to 0.
@@ -109,6 +123,11 @@ pub struct Frame {
     pub fps: Option<f64>,
     /// Pixels that were sanitised to 0.
     pub bad: BadPixels,
+    /// Alpha (coverage), in [0, 1], when the file has it and
+    /// [`ReadOptions::alpha`] keeps it. The colour planes are then
+    /// premultiplied by it, as OpenEXR stores them: the image over black,
+    /// which is what the statistics see.
+    pub alpha: Option<Vec<f32>>,
     /// The calibration the frame was scaled with.
     pub calibration: Calibration,
     /// The file's own calibration (an EXR's `whiteLuminance`, Radiance's
@@ -245,6 +264,7 @@ impl Frame {
             scotopic_weights: colour::scotopic_weights_rec709(primaries),
             fps: None,
             bad,
+            alpha: None,
             calibration: Calibration::resolve(Some(nits_per_unit), None),
             file_nits_per_unit: None,
         }
@@ -316,6 +336,12 @@ fn decode(
         rows,
     );
     frame.fps = px.fps;
+    frame.alpha = px.alpha.map(|mut a| {
+        for v in a.iter_mut() {
+            *v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+        }
+        a
+    });
     frame.calibration = px.calibration;
     frame.file_nits_per_unit = px.file_nits_per_unit;
     Ok(frame)
@@ -335,6 +361,8 @@ pub(crate) struct Pixels {
     /// The file's own cd/m² per unit, if it says.
     file_nits_per_unit: Option<f64>,
     fps: Option<f64>,
+    /// The alpha plane, display window sized, if read.
+    alpha: Option<Vec<f32>>,
 }
 
 /// What a frame file holds, from its header alone: the size and frame rate

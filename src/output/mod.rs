@@ -186,8 +186,8 @@ impl BitDepth {
     }
 }
 
-/// Quantised sRGB samples of one frame, as PNG stores them (RGB, row-major,
-/// 16-bit big-endian).
+/// Quantised sRGB samples of one frame, as PNG stores them (RGB or RGBA,
+/// row-major, 16-bit big-endian).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Codes {
     /// Width in pixels.
@@ -196,8 +196,35 @@ pub struct Codes {
     pub height: usize,
     /// Sample depth.
     pub bit_depth: BitDepth,
-    /// `width × height × 3` samples of `bit_depth`.
+    /// `width × height × channels` samples of `bit_depth`.
     pub data: Vec<u8>,
+    /// 3 (RGB) or 4 (RGB and straight alpha).
+    pub channels: usize,
+}
+
+impl Codes {
+    /// RGB codes with a straight (not premultiplied) alpha channel added:
+    /// `round(α · max code)` for each pixel's `alpha` in [0, 1] (NaN as 0).
+    pub fn with_alpha(self, alpha: &[f32]) -> Codes {
+        if self.channels != 3 || alpha.len() != self.width * self.height {
+            return self;
+        }
+        let b = self.bit_depth.bytes();
+        let max = match self.bit_depth {
+            BitDepth::Eight => 255.0,
+            BitDepth::Sixteen => 65535.0,
+        };
+        let mut data = Vec::with_capacity(self.data.len() / 3 * 4);
+        for (px, &a) in self.data.chunks_exact(3 * b).zip(alpha) {
+            data.extend_from_slice(px);
+            let code = (if a.is_nan() { 0.0 } else { a.clamp(0.0, 1.0) } * max).round() as u16;
+            match self.bit_depth {
+                BitDepth::Eight => data.push(code as u8),
+                BitDepth::Sixteen => data.extend_from_slice(&code.to_be_bytes()),
+            }
+        }
+        Codes { data, channels: 4, ..self }
+    }
 }
 
 /// sRGB-encodes display-linear samples (1.0 = peak; clipped) into `out`,
@@ -330,7 +357,7 @@ pub fn quantise(img: &DisplayImage, bit_depth: BitDepth) -> Codes {
     data.par_chunks_mut(CHUNK * b)
         .zip(img.rgb.par_chunks(CHUNK))
         .for_each(|(o, v)| quantise_into(v, bit_depth, o));
-    Codes { width: img.width, height: img.height, bit_depth, data }
+    Codes { width: img.width, height: img.height, bit_depth, data, channels: 3 }
 }
 
 /// Encodes a display-linear image as PNG bytes.
@@ -387,11 +414,11 @@ pub fn encode_codes_into(
     Ok(buf)
 }
 
-/// A `png` encoder of `codes` into `buf`: RGB at their depth, with the sRGB
+/// A `png` encoder of `codes` into `buf`: RGB or RGBA at their depth, with the sRGB
 /// chunk (perceptual intent); compression still to set.
 fn png_encoder<'a>(codes: &Codes, buf: &'a mut Vec<u8>) -> png::Encoder<'a, &'a mut Vec<u8>> {
     let mut enc = png::Encoder::new(buf, codes.width as u32, codes.height as u32);
-    enc.set_color(png::ColorType::Rgb);
+    enc.set_color(if codes.channels == 4 { png::ColorType::Rgba } else { png::ColorType::Rgb });
     enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
     enc.set_depth(match codes.bit_depth {
         BitDepth::Eight => png::BitDepth::Eight,
@@ -412,7 +439,7 @@ const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x
 /// 1936 ms of CPU with it, 1821 ms without.
 fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
     const UP: u8 = 2;
-    let row_bytes = codes.width * 3 * codes.bit_depth.bytes();
+    let row_bytes = codes.width * codes.channels * codes.bit_depth.bytes();
     let start = buf.len();
     buf.extend_from_slice(&[0, 0, 0, 0]);
     buf.extend_from_slice(b"IDAT");
@@ -547,7 +574,7 @@ mod tests {
                 let data = (0..n)
                     .map(|i| if kind == "noise" { noise() } else { ((i % row) / 16 + i / row / 4) as u8 })
                     .collect();
-                let codes = Codes { width, height, bit_depth, data };
+                let codes = Codes { width, height, bit_depth, data, channels: 3 };
                 let ours = encode_codes_into(&codes, Compression::Fast, vec![7; 100]).unwrap();
                 assert_eq!(ours, crate_fast(&codes), "{kind} {width}×{height} at {bit_depth:?}");
                 // Noise takes the stored path (no smaller than the samples), a gradient not.
