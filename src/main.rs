@@ -656,6 +656,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if let Some(p) = &a.report {
                 pipeline::write_json(p, &report)?;
             }
+            let ignored: Vec<i64> =
+                report.frames.iter().filter(|f| f.alpha_ignored).filter_map(|f| f.frame).collect();
+            if report.frames.iter().any(|f| f.alpha_ignored) {
+                eprintln!(
+                    "eyetone: note: the alpha channel is all zero over an image with light in it{}: written opaque",
+                    if ignored.is_empty() { String::new() } else { format!(" (frames {})", frame_list(&ignored)) }
+                );
+            }
             if let Some(c) = report.calibration.as_ref().filter(|c| !c.disagreeing_frames.is_empty()) {
                 eprintln!(
                     "eyetone: note: {} frame(s) carry another calibration than the first ({}): all were read at {} cd/m² per unit",

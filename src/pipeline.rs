@@ -197,7 +197,7 @@ impl Worker<'_> {
         };
         let codes = render_codes_into(&p.frame, &p.stats, &p.plan, self.analyser, target);
         times.render_ms = ms(t);
-        let file_nits_per_unit = p.frame.file_nits_per_unit;
+        let (file_nits_per_unit, alpha_ignored) = (p.frame.file_nits_per_unit, p.frame.alpha_ignored);
         recycle(p.frame, self.planes);
         let t = Instant::now();
         let sf = &self.seq.frames[p.index];
@@ -215,6 +215,7 @@ impl Worker<'_> {
                     times,
                 );
                 report.file_nits_per_unit = file_nits_per_unit;
+                report.alpha_ignored = alpha_ignored;
                 enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
             }
             Err(reason) => {

@@ -96,6 +96,10 @@ pub struct FrameReport {
     /// `whiteLuminance`, Radiance's 179), if it has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file_nits_per_unit: Option<f64>,
+    /// The input's alpha was all zero over a frame with light in it, and was
+    /// left out: the frame was written opaque.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub alpha_ignored: bool,
 }
 
 impl FrameReport {
@@ -137,6 +141,7 @@ impl FrameReport {
             curve,
             times,
             file_nits_per_unit: None,
+            alpha_ignored: false,
         }
     }
 }

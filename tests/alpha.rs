@@ -65,3 +65,24 @@ fn rgba_in_gives_straight_rgba_out_and_drop_gives_rgb() {
     let lum = png_luminance(&p);
     assert!(lum[8] < 0.8 * lum[0], "{} vs {}", lum[8], lum[0]);
 }
+
+#[test]
+fn an_alpha_of_zeros_over_a_picture_is_left_out() {
+    // The corpus' Carrots photograph has an alpha channel of zeros.
+    use exr::prelude::*;
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("zero-alpha.exr");
+    let layer = Layer::new(
+        (8, 4),
+        LayerAttributes::named(""),
+        Encoding::SMALL_LOSSLESS,
+        SpecificChannels::rgba(|p: Vec2<usize>| (0.2 + p.x() as f32 * 0.1, 0.3f32, 0.1f32, 0.0f32)),
+    );
+    Image::from_layer(layer).write().to_file(&input).unwrap();
+    let out = d.path().join("out.png");
+    let o = eyetone_ok(&["map", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+    let p = read_png(&out);
+    assert_eq!(p.channels, 3, "written opaque");
+    assert!(p.data.iter().any(|&v| v > 0.1), "the picture is there");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("alpha channel is all zero"));
+}

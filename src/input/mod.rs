@@ -128,6 +128,9 @@ pub struct Frame {
     /// premultiplied by it, as OpenEXR stores them: the image over black,
     /// which is what the statistics see.
     pub alpha: Option<Vec<f32>>,
+    /// The file's alpha was all zero while the frame holds light, so it was
+    /// left out (the frame is written opaque).
+    pub alpha_ignored: bool,
     /// The calibration the frame was scaled with.
     pub calibration: Calibration,
     /// The file's own calibration (an EXR's `whiteLuminance`, Radiance's
@@ -265,6 +268,7 @@ impl Frame {
             fps: None,
             bad,
             alpha: None,
+            alpha_ignored: false,
             calibration: Calibration::resolve(Some(nits_per_unit), None),
             file_nits_per_unit: None,
         }
@@ -342,6 +346,15 @@ fn decode(
         }
         a
     });
+    // An alpha channel of zeros over an image with light in it covers
+    // nothing (a photograph's unused channel, Carrots in the corpus): as
+    // straight alpha it would make the whole frame invisible.
+    if frame.alpha.as_ref().is_some_and(|a| a.iter().all(|&v| v == 0.0))
+        && frame.rgb.iter().any(|p| p.iter().any(|&v| v > 0.0))
+    {
+        frame.alpha = None;
+        frame.alpha_ignored = true;
+    }
     frame.calibration = px.calibration;
     frame.file_nits_per_unit = px.file_nits_per_unit;
     Ok(frame)
