@@ -119,3 +119,45 @@ fn the_first_frame_decides_the_calibration_of_a_sequence() {
     // Every frame was read at the first's: frames 1 and 2 hold the same values.
     assert_eq!(r["frames"][0]["log_mean_cd_m2"], r["frames"][1]["log_mean_cd_m2"]);
 }
+
+#[test]
+fn radiance_pictures_are_179_lm_per_w_with_their_exposure_divided_out() {
+    use eyetone::input::{read_frame, CalibrationSource, ReadOptions};
+    // Two 4 × 2 flat RGBE pictures: the same mantissas, one with exponents
+    // one higher and EXPOSURE=2 (a picture brightened twofold by pfilt).
+    let d = tempfile::tempdir().unwrap();
+    let write = |name: &str, exposure: Option<&str>, e: u8| {
+        let mut b = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n".to_vec();
+        if let Some(x) = exposure {
+            b.extend_from_slice(format!("EXPOSURE={x}\n").as_bytes());
+        }
+        b.extend_from_slice(b"\n-Y 2 +X 4\n");
+        for i in 0..8u8 {
+            b.extend_from_slice(&[100 + i, 80, 60 + 2 * i, e]);
+        }
+        let p = d.path().join(name);
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    let (bright, plain) = (write("a.hdr", Some("2"), 129), write("b.hdr", None, 128));
+    let a = read_frame(&bright, None, &ReadOptions::default()).unwrap();
+    let b = read_frame(&plain, None, &ReadOptions::default()).unwrap();
+    assert_eq!(a.calibration.source, CalibrationSource::File);
+    assert_eq!(a.calibration.nits_per_unit, 179.0);
+    assert_eq!(a.lum_cd_m2, b.lum_cd_m2, "EXPOSURE divided out");
+    // 179 cd/m² per unit of Radiance's luminance, (m + 0.5)/256 · 2^(e − 128).
+    let y = |r: f64, g: f64, bl: f64| {
+        let v = |m: f64| (m + 0.5) / 256.0;
+        let m = eyetone::colour::Chromaticities::RADIANCE.rgb_to_xyz();
+        m[1][0] * v(r) + m[1][1] * v(g) + m[1][2] * v(bl)
+    };
+    assert!(
+        (b.lum_cd_m2[0] as f64 / (179.0 * y(100.0, 80.0, 60.0)) - 1.0).abs() < 1e-5,
+        "{}",
+        b.lum_cd_m2[0]
+    );
+    let opt =
+        read_frame(&plain, None, &ReadOptions { nits_per_unit: Some(1.0), ..Default::default() }).unwrap();
+    assert_eq!(opt.calibration.source, CalibrationSource::Option);
+    assert!((b.lum_cd_m2[3] / opt.lum_cd_m2[3] - 179.0).abs() < 1e-3);
+}
