@@ -68,8 +68,8 @@ fn light_changes_are_never_cuts() {
 
 #[test]
 fn the_displayed_level_is_the_models_state() {
-    for model in ["pattanaik00", "krawczyk05", "ev-speed"] {
-        for name in ["lights-off", "fast-sunrise"] {
+    for model in ["pattanaik00", "krawczyk05", "ev-speed", "shot", "none"] {
+        for name in ["lights-off", "sunrise", "fast-sunrise"] {
             let (r, _) = run(name, &["--adaptation", model]);
             for f in r["frames"].as_array().unwrap() {
                 let (shown, eye) = (
@@ -113,6 +113,21 @@ fn partial_lights_off_blinds_then_recovers() {
     let (_, k) = run("partial-lights-off", &["--adaptation", "krawczyk05"]);
     let bk = mean_lstar(&k);
     assert!((bk[48] - b[48]).abs() >= 2.0, "models differ 1 s after the drop: {} vs {}", bk[48], b[48]);
+}
+
+#[test]
+fn a_fast_sunrise_clips_little_to_white() {
+    // From 0.5 s after the rise begins (frame 7), at most a quarter of the
+    // pixels are clipped white (the sun disk and its veil are some).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    eyetone_ok(&["map", &seq("fast-sunrise"), "-o", out.to_str().unwrap(), "-q"]);
+    for n in 19..=48 {
+        let p = read_png(&dir.path().join(format!("f.{n:04}.png")));
+        let white = p.data.chunks(p.channels).filter(|c| c[..3].iter().all(|&v| v >= 1.0)).count();
+        let share = white as f64 / (p.width * p.height) as f64;
+        assert!(share <= 0.25, "frame {n}: {:.1} % clipped white", 100.0 * share);
+    }
 }
 
 #[test]
