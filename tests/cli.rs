@@ -182,7 +182,8 @@ fn exit_codes_and_messages() {
     assert_eq!(out.status.code(), Some(2));
     // Output over the input: refused.
     let out = eyetone(&["map", pat.to_str().unwrap(), "-o", pat.to_str().unwrap()]);
-    assert_ne!(out.status.code(), Some(0));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("would overwrite an input frame"));
     // --help teaches.
     let out = eyetone(&["map", "--help"]);
     assert!(out.status.success());

@@ -33,7 +33,8 @@ fn fast_paths_stay_inside_their_error_budget() {
             }
         }
         let files = |q: &str| pngs(&d.path().join(s).join(q));
-        for (q, max_dl, min_same) in [("balanced", 0.5, 0.999), ("fast", 1.5, 0.0)] {
+        // Measured: balanced ≥ 99.9986 %, fast ≥ 99.9836 % of 8-bit values identical.
+        for (q, max_dl, min_same) in [("balanced", 0.5, 0.9999), ("fast", 1.5, 0.999)] {
             let (mut max, mut same, mut total) = (0.0f64, 0usize, 0usize);
             for (a, b) in files("exact16").iter().zip(files(&format!("{q}16")).iter()) {
                 let (pa, pb) = (read_png(a), read_png(b));

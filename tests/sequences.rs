@@ -135,6 +135,8 @@ fn night_street_decisions_do_not_toggle_and_check_exits_non_zero_on_failure() {
     for effect in ["glare", "scotopic", "acuity"] {
         let ran: Vec<bool> =
             r["frames"].as_array().unwrap().iter().map(|f| f[effect]["ran"].as_bool().unwrap()).collect();
+        // The night street needs every effect: each must run, and never toggle.
+        assert!(ran[0], "{effect} does not run on the night street");
         assert!(ran.iter().all(|&x| x == ran[0]), "{effect} toggles within the shot: {ran:?}");
     }
     // A passing check exits 0; an impossible threshold exits 1 naming the frame.

@@ -40,14 +40,24 @@ mod tests {
     }
 
     #[test]
-    fn tvi_at_its_break_points() {
-        // Values of the formula on each side of each break point.
-        assert!((log_tvi(-5.0) + 2.86).abs() < 1e-12);
-        assert!((log_tvi(-3.94 + 1e-12) - ((0.405f64 * -3.94 + 1.6).powf(2.18) - 2.86)).abs() < 1e-9);
-        assert!((log_tvi(-1.44 + 1e-12) - (-1.44 - 0.395)).abs() < 1e-9);
-        assert!((log_tvi(-0.0184 + 1e-12) - ((0.249f64 * -0.0184 + 0.65).powf(2.7) - 0.72)).abs() < 1e-9);
-        assert!((log_tvi(1.9 + 1e-12) - (1.9 - 1.255)).abs() < 1e-9);
-        assert!((log_tvi(3.0) - 1.745).abs() < 1e-12);
+    fn tvi_at_whole_decades_and_its_break_points() {
+        // Ferwerda et al. 1996's curve at whole decades, cd/m², as printed
+        // in a table (evaluated once by hand, not by this code): the rods'
+        // absolute threshold, the rod curve, the cones' Weber range
+        // (ΔL/L = 10^−1.255 = 5.56 % from 80 cd/m² up).
+        for (la, want) in [
+            (1e-5, 1.380e-3),
+            (1e-3, 1.840e-3),
+            (1e-2, 5.472e-3),
+            (1e-1, 4.027e-2),
+            (1.0, 0.3913),
+            (10.0, 1.0719),
+            (100.0, 5.559),
+            (1000.0, 55.59),
+        ] {
+            let got = tvi_cd_m2(la);
+            assert!((got / want - 1.0).abs() < 1e-3, "ΔLt({la}) = {got}, table {want}");
+        }
         // The table is nearly continuous at its break points (within 0.02 log units).
         for b in [-3.94, -1.44, -0.0184, 1.9] {
             let d = (log_tvi(b - 1e-9) - log_tvi(b)).abs();
