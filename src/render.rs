@@ -468,7 +468,7 @@ mod tests {
             let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32) * k;
             if (x as i32 - 30).pow(2) + (y as i32 - 20).pow(2) < 4 {
                 [3e4 * k, 2e4 * k, 1e4 * k]
-            } else if x == 90 && y % 9 == 0 {
+            } else if x == 90 && y.is_multiple_of(9) {
                 [2e7, 1e8, 3e7]
             } else {
                 [t * 2.0, t, t * 0.5]

@@ -55,7 +55,7 @@ fn frame_ranges_hash_patterns_and_16_bit() {
     assert_eq!(names, ["f.0010.png", "f.0011.png", "f.0012.png", "f.0013.png", "f.0014.png"]);
     let p = read_png(&files[0]);
     // 16-bit samples are not all multiples of 257 (i.e. not widened 8-bit).
-    assert!(p.data.iter().any(|v| ((v * 65535.0).round() as u32) % 257 != 0));
+    assert!(p.data.iter().any(|v| !((v * 65535.0).round() as u32).is_multiple_of(257)));
 }
 
 #[test]
