@@ -48,6 +48,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod render;
 pub mod report;
+pub mod resume;
 mod simd;
 pub mod stats;
 

@@ -21,9 +21,13 @@ use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
+use crate::plan::PlanState;
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::{render_codes_into, CodesTarget, Rows};
-use crate::report::{FrameReport, Report, RunCalibration, StageTimes, CURVE_STEP_LN, REPORT_VERSION};
+use crate::report::{
+    FrameReport, Report, Resumed, RunCalibration, StageTimes, CURVE_STEP_LN, REPORT_VERSION,
+};
+use crate::resume::{checkpoint_path, Checkpoint, CHECKPOINT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, RecvTimeoutError};
@@ -303,17 +307,80 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         config.effects.glare != crate::config::EffectMode::Off,
     );
     let size = (first.width, first.height);
-    let mut planner = Planner::new(config, analyser.view.clone());
-    if config.adaptation.model == crate::adapt::Model::Shot {
-        planner.prime(&analyse_frames(&seq.frames, config, &analyser)?);
-    } else if config.preroll_frames > 1 {
-        let k = config.preroll_frames.min(n);
-        planner.prime(&analyse_frames(&seq.frames[..k], config, &analyser)?);
-    }
     let dts = frame_dts(&seq.frames, dt_s);
-    let mut plan_fn = |i: usize, stats: &FrameStats| Ok(planner.plan(stats, dts[i]));
-    let reports =
-        stream(&seq, &out, config, job.encode, job.threads, &analyser, size, &mut plan_fn, progress)?;
+    let ckpt_path = checkpoint_path(&out.path(seq.frames[0].number));
+    // Resume: the frames whose PNG is on disk (a prefix: frames are written
+    // in order) are neither decoded nor rendered again when the checkpoint
+    // covers them; those past it are analysed and planned, not rendered.
+    let (on_disk, checkpoint) = if job.resume {
+        let on_disk = seq.frames.iter().take_while(|f| out.path(f.number).exists()).count();
+        let c = Checkpoint::read(&ckpt_path)?;
+        if let Some(c) = &c {
+            c.check_matches(&ckpt_path, &job.input, &job.output, &seq, config, &job.encode)?;
+        }
+        let usable = config.adaptation.model != crate::adapt::Model::Shot;
+        (on_disk, c.filter(|c| usable && c.written <= on_disk))
+    } else {
+        (0, None)
+    };
+    let from = checkpoint.as_ref().map_or(0, |c| c.written);
+    let mut planner = match checkpoint {
+        Some(c) => Planner::resume(config, analyser.view.clone(), c.state),
+        None => {
+            let mut p = Planner::new(config, analyser.view.clone());
+            if config.adaptation.model == crate::adapt::Model::Shot {
+                p.prime(&analyse_frames(&seq.frames, config, &analyser)?);
+            } else if config.preroll_frames > 1 {
+                let k = config.preroll_frames.min(n);
+                p.prime(&analyse_frames(&seq.frames[..k], config, &analyser)?);
+            }
+            p
+        }
+    };
+    for (k, s) in analyse_frames(&seq.frames[from..on_disk], config, &analyser)?.iter().enumerate() {
+        planner.plan(s, dts[from + k]);
+    }
+    let resumed = job.resume.then_some(Resumed {
+        on_disk,
+        from_checkpoint: from,
+        reanalysed: on_disk - from,
+        rendered: n - on_disk,
+    });
+    let rest = Sequence { frames: seq.frames[on_disk..].to_vec(), gaps: seq.gaps.clone() };
+    let states: Mutex<BTreeMap<usize, PlanState>> = Mutex::new(BTreeMap::new());
+    let saver = CheckpointSaver {
+        inner: progress,
+        states: &states,
+        path: &ckpt_path,
+        head: Checkpoint {
+            version: CHECKPOINT_VERSION,
+            input: job.input.clone(),
+            output: job.output.clone(),
+            frames: seq.frames.iter().map(|f| f.number).collect(),
+            config: config.clone(),
+            encode: job.encode,
+            written: 0,
+            state: planner.state().clone(),
+        },
+        offset: on_disk,
+        next: Mutex::new(0),
+        error: Mutex::new(None),
+    };
+    let mut plan_fn = |i: usize, stats: &FrameStats| {
+        let plan = planner.plan(stats, dts[on_disk + i]);
+        if let Ok(mut m) = states.lock() {
+            m.insert(i, planner.state().clone());
+        }
+        Ok(plan)
+    };
+    let reports = if rest.frames.is_empty() {
+        Vec::new()
+    } else {
+        stream(&rest, &out, config, job.encode, job.threads, &analyser, size, &mut plan_fn, &saver)?
+    };
+    if let Some(e) = saver.error.lock().ok().and_then(|mut e| e.take()) {
+        return Err(e);
+    }
     let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
     // Frames whose own calibration is not the one the run took from the first.
     let first_file = reports.first().and_then(|r| r.file_nits_per_unit);
@@ -331,12 +398,59 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
             disagreeing_frames,
         }),
         config: config.clone(),
+        resumed,
         fps: 1.0 / dt_s,
         curve_ln_start: grid_ln_min(),
         curve_ln_step: CURVE_STEP_LN,
         cuts,
         frames: reports,
     })
+}
+
+/// Forwards progress, and after each frame written saves the checkpoint
+/// of the plan's state after it (atomically; the first failure is kept).
+struct CheckpointSaver<'a> {
+    inner: &'a dyn Progress,
+    /// The plan's state after each frame planned and not yet written, by
+    /// index in the streamed frames.
+    states: &'a Mutex<BTreeMap<usize, PlanState>>,
+    path: &'a Path,
+    head: Checkpoint,
+    /// Frames of the run before the streamed ones (on disk already).
+    offset: usize,
+    /// Index, in the streamed frames, of the next frame to be written.
+    next: Mutex<usize>,
+    error: Mutex<Option<Error>>,
+}
+
+impl Progress for CheckpointSaver<'_> {
+    fn begin(&self, frames: usize) {
+        self.inner.begin(frames);
+    }
+
+    fn calibration(&self, first: &Path, c: &Calibration) {
+        self.inner.calibration(first, c);
+    }
+
+    fn frame_written(&self, number: Option<i64>, path: &Path) {
+        self.inner.frame_written(number, path);
+        let Ok(mut next) = self.next.lock() else { return };
+        let i = *next;
+        *next += 1;
+        let state = self.states.lock().ok().and_then(|mut m| {
+            let s = m.remove(&i);
+            m.retain(|&k, _| k > i);
+            s
+        });
+        let Some(state) = state else { return };
+        let c = Checkpoint { written: self.offset + i + 1, state, ..self.head.clone() };
+        let saved = serde_json::to_vec(&c)
+            .map_err(|e| Error::StateFile { path: self.path.into(), reason: e.to_string() })
+            .and_then(|bytes| write_atomic(self.path, &bytes, number));
+        if let (Err(e), Ok(mut slot)) = (saved, self.error.lock()) {
+            slot.get_or_insert(e);
+        }
+    }
 }
 
 /// A plan step: frame index and statistics in, plan out (in frame order).

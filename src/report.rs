@@ -160,6 +160,19 @@ pub struct RunCalibration {
     pub disagreeing_frames: Vec<i64>,
 }
 
+/// What `--resume` found and did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Resumed {
+    /// Frames whose PNG was on disk, not rendered again.
+    pub on_disk: usize,
+    /// Of those, frames the checkpoint covered (neither decoded nor planned).
+    pub from_checkpoint: usize,
+    /// Frames on disk past the checkpoint: decoded and planned, not rendered.
+    pub reanalysed: usize,
+    /// Frames decoded and rendered in this run.
+    pub rendered: usize,
+}
+
 /// The whole report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
@@ -172,6 +185,9 @@ pub struct Report {
     pub calibration: Option<RunCalibration>,
     /// The configuration that ran.
     pub config: Config,
+    /// What `--resume` did (absent without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed: Option<Resumed>,
     /// Frames per second used.
     pub fps: f64,
     /// `ln L` of the first curve sample.
