@@ -53,6 +53,18 @@ pub enum Error {
         /// What was wrong.
         reason: String,
     },
+    /// A stage of the pipeline failed on a frame (a panic, caught: a bug).
+    #[error("{path}: frame {frame}: {stage} failed: {reason}")]
+    Stage {
+        /// The frame's input file.
+        path: PathBuf,
+        /// Its frame number.
+        frame: FrameLabel,
+        /// `decode`, `statistics`, `plan`, `render`, `encode` or `write`.
+        stage: &'static str,
+        /// What happened.
+        reason: String,
+    },
     /// A temporal-stability check failed (`eyetone check`).
     #[error("check failed: {0}")]
     CheckFailed(String),

@@ -75,6 +75,59 @@ pub struct MapJob {
     pub resume: bool,
 }
 
+/// Runs `f` (stage `stage` of the frame `sf`), turning a panic into an
+/// error naming the frame: a panicking thread would otherwise leave its
+/// frame's permit unreturned and the run waiting.
+fn guarded<T>(stage: &'static str, sf: &SequenceFrame, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        fault(stage, sf)?;
+        f()
+    })) {
+        Ok(r) => r,
+        Err(panic) => {
+            let reason = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panicked".into());
+            Err(Error::Stage {
+                path: sf.path.clone(),
+                frame: crate::error::FrameLabel(sf.number),
+                stage,
+                reason,
+            })
+        }
+    }
+}
+
+/// Test builds only: `EYETONE_FAULT=STAGE:N[:error]` makes stage `STAGE`
+/// of frame number `N` panic (or fail), so the tests can prove every
+/// failure ends the run (tests/faults.rs). Release builds compile it out.
+#[cfg(debug_assertions)]
+fn fault(stage: &'static str, sf: &SequenceFrame) -> Result<()> {
+    let Ok(spec) = std::env::var("EYETONE_FAULT") else { return Ok(()) };
+    let mut it = spec.split(':');
+    let (want, n, how) = (it.next(), it.next().and_then(|v| v.parse::<i64>().ok()), it.next());
+    if want == Some(stage) && n == sf.number.or(Some(0)) {
+        if how == Some("error") {
+            return Err(Error::Stage {
+                path: sf.path.clone(),
+                frame: crate::error::FrameLabel(sf.number),
+                stage,
+                reason: "injected fault".into(),
+            });
+        }
+        panic!("injected panic in {stage}");
+    }
+    Ok(())
+}
+
+#[cfg(not(debug_assertions))]
+#[inline(always)]
+fn fault(_stage: &'static str, _sf: &SequenceFrame) -> Result<()> {
+    Ok(())
+}
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -139,6 +192,7 @@ fn decode_and_analyse(
     }
     let decode_ms = ms(t);
     let t = Instant::now();
+    fault("statistics", f)?;
     let stats = rows.finish(&frame);
     Ok((frame, stats, StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() }))
 }
@@ -170,8 +224,9 @@ impl Worker<'_> {
             Read::Repeat { index } => return dec_tx.send(Decoded::Repeat { index }).is_ok(),
             Read::Bytes { index, bytes } => (index, bytes),
         };
+        let sf = &self.seq.frames[index];
         let decoded =
-            decode_and_analyse(&bytes, &self.seq.frames[index], self.config, self.analyser, self.planes);
+            guarded("decode", sf, || decode_and_analyse(&bytes, sf, self.config, self.analyser, self.planes));
         if let Some(b) = Arc::into_inner(bytes) {
             self.files.give(b);
         }
@@ -190,6 +245,17 @@ impl Worker<'_> {
     /// Renders, quantises and encodes one planned frame and sends it to the
     /// writer; false when the run is over for this worker.
     fn render(&self, p: Planned, enc_tx: &crossbeam_channel::Sender<Encoded>) -> bool {
+        let (index, sf) = (p.index, &self.seq.frames[p.index]);
+        match guarded("render", sf, || Ok(self.render_frame(p, enc_tx))) {
+            Ok(go_on) => go_on,
+            Err(e) => {
+                self.failure.set(index, e);
+                false
+            }
+        }
+    }
+
+    fn render_frame(&self, p: Planned, enc_tx: &crossbeam_channel::Sender<Encoded>) -> bool {
         let (size, encode) = (self.size, self.encode);
         let mut times = p.times;
         let t = Instant::now();
@@ -206,7 +272,15 @@ impl Worker<'_> {
         let t = Instant::now();
         let sf = &self.seq.frames[p.index];
         let path = self.out.path(sf.number);
-        let encoded = encode_codes_into(&codes, encode.compression, self.pngs.take());
+        let encoded = match guarded("encode", sf, || {
+            Ok(encode_codes_into(&codes, encode.compression, self.pngs.take()))
+        }) {
+            Ok(e) => e,
+            Err(e) => {
+                self.failure.set(p.index, e);
+                return false;
+            }
+        };
         self.codes.give(codes.data);
         match encoded {
             Ok(bytes) => {
@@ -626,7 +700,7 @@ pub fn stream(
                         let sf = &seq.frames[e.index];
                         let path = out.path(sf.number);
                         let t = Instant::now();
-                        if let Err(err) = write_atomic(&path, &e.bytes, sf.number) {
+                        if let Err(err) = guarded("write", sf, || write_atomic(&path, &e.bytes, sf.number)) {
                             failure.set(e.index, err);
                             return done;
                         }
@@ -668,7 +742,7 @@ pub fn stream(
                     }
                 };
                 let t = Instant::now();
-                let plan = match plan(next_plan, &stats) {
+                let plan = match guarded("plan", &seq.frames[next_plan], || plan(next_plan, &stats)) {
                     Ok(p) => p,
                     Err(e) => {
                         failure.set(next_plan, e);

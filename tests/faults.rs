@@ -1,0 +1,69 @@
+//! Issue 17: every failure ends the run. A panic (or an error) injected in
+//! any stage of one frame (`EYETONE_FAULT`, compiled into test builds only)
+//! ends `map` with exit 1 naming the frame and the stage, in bounded time,
+//! with one worker and with two, and leaves only whole PNGs behind.
+
+mod util;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use util::*;
+
+#[test]
+fn a_fault_in_any_stage_ends_the_run_naming_the_frame() {
+    let d = tempfile::tempdir().unwrap();
+    // More frames than a run keeps in flight, so a lost permit would hang it.
+    for n in 1..=16 {
+        write_exr(&d.path().join(format!("in.{n:04}.exr")), 64, 36, |x, y| {
+            (1.0 + (x * y % 7) as f32 + n as f32, 2.0, 3.0)
+        });
+    }
+    let input = d.path().join("in.%04d.exr");
+    for stage in ["decode", "statistics", "plan", "render", "encode", "write"] {
+        for threads in ["1", "2"] {
+            for how in ["panic", "error"] {
+                let out = d.path().join(format!("{stage}-{threads}-{how}"));
+                let pattern = out.join("f.%04d.png");
+                let mut child = Command::new(env!("CARGO_BIN_EXE_eyetone"))
+                    .args([
+                        "map",
+                        input.to_str().unwrap(),
+                        "-o",
+                        pattern.to_str().unwrap(),
+                        "-q",
+                        "--threads",
+                        threads,
+                    ])
+                    .env("EYETONE_FAULT", format!("{stage}:5:{how}"))
+                    .env("RUST_BACKTRACE", "0")
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap();
+                let start = Instant::now();
+                let status = loop {
+                    if let Some(s) = child.try_wait().unwrap() {
+                        break s;
+                    }
+                    if start.elapsed() > Duration::from_secs(30) {
+                        child.kill().unwrap();
+                        panic!("{stage} {how} with {threads} thread(s): the run hung");
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                };
+                let mut err = String::new();
+                std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+                assert_eq!(status.code(), Some(1), "{stage} {how} {threads}: {err}");
+                assert!(err.contains("frame 5") && err.contains(stage), "{stage} {how} {threads}: {err}");
+                // Only whole frames, and none from the failed one on.
+                for p in pngs(&out) {
+                    let n: usize = p.file_stem().unwrap().to_string_lossy()[2..].parse().unwrap();
+                    assert!(n < 5, "{stage} {how}: frame {n} written after the failure");
+                    read_png(&p);
+                }
+                let stray = std::fs::read_dir(&out).map_or(0, |r| {
+                    r.filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp")).count()
+                });
+                assert_eq!(stray, 0, "{stage} {how}: temporary files left");
+            }
+        }
+    }
+}
