@@ -203,11 +203,82 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta })
 }
 
+/// Checks the size counters at the head of every DWAA/DWAB chunk against
+/// what the chunk's pixels can need, before the `exr` crate sees them: it
+/// hands an unchecked size to its inflater as a capacity, and an absurd one
+/// is an allocation failure, which aborts the process (no `catch_unwind`
+/// can save it). Each of the eleven little-endian u64 counters (OpenEXR's
+/// `DataSizesSingle`) must stay under twice the chunk's raw size plus
+/// 64 KiB, and the compressed sizes under the chunk's length.
+fn check_dwa_chunks(bytes: &[u8], meta: &exr::meta::MetaData) -> std::result::Result<(), String> {
+    use exr::block::chunk::CompressedBlock;
+    use exr::compression::Compression as C;
+    if !meta.headers.iter().any(|h| matches!(h.compression, C::DWAA(_) | C::DWAB(_))) {
+        return Ok(());
+    }
+    let chunks = exr::block::read(std::io::Cursor::new(bytes), false)
+        .and_then(|r| r.all_chunks(false))
+        .map_err(|e| format!("cannot read the chunks: {e}"))?;
+    for chunk in chunks {
+        let chunk = chunk.map_err(|e| format!("cannot read a chunk: {e}"))?;
+        let Some(header) = meta.headers.get(chunk.layer_index) else { continue };
+        if !matches!(header.compression, C::DWAA(_) | C::DWAB(_)) {
+            continue;
+        }
+        let bounds = header
+            .get_block_data_indices(&chunk.compressed_block)
+            .and_then(|i| header.get_absolute_block_pixel_coordinates(i))
+            .map_err(|e| format!("a DWA chunk lies outside the image: {e}"))?;
+        let per_pixel: usize = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample()).sum();
+        let raw = bounds.size.area().saturating_mul(per_pixel);
+        let data = match &chunk.compressed_block {
+            CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
+            CompressedBlock::Tile(t) => &t.compressed_pixels_le,
+            _ => continue,
+        };
+        // Empty, or stored raw because compression would not have helped.
+        if data.is_empty() || data.len() == raw {
+            continue;
+        }
+        let counter =
+            |k: usize| data.get(8 * k..8 * k + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
+        let at = bounds.position.y();
+        let Some(counters) = (0..11).map(counter).collect::<Option<Vec<u64>>>() else {
+            return Err(format!("the DWA chunk at row {at} is cut short in its header"));
+        };
+        let limit = 2 * raw as u64 + 65536;
+        let names = [
+            "version",
+            "unknown-data size",
+            "unknown-data compressed size",
+            "AC compressed size",
+            "DC compressed size",
+            "RLE compressed size",
+            "RLE size",
+            "RLE raw size",
+            "AC count",
+            "DC count",
+        ];
+        for (k, name) in names.iter().enumerate().skip(1) {
+            let bound = if (2..=5).contains(&k) { data.len() as u64 } else { limit };
+            if counters[k] > bound {
+                return Err(format!(
+                    "the DWA chunk at row {at} claims a {name} of {} bytes, more than its {} pixels can need ({bound})",
+                    counters[k],
+                    bounds.size.area()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Decodes an OpenEXR file.
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance } = header(file)?;
+    check_dwa_chunks(bytes, &meta).map_err(err)?;
     let header = &meta.headers[cand.part];
     let display = header.shared_attributes.display_window;
 
