@@ -21,12 +21,12 @@ fn maps_a_shipped_sequence_to_numbered_pngs() {
     assert!(files[0].ends_with("frame.0001.png") && files[71].ends_with("frame.0072.png"));
     let p = read_png(&files[0]);
     assert_eq!((p.width, p.height, p.channels), (160, 90, 3));
-    // No temporary files left behind.
-    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e
-        .unwrap()
-        .file_name()
-        .to_string_lossy()
-        .starts_with('.')));
+    // No temporary files left behind (the resume checkpoint stays, on purpose).
+    assert!(dir.path().join(".eyetone-checkpoint.json").exists());
+    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        name == ".eyetone-checkpoint.json" || !name.starts_with('.')
+    }));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["frames"].as_array().unwrap().len(), 72);
     assert_eq!(r["frames"][0]["frame"], 1);

@@ -10,6 +10,11 @@ use util::*;
 
 #[test]
 fn a_fault_in_any_stage_ends_the_run_naming_the_frame() {
+    // The hook is compiled in with debug assertions only (`cargo test`).
+    if !cfg!(debug_assertions) {
+        eprintln!("skipped: a build without debug assertions has no fault hook");
+        return;
+    }
     let d = tempfile::tempdir().unwrap();
     // More frames than a run keeps in flight, so a lost permit would hang it.
     for n in 1..=16 {

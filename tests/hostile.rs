@@ -52,3 +52,42 @@ fn single_byte_mutants_of_dwa_files_decode_or_are_refused() {
         assert!(refused > 0);
     }
 }
+
+/// Peak resident memory of the children waited for so far, bytes.
+fn children_peak_rss() -> u64 {
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage writes one rusage into the struct we own.
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) };
+    u.ru_maxrss as u64 * 1024
+}
+
+#[test]
+fn a_tiny_file_declaring_a_huge_frame_is_refused_before_allocating() {
+    let d = tempfile::tempdir().unwrap();
+    // 65 bytes of Radiance header declaring 16384 x 16384 and one byte of data.
+    let hdr = d.path().join("huge.hdr");
+    let mut b = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 16384 +X 16384\n".to_vec();
+    b.resize(65, 2);
+    std::fs::write(&hdr, &b).unwrap();
+    // A small EXR whose windows are patched to 16384 x 16384: its chunk
+    // table is the small frame's.
+    let exr = d.path().join("huge.exr");
+    write_exr(&exr, 8, 8, |_, _| (1.0, 1.0, 1.0));
+    let mut e = std::fs::read(&exr).unwrap();
+    for name in [&b"dataWindow\0box2i\0"[..], &b"displayWindow\0box2i\0"[..]] {
+        let at = e.windows(name.len()).position(|w| w == name).unwrap() + name.len() + 4;
+        e[at + 8..at + 12].copy_from_slice(&16383i32.to_le_bytes());
+        e[at + 12..at + 16].copy_from_slice(&16383i32.to_le_bytes());
+    }
+    std::fs::write(&exr, &e).unwrap();
+    for input in [&hdr, &exr] {
+        let out =
+            eyetone(&["map", input.to_str().unwrap(), "-o", d.path().join("o.png").to_str().unwrap(), "-q"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains(&*input.file_name().unwrap().to_string_lossy()), "{err}");
+    }
+    let peak = children_peak_rss();
+    assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
+    eprintln!("peak resident memory of the runs: {} MB", peak >> 20);
+}

@@ -165,6 +165,16 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     if dw == 0 || dh == 0 {
         return Err(err("display window is empty".into()));
     }
+    // Every chunk has an 8-byte offset and at least an 8-byte leader: a
+    // file too short for them declares more than it holds (checked before
+    // anything frame-sized is allocated).
+    let chunks: usize = meta.headers.iter().map(|h| h.chunk_count).sum();
+    if chunks.saturating_mul(16) > bytes.len() {
+        return Err(err(format!(
+            "the file ({} bytes) is too short for the {chunks} chunks its header declares",
+            bytes.len()
+        )));
+    }
     // Subsampled luminance or colour planes cannot be placed pixel for pixel.
     let needed: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],

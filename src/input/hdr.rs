@@ -105,16 +105,28 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze } = header(file)?;
     let data = &bytes[data_at..];
     let mut scan = vec![[0u8; 4]; w];
-    // Pixels with a zero exponent are black: the planes start zeroed.
-    let mut rgb: [Vec<f32>; 3] = std::array::from_fn(|_| pool.take_filled(w * h, 0.0));
+    // A picture its data could plausibly hold (new-style run-length coding
+    // packs at most 127 samples into 2 bytes) gets its planes at once,
+    // zeroed (a zero exponent is black). Any other grows row by row as its
+    // rows decode, so a short file that declares a huge picture fails at
+    // its first missing row having allocated only what it held (old-style
+    // runs can legitimately pack more, so such files are not refused).
+    let plausible = (w as u64).saturating_mul(h as u64) <= (data.len() as u64).saturating_mul(64);
+    let mut rgb: [Vec<f32>; 3] =
+        std::array::from_fn(|_| if plausible { pool.take_filled(w * h, 0.0) } else { Vec::new() });
     let mut p = 0usize;
     for row in 0..h {
         p = read_scanline(data, p, &mut scan)
             .ok_or_else(|| err(format!("truncated or corrupt pixel data at scanline {row}")))?;
-        let y = if flip_y { h - 1 - row } else { row };
+        if !plausible {
+            for plane in rgb.iter_mut() {
+                plane.resize((row + 1) * w, 0.0);
+            }
+        }
+        // Rows land in file order; a bottom-up picture is turned over below.
         for (x, px) in scan.iter().enumerate() {
             let xx = if flip_x { w - 1 - x } else { x };
-            let i = y * w + xx;
+            let i = row * w + xx;
             if px[3] == 0 {
                 continue;
             }
@@ -123,6 +135,14 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             let scale = 2f64.powf(f) / exposure;
             for c in 0..3 {
                 rgb[c][i] = ((px[c] as f64 + 0.5) * scale) as f32;
+            }
+        }
+    }
+    if flip_y {
+        for plane in rgb.iter_mut() {
+            for y in 0..h / 2 {
+                let (top, bottom) = plane.split_at_mut((h - 1 - y) * w);
+                top[y * w..(y + 1) * w].swap_with_slice(&mut bottom[..w]);
             }
         }
     }
