@@ -90,6 +90,15 @@ impl Error {
     }
 }
 
+/// The message of a caught panic (`catch_unwind`'s payload), or `fallback`.
+pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send), fallback: &str) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| fallback.into())
+}
+
 /// A frame number for messages; `-` when the file carries none.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FrameLabel(pub Option<i64>);

@@ -85,11 +85,7 @@ fn guarded<T>(stage: &'static str, sf: &SequenceFrame, f: impl FnOnce() -> Resul
     })) {
         Ok(r) => r,
         Err(panic) => {
-            let reason = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "panicked".into());
+            let reason = crate::error::panic_message(&*panic, "panicked");
             Err(Error::Stage {
                 path: sf.path.clone(),
                 frame: crate::error::FrameLabel(sf.number),

@@ -11,29 +11,6 @@ fn relative() -> String {
     root().join("tests/data/carrots-relative.exr").to_string_lossy().into()
 }
 
-/// Mean L* and mean CIELAB chroma of an sRGB PNG.
-fn lstar_chroma(path: &Path) -> (f64, f64) {
-    let p = read_png(path);
-    let f = |t: f64| {
-        if t > (6.0f64 / 29.0).powi(3) {
-            t.cbrt()
-        } else {
-            t / (3.0 * (6.0f64 / 29.0).powi(2)) + 4.0 / 29.0
-        }
-    };
-    let (mut l, mut c) = (0.0, 0.0);
-    for px in p.data.chunks(p.channels) {
-        let [r, g, b] = [px[0], px[1], px[2]].map(eyetone::colour::srgb_eotf);
-        let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.9505;
-        let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
-        let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.089;
-        l += 116.0 * f(y) - 16.0;
-        c += (500.0 * (f(x) - f(y))).hypot(200.0 * (f(y) - f(z)));
-    }
-    let n = (p.data.len() / p.channels) as f64;
-    (l / n, c / n)
-}
-
 /// Maps `input` to one PNG in `dir` with `extra`; returns stderr and the report.
 fn map(dir: &Path, input: &str, name: &str, extra: &[&str]) -> (String, Value) {
     let out = dir.join(format!("{name}.png"));

@@ -5,7 +5,7 @@
 
 mod util;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use util::*;
 
 #[test]
@@ -43,17 +43,8 @@ fn a_fault_in_any_stage_ends_the_run_naming_the_frame() {
                     .stderr(Stdio::piped())
                     .spawn()
                     .unwrap();
-                let start = Instant::now();
-                let status = loop {
-                    if let Some(s) = child.try_wait().unwrap() {
-                        break s;
-                    }
-                    if start.elapsed() > Duration::from_secs(30) {
-                        child.kill().unwrap();
-                        panic!("{stage} {how} with {threads} thread(s): the run hung");
-                    }
-                    std::thread::sleep(Duration::from_millis(10));
-                };
+                let status = wait_at_most(&mut child, Duration::from_secs(30))
+                    .unwrap_or_else(|| panic!("{stage} {how} with {threads} thread(s): the run hung"));
                 let mut err = String::new();
                 std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
                 assert_eq!(status.code(), Some(1), "{stage} {how} {threads}: {err}");

@@ -140,17 +140,8 @@ fn a_frame_that_fails_to_decode_ends_the_run_at_either_end_and_with_any_worker_c
                 .stderr(std::process::Stdio::piped())
                 .spawn()
                 .unwrap();
-            let start = Instant::now();
-            let status = loop {
-                if let Some(s) = child.try_wait().unwrap() {
-                    break s;
-                }
-                if start.elapsed() > Duration::from_secs(60) {
-                    let _ = child.kill();
-                    panic!("frame {bad} bad, {threads} threads: the run did not end");
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            };
+            let status = wait_at_most(&mut child, Duration::from_secs(60))
+                .unwrap_or_else(|| panic!("frame {bad} bad, {threads} threads: the run did not end"));
             let mut err = String::new();
             std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
             assert_eq!(status.code(), Some(1), "frame {bad}, {threads} threads: {err}");

@@ -7,26 +7,7 @@ use util::*;
 
 /// Maps `name` with `extra` options, measures it, returns the flicker JSON.
 fn run(name: &str, extra: &[&str]) -> Value {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("f.%04d.png");
-    let report = dir.path().join("r.json");
-    let json = dir.path().join("m.json");
-    let input = seq(name);
-    let mut args =
-        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    eyetone_ok(&args);
-    eyetone_ok(&[
-        "flicker",
-        out.to_str().unwrap(),
-        "--input",
-        &seq(name),
-        "--report",
-        report.to_str().unwrap(),
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap()
+    map_and_measure(name, extra, true).1
 }
 
 fn shot(m: &Value, key: &str) -> f64 {

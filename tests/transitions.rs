@@ -8,25 +8,7 @@ use util::*;
 
 /// Maps `name` with `extra` options; returns the report and the flicker JSON.
 fn run(name: &str, extra: &[&str]) -> (Value, Value) {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("f.%04d.png");
-    let report = dir.path().join("r.json");
-    let json = dir.path().join("m.json");
-    let input = seq(name);
-    let mut args =
-        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    eyetone_ok(&args);
-    eyetone_ok(&[
-        "flicker",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    let r = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    (r, serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap())
+    map_and_measure(name, extra, false)
 }
 
 fn mean_lstar(m: &Value) -> Vec<f64> {
@@ -143,34 +125,12 @@ fn a_fast_sunrise_and_lights_on_are_not_white() {
     }
 }
 
-/// Mean CIELAB chroma C* of an sRGB PNG (D65).
-fn mean_chroma(path: &std::path::Path) -> f64 {
-    let p = read_png(path);
-    let f = |t: f64| {
-        if t > (6.0f64 / 29.0).powi(3) {
-            t.cbrt()
-        } else {
-            t / (3.0 * (6.0f64 / 29.0).powi(2)) + 4.0 / 29.0
-        }
-    };
-    let mut sum = 0.0;
-    for c in p.data.chunks(p.channels) {
-        let [r, g, b] = [c[0], c[1], c[2]].map(eyetone::colour::srgb_eotf);
-        let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.9505;
-        let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
-        let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.089;
-        let (fx, fy, fz) = (f(x), f(y), f(z));
-        sum += (500.0 * (fx - fy)).hypot(200.0 * (fy - fz));
-    }
-    sum / (p.data.len() / p.channels) as f64
-}
-
 #[test]
 fn colour_returns_within_half_a_second_of_lights_on() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.%04d.png");
     eyetone_ok(&["map", &seq("lights-on"), "-o", out.to_str().unwrap(), "-q"]);
-    let c = |n: usize| mean_chroma(&dir.path().join(format!("f.{n:04}.png")));
+    let c = |n: usize| lstar_chroma(&dir.path().join(format!("f.{n:04}.png"))).1;
     // The lights come on at frame 25; the last frame is 2 s later.
     let (before, half, adapted) = (c(24), c(25 + 12), c(72));
     assert!(half >= 0.9 * adapted, "chroma {half} at 0.5 s against {adapted} adapted");

@@ -444,11 +444,7 @@ fn by_format<T>(
     match result {
         Ok(r) => r,
         Err(panic) => {
-            let msg = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
+            let msg = crate::error::panic_message(&*panic, "unknown panic");
             Err(Error::decode(path, number, format!("decoder failed: {msg}")))
         }
     }

@@ -88,3 +88,72 @@ pub fn pngs(dir: &Path) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// Mean CIE L* and mean CIELAB chroma C* (D65) of an sRGB PNG.
+pub fn lstar_chroma(path: &Path) -> (f64, f64) {
+    let p = read_png(path);
+    let f = |t: f64| {
+        if t > (6.0f64 / 29.0).powi(3) {
+            t.cbrt()
+        } else {
+            t / (3.0 * (6.0f64 / 29.0).powi(2)) + 4.0 / 29.0
+        }
+    };
+    let (mut l, mut c) = (0.0, 0.0);
+    for px in p.data.chunks(p.channels) {
+        let [r, g, b] = [px[0], px[1], px[2]].map(eyetone::colour::srgb_eotf);
+        let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.9505;
+        let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+        let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.089;
+        l += 116.0 * f(y) - 16.0;
+        c += (500.0 * (f(x) - f(y))).hypot(200.0 * (f(y) - f(z)));
+    }
+    let n = (p.data.len() / p.channels) as f64;
+    (l / n, c / n)
+}
+
+/// Waits for `child` at most `limit`; `None` (and the child killed) if it
+/// is still running then.
+pub fn wait_at_most(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+) -> Option<std::process::ExitStatus> {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// Maps the shipped sequence `name` with `extra` options and measures what
+/// it wrote (against the input too, with `with_input`): the report and the
+/// flicker JSON.
+pub fn map_and_measure(
+    name: &str,
+    extra: &[&str],
+    with_input: bool,
+) -> (serde_json::Value, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.%04d.png");
+    let report = dir.path().join("r.json");
+    let json = dir.path().join("m.json");
+    let input = seq(name);
+    let mut args =
+        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    eyetone_ok(&args);
+    let mut flicker = vec!["flicker", out.to_str().unwrap(), "--report", report.to_str().unwrap()];
+    if with_input {
+        flicker.extend_from_slice(&["--input", &input]);
+    }
+    flicker.extend_from_slice(&["--json", json.to_str().unwrap()]);
+    eyetone_ok(&flicker);
+    let read = |p: &Path| serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+    (read(&report), read(&json))
+}
