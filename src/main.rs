@@ -248,6 +248,9 @@ struct CommonArgs {
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
     layer: Option<String>,
+    /// Memory for frames, MB: a frame needing more than an eighth of it (20 bytes a pixel) is refused from its header, before anything is allocated. Default: half of the machine's memory.
+    #[arg(long, value_name = "MB")]
+    memory_limit: Option<u64>,
     /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.
     #[arg(long, value_enum, default_value_t = AlphaArg::Keep)]
     alpha: AlphaArg,
@@ -348,6 +351,7 @@ impl CommonArgs {
                     AlphaArg::Keep => eyetone::input::AlphaMode::Keep,
                     AlphaArg::Drop => eyetone::input::AlphaMode::Drop,
                 },
+                max_frame_bytes: Some(self.memory_limit.map_or_else(half_of_memory, |mb| mb << 20) / 8),
             },
             fov_deg: self.fov,
             display: Display { ld_max_cd_m2: self.ld_max, ld_range: self.ld_range },
@@ -540,6 +544,17 @@ fn flicker(a: &FlickerArgs) -> anyhow::Result<eyetone::metrics::FlickerReport> {
         std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(r)
+}
+
+/// Half of the machine's physical memory, bytes (4 GiB if it cannot be read).
+fn half_of_memory() -> u64 {
+    // SAFETY: sysconf takes no pointers and only reads a system value.
+    let (pages, size) = unsafe { (libc::sysconf(libc::_SC_PHYS_PAGES), libc::sysconf(libc::_SC_PAGESIZE)) };
+    if pages > 0 && size > 0 {
+        (pages as u64).saturating_mul(size as u64) / 2
+    } else {
+        8 << 30
+    }
 }
 
 /// `1, 2, 3, … 40` for a long list of frame numbers.

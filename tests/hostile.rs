@@ -91,3 +91,25 @@ fn a_tiny_file_declaring_a_huge_frame_is_refused_before_allocating() {
     assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
     eprintln!("peak resident memory of the runs: {} MB", peak >> 20);
 }
+
+#[test]
+fn frames_over_the_memory_limit_are_refused_from_their_header() {
+    let d = tempfile::tempdir().unwrap();
+    // A fuzzing find: a 10 x 20 data window in a 1 x 150994926 display
+    // window, under the pixel limit; it needed 2.9 GB before the budget.
+    let found = root().join("tests/data/fuzz/display-window-1x150994926.exr");
+    let out =
+        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("o.png").to_str().unwrap(), "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("memory limit") && err.contains("--memory-limit"), "{err}");
+    // A legal frame over a budget set low, refused the same way; and mapped under a larger one.
+    let frame = seq("blink").replace("%04d", "0001");
+    let o = d.path().join("b.png");
+    let out = eyetone(&["map", &frame, "-o", o.to_str().unwrap(), "-q", "--memory-limit", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("160 x 90 frame"));
+    eyetone_ok(&["map", &frame, "-o", o.to_str().unwrap(), "-q", "--memory-limit", "64"]);
+    let peak = children_peak_rss();
+    assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
+}

@@ -14,7 +14,8 @@ use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(frame) = decode_frame(data, Path::new("fuzz-case"), Some(1), &ReadOptions::default()) else {
+    let opts = ReadOptions { max_frame_bytes: Some(256 << 20), ..ReadOptions::default() };
+    let Ok(frame) = decode_frame(data, Path::new("fuzz-case"), Some(1), &opts) else {
         return;
     };
     let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
@@ -23,5 +24,5 @@ fuzz_target!(|data: &[u8]| {
     let stats = an.analyse(&frame);
     let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
     let codes = render_codes(&frame, &stats, &plan, &an, BitDepth::Eight);
-    assert_eq!(codes.data.len(), frame.width * frame.height * 3);
+    assert_eq!(codes.data.len(), frame.width * frame.height * codes.channels);
 });

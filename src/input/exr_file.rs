@@ -165,6 +165,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     if dw == 0 || dh == 0 {
         return Err(err("display window is empty".into()));
     }
+    super::check_budget(dw, dh, opts).map_err(err)?;
     // Every chunk has an 8-byte offset and at least an 8-byte leader: a
     // file too short for them declares more than it holds (checked before
     // anything frame-sized is allocated).

@@ -76,6 +76,31 @@ pub struct ReadOptions {
     /// Whether an EXR's alpha channel (`A` of the layer) is read and written.
     #[serde(default)]
     pub alpha: AlphaMode,
+    /// Refuse a frame whose decoded planes would take more than this many
+    /// bytes, from its header, before anything is allocated (`None`: no
+    /// limit but [`MAX_PIXELS`]). The binary sets it from `--memory-limit`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_frame_bytes: Option<u64>,
+}
+
+/// Bytes a decoded frame of `pixels` takes: three f32 planes, alpha, and
+/// the luminance plane or pyramid level that rendering adds.
+pub fn frame_bytes(pixels: u64) -> u64 {
+    pixels.saturating_mul(20)
+}
+
+/// Refuses a frame of `w × h` over `opts.max_frame_bytes`, naming the size.
+pub(crate) fn check_budget(w: usize, h: usize, opts: &ReadOptions) -> std::result::Result<(), String> {
+    let need = frame_bytes((w as u64).saturating_mul(h as u64));
+    match opts.max_frame_bytes {
+        Some(max) if need > max => Err(format!(
+            "a {w} x {h} frame needs about {} MB, over the memory limit of {} MB a frame; \
+             raise it with --memory-limit",
+            need >> 20,
+            max >> 20
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// What to do with an input's alpha channel.
