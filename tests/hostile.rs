@@ -103,6 +103,12 @@ fn frames_over_the_memory_limit_are_refused_from_their_header() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("memory limit") && err.contains("--memory-limit"), "{err}");
+    // A second: a data window far larger than the display window.
+    let found = root().join("tests/data/fuzz/data-window-over-budget.exr");
+    let out =
+        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("p.png").to_str().unwrap(), "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
     // A legal frame over a budget set low, refused the same way; and mapped under a larger one.
     let frame = seq("blink").replace("%04d", "0001");
     let o = d.path().join("b.png");

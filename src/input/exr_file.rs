@@ -165,7 +165,9 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     if dw == 0 || dh == 0 {
         return Err(err("display window is empty".into()));
     }
+    // The data window's planes are allocated too (then placed in the display window's).
     super::check_budget(dw, dh, opts).map_err(err)?;
+    super::check_budget(data_size.x(), data_size.y(), opts).map_err(err)?;
     // Every chunk has an 8-byte offset and at least an 8-byte leader: a
     // file too short for them declares more than it holds (checked before
     // anything frame-sized is allocated).
