@@ -45,8 +45,6 @@ pub const ACUITY_BAND: f64 = 0.05;
 pub const PENALTY_DEAD_ZONE_LN: f64 = 0.1;
 /// The ceiling loop's stopping fraction in sequences (see `curve`).
 pub const SEQUENCE_STOP_FRACTION: f64 = 1e-4;
-/// Seconds the histogram curve's weight takes to move from 0 to 1 at most.
-pub const BLEND_FADE_S: f64 = 0.5;
 /// What the ceilings must leave of the histogram for its curve to be used
 /// alone in a sequence (below, it is blended with the linear fallback, see
 /// [`histogram_weight`]).
@@ -148,7 +146,6 @@ pub struct PlanState {
     tracks: [Track; 3],
     /// The previous frame's structure grid, for cut detection.
     prev_structure: Structure,
-    prev_log_mean_cd_m2: f64,
     frames: u64,
     /// ln of the previous frame's displayed adaptation level (cd/m²), for
     /// the opt-in `--max-speed`.
@@ -157,9 +154,6 @@ pub struct PlanState {
     histogram_weight: f64,
     /// The last histogram-mode curve, for fading out of it.
     last_histogram: Option<ToneCurve>,
-    /// Whether the last frame's curve was built in histogram mode.
-    #[serde(default)]
-    was_histogram: bool,
 }
 
 impl PlanState {
@@ -375,12 +369,10 @@ impl Planner {
                 hist: None,
                 tracks: [Track::default(); 3],
                 prev_structure: Structure::default(),
-                prev_log_mean_cd_m2: 0.0,
                 frames: 0,
                 prev_ln_display: 0.0,
                 histogram_weight: 1.0,
                 last_histogram: None,
-                was_histogram: false,
             },
             pooled: None,
             index: 0,
@@ -466,9 +458,9 @@ impl Planner {
         self.config.cuts.detect && score > CUT_SCORE
     }
 
+    /// Keeps what the next frame's cut decision compares against.
     fn remember(&mut self, stats: &FrameStats) {
         self.state.prev_structure = stats.structure.clone();
-        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
         self.state.frames += 1;
     }
 
@@ -529,9 +521,7 @@ impl Planner {
         let (scotopic, acuity) = self.decide_eye_effects(l5 * colour_scale, l5 * acuity_scale, reset, dt_s);
         let (curve, mode) = self.curve(&smoothed, a, g, ratio, reset, dt_s);
 
-        self.state.prev_structure = stats.structure.clone();
-        self.state.prev_log_mean_cd_m2 = stats.fovea_log_mean_cd_m2;
-        self.state.frames += 1;
+        self.remember(stats);
         self.index += 1;
         FramePlan {
             number: stats.number,
@@ -755,9 +745,9 @@ impl Planner {
     /// recovering crosses it). Here the loop never gives up, and the
     /// histogram curve's weight is a smooth step of what the ceilings of a
     /// steadily adapted observer leave (`remaining`), 0 at pcond's 2.5 %
-    /// and 1 from [`BLEND_FULL_FRACTION`] up; a
-    /// change of mode that no such fraction measures (the scene coming to
-    /// fit the display) fades over [`EFFECT_FADE_S`].
+    /// and 1 from [`BLEND_FULL_FRACTION`] up. The weight moves at most 1 per
+    /// [`EFFECT_FADE_S`], so a change of mode that no such fraction
+    /// measures (the scene coming to fit the display) fades too.
     fn blended(
         &mut self,
         w: ward97::Ward97,
@@ -774,11 +764,9 @@ impl Planner {
             mode_name(w.mode)
         };
         let st = &mut self.state;
-        // The weight moves toward its target at most 1 per BLEND_FADE_S: the
+        // The weight moves toward its target at most 1 per EFFECT_FADE_S: the
         // two curves can differ by tens of L*.
-        st.histogram_weight =
-            if reset { target } else { fade_over(st.histogram_weight, target, dt_s, BLEND_FADE_S) };
-        st.was_histogram = hist;
+        st.histogram_weight = if reset { target } else { fade(st.histogram_weight, target, dt_s) };
         if hist {
             st.last_histogram = Some(w.curve.clone());
         }
@@ -821,12 +809,7 @@ fn add_into(acc: &mut Smoothed, h: &Smoothed) {
 
 /// Moves `value` linearly toward `target`, covering 0 → 1 in [`EFFECT_FADE_S`].
 fn fade(value: f64, target: f64, dt_s: f64) -> f64 {
-    fade_over(value, target, dt_s, EFFECT_FADE_S)
-}
-
-/// Moves `value` linearly toward `target`, covering 0 → 1 in `span_s`.
-fn fade_over(value: f64, target: f64, dt_s: f64, span_s: f64) -> f64 {
-    let step = dt_s.max(0.0) / span_s;
+    let step = dt_s.max(0.0) / EFFECT_FADE_S;
     if value < target {
         (value + step).min(target)
     } else {

@@ -268,7 +268,8 @@ struct Renderer<'a> {
     glare_s: f32,
     keep: f32,
     scot_s: f32,
-    ratio: f32,
+    /// Factor on each pixel's luminance that colour loss sees (the cones' sensitivity).
+    colour_scale: f32,
     weights: [f32; 3],
     curve: CurveEval<'a>,
     /// Rows with AVX2 (only ever true when the CPU has it).
@@ -332,7 +333,7 @@ impl<'a> Renderer<'a> {
             glare_s,
             keep,
             scot_s: if plan.scotopic.ran { plan.scotopic.strength as f32 } else { 0.0 },
-            ratio: plan.colour_lum_scale as f32,
+            colour_scale: plan.colour_lum_scale as f32,
             weights: frame.scotopic_weights,
             curve: CurveEval::new(&plan.curve, plan.quality),
             avx2: avx2 && crate::simd::avx2(),
@@ -417,9 +418,9 @@ impl<'a> Renderer<'a> {
         };
         luminance(&mut s.lum, r, g, b, &s.inv_alpha);
         if self.scot_s > 0.0 {
-            let (ratio, weights, strength) = (self.ratio, &self.weights, self.scot_s);
+            let (scale, weights, strength) = (self.colour_scale, &self.weights, self.scot_s);
             for (((r, g), b), &lum) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
-                [*r, *g, *b] = scotopic::apply([*r, *g, *b], lum * ratio, weights, strength);
+                [*r, *g, *b] = scotopic::apply([*r, *g, *b], lum * scale, weights, strength);
             }
             luminance(&mut s.lum, r, g, b, &s.inv_alpha);
         }

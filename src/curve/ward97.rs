@@ -92,8 +92,8 @@ pub struct Ward97Input<'a> {
     /// loop's stopping point must not move from frame to frame.
     pub stop_fraction: f64,
     /// Whether the loop may give up (pcond) when the ceilings leave less
-    /// than [`TOLERANCE`] of the histogram; a sequence holding histogram
-    /// mode through a frame or two that would give up asks it not to.
+    /// than [`TOLERANCE`] of the histogram; sequences ask it not to, and
+    /// blend the curve with the linear fallback by what is left instead.
     pub may_give_up: bool,
 }
 
