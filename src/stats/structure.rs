@@ -98,9 +98,10 @@ pub(crate) mod hex {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &[i8], s: S) -> Result<S::Ok, S::Error> {
+        use std::fmt::Write as _;
         let mut t = String::with_capacity(2 * v.len());
         for &b in v {
-            t.push_str(&format!("{:02x}", b as u8));
+            let _ = write!(t, "{:02x}", b as u8);
         }
         s.serialize_str(&t)
     }
