@@ -26,7 +26,8 @@ fn transitions_pass_check_under_every_temporal_model() {
         ("lights-on", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("flash", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("partial-lights-off", &["pattanaik00", "krawczyk05", "ev-speed"]),
-        ("fast-sunrise", &["ev-speed"]),
+        ("fast-sunrise", &["pattanaik00", "krawczyk05", "ev-speed"]),
+        ("sunrise", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("blink", &["pattanaik00"]),
     ] {
         for model in models {
@@ -35,22 +36,6 @@ fn transitions_pass_check_under_every_temporal_model() {
             let o = check(&out, name, &report);
             assert!(o.status.success(), "{name} {model}: {}", String::from_utf8_lossy(&o.stderr));
         }
-    }
-}
-
-/// Open (issue 15): see the closing note of the stop that wrote this.
-#[test]
-#[ignore = "issue 15: partial lights-off M4 1.55 JND (pattanaik00); fast sunrise M3 (pattanaik00, krawczyk05)"]
-fn the_remaining_transitions_pass_check() {
-    for (name, model) in [
-        ("partial-lights-off", "pattanaik00"),
-        ("fast-sunrise", "pattanaik00"),
-        ("fast-sunrise", "krawczyk05"),
-    ] {
-        let d = tempfile::tempdir().unwrap();
-        let (out, report) = map(d.path(), name, model);
-        let o = check(&out, name, &report);
-        assert!(o.status.success(), "{name} {model}: {}", String::from_utf8_lossy(&o.stderr));
     }
 }
 

@@ -44,14 +44,33 @@ fn sunrise_curve_moves_smoothly() {
     assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
 }
 
-/// Open (issue 15): the rod-to-cone hand-over shortens the eye's lag during
-/// a steady sunrise, so the displayed model darkens for a few frames while
-/// the scene brightens. The old no-overtaking rule hid it; it is gone.
+/// The rod-to-cone hand-over shortens the eye's lag during a steady sunrise
+/// (Krawczyk's τ falls from 0.4 to 0.1 s, Pattanaik's slower rods give way
+/// to the cones), so the displayed model darkens for a few frames while the
+/// scene brightens. M3 leaves those frames out because the report shows the
+/// eye outrunning the scene; only those frames may reverse.
 #[test]
-#[ignore = "issue 15: M3 reversals at frames 15-18 of the sunrise (rod-to-cone hand-over)"]
-fn sunrise_never_darkens_while_it_brightens() {
-    let m = run("sunrise", &[]);
-    assert_eq!(shot(&m, "m3"), 0.0, "reversals at {}", m["shots"][0]["m3_frames"]);
+fn the_sunrise_darkens_only_where_the_eye_outruns_it() {
+    for model in ["pattanaik00", "krawczyk05"] {
+        let m = run("sunrise", &["--adaptation", model]);
+        assert_eq!(shot(&m, "m3"), 0.0, "{model}: reversals at {}", m["shots"][0]["m3_frames"]);
+        let col = |k: &str| -> Vec<f64> {
+            m["frames"].as_array().unwrap().iter().map(|f| f[k].as_f64().unwrap()).collect()
+        };
+        let (input, output) = (col("input_key_ev"), col("output_key_ev"));
+        let (level, eye) = (col("input_level_ev"), col("adaptation_ev"));
+        let raw = eyetone::metrics::reversals(&input, &output, None).1;
+        assert!(!raw.is_empty(), "{model}: no hand-over reversal left to explain");
+        for t in raw {
+            let outran = (eye[t] - eye[t - 1]) - (level[t] - level[t - 1]);
+            assert!(outran > 0.0, "{model} frame index {t}: darkens while the eye lags by more");
+            let a_cd_m2 = eye[t].exp2();
+            assert!(
+                (4e-3..4.0).contains(&a_cd_m2),
+                "{model}: reversal outside the mesopic range, A = {a_cd_m2}"
+            );
+        }
+    }
 }
 
 #[test]

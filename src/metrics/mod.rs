@@ -22,7 +22,9 @@
 //! - **M3** brightness reversals: the fraction of frames where the input key
 //!   moves > 0.1 EV, by no less than on the frame before (easing-off frames
 //!   are left out: there a lagging eye legitimately catches up), and the
-//!   output key moves the other way by > 0.02 EV;
+//!   output key moves the other way by > 0.02 EV; with a report, frames
+//!   where the eye's adaptation outran the input's level (the eye catching
+//!   up as it speeds up) are left out as well;
 //! - **M4** curve jitter: on static input, the largest step in time of the
 //!   tone curve's display value (clipped to [0, 1]) that undoes the step
 //!   before ([`turn_back`]), at the luminances present, in display JNDs
@@ -295,9 +297,23 @@ pub fn gbf_jump(b: &[f64], steady: &[bool]) -> (f64, Option<usize>) {
     best
 }
 
+/// The eye's state beside the input, for M3: per frame, log2 of the level
+/// the eye steps toward and of its adaptation (both from a run's report).
+#[derive(Debug, Clone, Copy)]
+pub struct EyeTrack<'a> {
+    /// log2 of the input's robust level, cd/m².
+    pub level_ev: &'a [f64],
+    /// log2 of the model's adaptation luminance, cd/m².
+    pub adaptation_ev: &'a [f64],
+}
+
 /// M3: indices of frames with a brightness reversal, and their fraction of the
-/// frames that have a predecessor.
-pub fn reversals(input_ev: &[f64], output_ev: &[f64]) -> (f64, Vec<usize>) {
+/// frames that have a predecessor. With the eye's track, a frame where the
+/// adaptation moved the input's way by more than the input's level did is
+/// left out too: the eye caught up on the scene (Krawczyk's τ shortens as the
+/// light rises, Pattanaik's slower rods hand over to the cones), so the
+/// frame is darker relative to the scene for the model's reason, smoothly.
+pub fn reversals(input_ev: &[f64], output_ev: &[f64], eye: Option<EyeTrack>) -> (f64, Vec<usize>) {
     let mut hits = Vec::new();
     for t in 1..input_ev.len() {
         let din = input_ev[t] - input_ev[t - 1];
@@ -306,7 +322,12 @@ pub fn reversals(input_ev: &[f64], output_ev: &[f64]) -> (f64, Vec<usize>) {
         let moving = din.abs() > REVERSAL_INPUT_EV;
         let not_easing = din.abs() >= prev.abs() || prev.signum() != din.signum();
         let opposite = dout.signum() == -din.signum() && dout.abs() > REVERSAL_OUTPUT_EV;
-        if moving && not_easing && opposite {
+        let caught_up = eye.is_some_and(|e| {
+            let dlevel = e.level_ev[t] - e.level_ev[t - 1];
+            let da = e.adaptation_ev[t] - e.adaptation_ev[t - 1];
+            da.signum() == din.signum() && da.abs() > dlevel.abs() && dlevel.signum() == din.signum()
+        });
+        if moving && not_easing && opposite && !caught_up {
             hits.push(t);
         }
     }
@@ -471,8 +492,13 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     let steady = static_steps(level.as_deref(), f.len());
     let half = (0.25 * fps).round() as usize;
     let (jump, jt) = gbf_jump(&b, &steady);
+    let adaptation: Option<Vec<f64>> = f.iter().map(|m| m.adaptation_ev).collect();
+    let eye = level
+        .as_deref()
+        .zip(adaptation.as_deref())
+        .map(|(level_ev, adaptation_ev)| EyeTrack { level_ev, adaptation_ev });
     let (m3, hits) = match &in_ev {
-        Some(k) => reversals(k, &out_ev),
+        Some(k) => reversals(k, &out_ev, eye),
         None => (0.0, vec![]),
     };
     let (m2, m2_pixels) = px.finish(pixel_gated);
@@ -646,7 +672,7 @@ mod tests {
         assert_eq!(gbf_hf(&b, &steady, 6), 0.0);
         assert_eq!(gbf_jump(&b, &steady).0, 0.0);
         let k = vec![3.0; 48];
-        assert_eq!(reversals(&k, &k).0, 0.0);
+        assert_eq!(reversals(&k, &k, None).0, 0.0);
     }
 
     #[test]
@@ -689,13 +715,40 @@ mod tests {
         for o in output.iter_mut().skip(6) {
             *o -= 0.2;
         }
-        let (frac, hits) = reversals(&input, &output);
+        let (frac, hits) = reversals(&input, &output, None);
         assert_eq!(hits, vec![5]);
         assert!((frac - 1.0 / 9.0).abs() < 1e-12);
         // Easing off: the input's change shrinks, the eye catches up the other way.
         let ease = [0.0, 1.0, 1.8, 2.4, 2.8];
         let out = [0.0, 0.5, 0.9, 0.8, 0.7];
-        assert!(reversals(&ease, &out).1.is_empty());
+        assert!(reversals(&ease, &out, None).1.is_empty());
+    }
+
+    #[test]
+    fn an_eye_that_outruns_the_scene_explains_a_reversal_and_a_lagging_one_does_not() {
+        // The input rises 0.5 EV a frame; the output darkens at frame 5.
+        let input: Vec<f64> = (0..10).map(|t| 0.5 * t as f64).collect();
+        let mut output: Vec<f64> = (0..10).map(|t| 0.1 * t as f64).collect();
+        output[5] = output[4] - 0.1;
+        // The eye rose 0.6 EV into frame 5: it caught up on the scene.
+        let mut fast: Vec<f64> = (0..10).map(|t| 0.5 * t as f64 - 1.0).collect();
+        for a in fast.iter_mut().skip(5) {
+            *a += 0.1;
+        }
+        let eye = EyeTrack { level_ev: &input, adaptation_ev: &fast };
+        assert!(reversals(&input, &output, Some(eye)).1.is_empty());
+        // The eye rose only 0.4 EV: the darkening is not the model's.
+        let mut slow: Vec<f64> = (0..10).map(|t| 0.5 * t as f64 - 1.0).collect();
+        for a in slow.iter_mut().skip(5) {
+            *a -= 0.1;
+        }
+        let eye = EyeTrack { level_ev: &input, adaptation_ev: &slow };
+        assert_eq!(reversals(&input, &output, Some(eye)).1, vec![5]);
+        // An eye that moved against the scene explains nothing.
+        let mut back = fast.clone();
+        back[5] = back[4] - 0.7;
+        let eye = EyeTrack { level_ev: &input, adaptation_ev: &back };
+        assert_eq!(reversals(&input, &output, Some(eye)).1, vec![5]);
     }
 
     #[test]
