@@ -1,10 +1,14 @@
 //! A mutation fuzzer for the input path that needs nothing but stable Rust
 //! (the coverage-guided one is `fuzz/`, cargo-fuzz). Seeds are real files;
 //! each iteration flips, overwrites, inserts or truncates bytes
-//! (deterministic xorshift) and runs the whole per-frame path on them. A panic or a non-finite output is a finding
-//! (exit code 1). `cargo run --release --example fuzz_input -- SECONDS [SEED_DIR...]`
+//! (deterministic xorshift) and runs the whole per-frame path on them, with
+//! every effect forced on. A panic or a non-finite output is a finding (exit
+//! code 1). Each input is written to `eyetone-fuzz-current.bin` in the temp
+//! folder *before* it runs, so an abort (which no `catch_unwind` catches)
+//! leaves the input behind.
+//! `cargo run --release --example fuzz_input -- SECONDS [SEED_DIR...]`
 
-use eyetone::config::Config;
+use eyetone::config::{Config, EffectMode, Effects};
 use eyetone::input::{decode_frame, ReadOptions};
 use eyetone::plan::Planner;
 use eyetone::render::render;
@@ -84,6 +88,12 @@ fn main() {
     assert!(!list.is_empty(), "no seed files");
     std::panic::set_hook(Box::new(|_| {}));
     let path = PathBuf::from("case.bin");
+    let current = std::env::temp_dir().join("eyetone-fuzz-current.bin");
+    // A frame budget as `map` sets one from physical memory (--memory-limit):
+    // without one, a header may legally ask for gigabytes.
+    let opts = ReadOptions { max_frame_bytes: Some(256 << 20), ..ReadOptions::default() };
+    let on = EffectMode::On;
+    let config = Config { effects: Effects { glare: on, scotopic: on, acuity: on }, ..Config::default() };
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (mut runs, mut decoded, mut findings) = (0u64, 0u64, 0u64);
     let start = Instant::now();
@@ -91,16 +101,16 @@ fn main() {
         let seed = &list[rng.below(list.len())];
         let mut data = std::fs::read(seed).expect("read seed");
         mutate(&mut data, &mut rng);
+        std::fs::write(&current, &data).expect("write the current input");
         runs += 1;
         let result = std::panic::catch_unwind(|| -> Result<bool, String> {
-            let frame = match decode_frame(&data, &path, Some(1), &ReadOptions::default()) {
+            let frame = match decode_frame(&data, &path, Some(1), &opts) {
                 Ok(f) => f,
                 Err(e) => {
                     let m = e.to_string();
                     return if m.contains("decoder failed") { Err(m) } else { Ok(false) };
                 }
             };
-            let config = Config::default();
             let an = Analyser::new(frame.width, frame.height, 40.0, true);
             let stats = an.analyse(&frame);
             let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
