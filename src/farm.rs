@@ -5,8 +5,9 @@
 //! three give the same bytes as one `map`.
 //!
 //! Both files are versioned JSON. A state file records what it was made from
-//! (input, size, options) and a fingerprint of every frame's statistics, so
-//! `render` refuses a different input, size or option set.
+//! (input, size, options), a content hash of every frame's file and a
+//! fingerprint of its statistics, so `render` refuses a changed file, a
+//! different input, size or option set.
 
 use crate::config::{Config, EffectMode};
 use crate::error::{Error, Result};
@@ -67,6 +68,10 @@ pub struct StateFrame {
     /// Foveal log-mean of the analysed frame, cd/m²: `render` recomputes it
     /// and refuses a frame that differs.
     pub fingerprint_cd_m2: f64,
+    /// XXH3-64 of the frame's file when it was analysed: `render` hashes the
+    /// bytes it reads and refuses a changed file (0: made before hashes).
+    #[serde(default)]
+    pub content_hash: u64,
 }
 
 /// The output of `plan`: per-frame plans for a whole shot.
@@ -179,7 +184,11 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
             _ => dt_s,
         };
         prev = s.number;
-        out.push(StateFrame { plan: planner.plan(s, dt), fingerprint_cd_m2: s.fovea_log_mean_cd_m2 });
+        out.push(StateFrame {
+            plan: planner.plan(s, dt),
+            fingerprint_cd_m2: s.fovea_log_mean_cd_m2,
+            content_hash: s.content_hash,
+        });
     }
     Ok(StateFile {
         version: STATE_VERSION,
@@ -232,6 +241,18 @@ pub fn render(
     let paths: Vec<String> = seq.frames.iter().map(|f| f.path.display().to_string()).collect();
     let mut plan_fn = |i: usize, stats: &FrameStats| -> Result<FramePlan> {
         let sf = plans[&numbers[i]];
+        if sf.content_hash != 0 && stats.content_hash != sf.content_hash {
+            return Err(Error::StateFile {
+                path: state_path.to_path_buf(),
+                reason: format!(
+                    "frame {} ({}) is not the file this state was planned from, or it changed since (content hash {:016x}, planned from {:016x})",
+                    crate::error::FrameLabel(numbers[i]),
+                    paths[i],
+                    stats.content_hash,
+                    sf.content_hash
+                ),
+            });
+        }
         if stats.fovea_log_mean_cd_m2 != sf.fingerprint_cd_m2 {
             return Err(Error::StateFile {
                 path: state_path.to_path_buf(),

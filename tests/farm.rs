@@ -69,10 +69,7 @@ fn four_uneven_chunks_in_separate_processes_match_one_map() {
     ]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("not the frame this state was planned from") || err.contains("sequence is"),
-        "{err}"
-    );
+    assert!(err.contains("not the file this state was planned from") || err.contains("sequence is"), "{err}");
 }
 
 #[test]
@@ -127,4 +124,32 @@ fn held_frames_reuse_statistics_and_give_the_bytes_of_a_full_decode() {
     eyetone_ok(&["plan", &p("s.json"), "--state", &p("state.json")]);
     eyetone_ok(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &p("state.json"), "-q"]);
     same_tree(&d.path().join("farm"), &d.path().join("map"));
+}
+
+/// `plan` records each file's content hash; `render` refuses a file that
+/// changed since, naming it, even when its pixels (and so its statistics)
+/// are the same: here one trailing byte, which the decoder ignores.
+#[test]
+fn render_refuses_a_file_changed_since_it_was_planned() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences/flash");
+    std::fs::create_dir(d.path().join("in")).unwrap();
+    for n in 1..=4 {
+        let name = format!("frame.{n:04}.exr");
+        std::fs::copy(src.join(&name), d.path().join("in").join(&name)).unwrap();
+    }
+    let input = p("in/frame.%04d.exr");
+    eyetone_ok(&["analyze", &input, "--stats", &p("s.json")]);
+    eyetone_ok(&["plan", &p("s.json"), "--state", &p("state.json")]);
+    let render = |out: &str| eyetone(&["render", &input, "-o", &p(out), "--state", &p("state.json"), "-q"]);
+    assert_eq!(render("a/f.%04d.png").status.code(), Some(0));
+    let changed = d.path().join("in/frame.0003.exr");
+    let mut bytes = std::fs::read(&changed).unwrap();
+    bytes.push(0);
+    std::fs::write(&changed, bytes).unwrap();
+    let o = render("b/f.%04d.png");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("frame.0003.exr") && err.contains("it changed since"), "{err}");
 }

@@ -158,6 +158,9 @@ pub struct Frame {
     pub alpha_ignored: bool,
     /// The calibration the frame was scaled with.
     pub calibration: Calibration,
+    /// XXH3-64 of the file's bytes (0 for a frame made in memory): what the
+    /// farm's `render` checks a state file's frames by.
+    pub content_hash: u64,
     /// The file's own calibration (an EXR's `whiteLuminance`, Radiance's
     /// 179 lm/W), whether or not it was used.
     pub file_nits_per_unit: Option<f64>,
@@ -295,9 +298,16 @@ impl Frame {
             alpha: None,
             alpha_ignored: false,
             calibration: Calibration::resolve(Some(nits_per_unit), None),
+            content_hash: 0,
             file_nits_per_unit: None,
         }
     }
+}
+
+/// XXH3-64 of a file's bytes, a fingerprint of what a frame was made from
+/// (not a cryptographic hash: it catches a changed file, not a forged one).
+pub fn content_hash(bytes: &[u8]) -> u64 {
+    xxhash_rust::xxh3::xxh3_64(bytes)
 }
 
 /// Reads one frame file (EXR or Radiance HDR, chosen by its first bytes).
@@ -365,6 +375,7 @@ fn decode(
         rows,
     );
     frame.fps = px.fps;
+    frame.content_hash = content_hash(bytes);
     frame.alpha = px.alpha.map(|mut a| {
         for v in a.iter_mut() {
             *v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };

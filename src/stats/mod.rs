@@ -84,6 +84,10 @@ pub struct FrameStats {
     /// the histogram's samples; 1 for grey): what drives the rods.
     #[serde(default = "one")]
     pub scotopic_ratio: f64,
+    /// XXH3-64 of the frame's file ([`Frame::content_hash`]), so a plan can
+    /// tell its input apart from a changed one.
+    #[serde(default)]
+    pub content_hash: u64,
 }
 
 fn one() -> f64 {
@@ -259,6 +263,7 @@ impl Analyser {
             bad: frame.bad,
             structure,
             scotopic_ratio,
+            content_hash: frame.content_hash,
         }
     }
 
