@@ -119,3 +119,23 @@ fn frames_over_the_memory_limit_are_refused_from_their_header() {
     let peak = children_peak_rss();
     assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
 }
+
+/// A fuzzing find (decode-only target): a 1.5 KB DWAA file whose damaged
+/// header makes the largest block 3.2 GB and whose one chunk declares
+/// 1,836,016,384 bytes. The `exr` crate reserved that much before reading
+/// the chunk (1.8 GB peak); the chunk sizes are now checked first.
+#[test]
+fn a_chunk_declaring_more_bytes_than_the_file_holds_is_refused_before_reading() {
+    let d = tempfile::tempdir().unwrap();
+    let found = root().join("tests/data/fuzz/chunk-declares-1836016384-bytes.exr");
+    let out =
+        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("o.png").to_str().unwrap(), "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("chunk-declares-1836016384-bytes.exr") && err.contains("declares 1836016384 bytes"),
+        "{err}"
+    );
+    let peak = children_peak_rss();
+    assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
+}

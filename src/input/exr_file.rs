@@ -126,8 +126,10 @@ pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
 fn header(file: &FileBytes<'_>) -> Result<Header> {
     let FileBytes { bytes, path, number, opts, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
-    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+    let mut cursor = std::io::Cursor::new(bytes);
+    let meta = exr::meta::MetaData::read_from_buffered(&mut cursor, false)
         .map_err(|e| err(format!("not a readable OpenEXR file: {e}")))?;
+    let headers_end = usize::try_from(cursor.position()).unwrap_or(usize::MAX);
     if meta.headers.is_empty() {
         return Err(err("OpenEXR file has no parts".into()));
     }
@@ -178,6 +180,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
             bytes.len()
         )));
     }
+    check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
     // Subsampled luminance or colour planes cannot be placed pixel for pixel.
     let needed: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],
@@ -214,6 +217,67 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     let white_luminance =
         header.own_attributes.white_luminance.map(|v| v as f64).filter(|v| v.is_finite() && *v > 0.0);
     Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta })
+}
+
+/// Checks every flat chunk's declared data size against the bytes that
+/// follow it, before the `exr` crate reads a chunk: it reserves
+/// `min(declared, largest block)` bytes first, and a bad header can make the
+/// largest block gigabytes (a 1.5 KB fuzzed file asked for 1.8 GB). A chunk
+/// is `[part: i32 if multi-part] y: i32 | tile: 4 × i32, size: i32, data`.
+/// The crate finds chunks two ways, so both are walked: through the offset
+/// tables that follow the headers (at `headers_end`), and one after another
+/// from the end of the tables. Deep parts are left to the crate (eyetone
+/// refuses them anyway).
+fn check_chunk_sizes(
+    bytes: &[u8],
+    headers_end: usize,
+    meta: &exr::meta::MetaData,
+) -> std::result::Result<(), String> {
+    let multi = meta.requirements.is_multilayer();
+    let u64_at =
+        |at: usize| bytes.get(at..at + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
+    let i32_at =
+        |at: usize| bytes.get(at..at + 4).map(|b| i32::from_le_bytes(b.try_into().unwrap_or([0; 4])));
+    // The declared size of the chunk at `at`, checked; `None` where the
+    // crate will fail on its own (no such part, deep, past the end).
+    let chunk = |at: usize| -> std::result::Result<Option<(usize, usize)>, String> {
+        let part = if multi { i32_at(at).and_then(|p| usize::try_from(p).ok()) } else { Some(0) };
+        let Some(h) = part.and_then(|p| meta.headers.get(p)) else { return Ok(None) };
+        if h.deep {
+            return Ok(None);
+        }
+        let leader = 4 * usize::from(multi) + if h.blocks.has_tiles() { 16 } else { 4 };
+        let Some(size) = at.checked_add(leader).and_then(i32_at) else { return Ok(None) };
+        let left = bytes.len().saturating_sub(at + leader + 4);
+        if size < 0 || size as usize > left {
+            return Err(format!(
+                "a chunk at byte {at} declares {size} bytes of data, but only {left} bytes follow it"
+            ));
+        }
+        Ok(Some((leader + 4, size as usize)))
+    };
+    let mut table = headers_end;
+    for h in &meta.headers {
+        for k in 0..h.chunk_count {
+            let Some(offset) = u64_at(table + 8 * k) else {
+                return Err("the file ends inside its chunk offset table".into());
+            };
+            // A bad offset is the crate's to report; only a size it would
+            // reserve memory for is checked here.
+            if let Ok(at) = usize::try_from(offset) {
+                chunk(at)?;
+            }
+        }
+        table += 8 * h.chunk_count;
+    }
+    let mut at = table;
+    for _ in 0..meta.headers.iter().map(|h| h.chunk_count).sum::<usize>() {
+        match chunk(at)? {
+            Some((leader, size)) => at += leader + size,
+            None => break,
+        }
+    }
+    Ok(())
 }
 
 /// Checks the size counters at the head of every DWAA/DWAB chunk against
