@@ -1,0 +1,69 @@
+//! Behaviour-preserving refactors prove it (issue 18): every shipped
+//! sequence is mapped with four option sets and the PNG bytes are hashed;
+//! the hashes were made before the refactor and are committed in
+//! `tests/data/golden-hashes.txt`. A change that is meant to change the
+//! output regenerates them with `EYETONE_BLESS=1 cargo test --test golden`
+//! and says why in its commit.
+
+mod util;
+use std::fmt::Write as _;
+use util::*;
+
+const OPTION_SETS: [(&str, &[&str]); 6] = [
+    ("default", &[]),
+    ("human", &["--human"]),
+    ("exact", &["--quality", "exact"]),
+    ("16-bit", &["--bit-depth", "16"]),
+    ("effects-on", &["--glare", "on", "--scotopic", "on", "--acuity", "on"]),
+    ("krawczyk05", &["--adaptation", "krawczyk05", "--quality", "fast"]),
+];
+
+/// XXH3-64 over every PNG of `dir`, in name order (names included).
+fn tree_hash(dir: &std::path::Path) -> u64 {
+    let mut names: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    names.sort();
+    let mut all = Vec::new();
+    for p in names {
+        all.extend_from_slice(p.file_name().unwrap().to_string_lossy().as_bytes());
+        all.extend_from_slice(&std::fs::read(&p).unwrap());
+    }
+    eyetone::input::content_hash(&all)
+}
+
+#[test]
+fn output_bytes_match_the_committed_hashes() {
+    let mut names: Vec<String> = std::fs::read_dir(root().join("sequences"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut table = String::new();
+    for name in &names {
+        for (label, extra) in OPTION_SETS {
+            let d = tempfile::tempdir().unwrap();
+            let out = d.path().join("f.%04d.png");
+            let input = seq(name);
+            let mut args = vec!["map", &input, "-o", out.to_str().unwrap(), "-q"];
+            args.extend_from_slice(extra);
+            eyetone_ok(&args);
+            writeln!(table, "{name} {label} {:016x}", tree_hash(d.path())).unwrap();
+        }
+    }
+    let path = root().join("tests/data/golden-hashes.txt");
+    if std::env::var_os("EYETONE_BLESS").is_some() {
+        std::fs::write(&path, &table).unwrap();
+        return;
+    }
+    let want = std::fs::read_to_string(&path).unwrap();
+    let diff: Vec<String> = want
+        .lines()
+        .zip(table.lines())
+        .filter(|(a, b)| a != b)
+        .map(|(a, b)| format!("committed {a}, now {b}"))
+        .collect();
+    assert!(diff.is_empty() && want.lines().count() == table.lines().count(), "{}", diff.join("\n"));
+}
