@@ -46,10 +46,12 @@ pub mod metrics;
 pub mod output;
 pub mod pipeline;
 pub mod plan;
+pub mod quantise;
 pub mod render;
 pub mod report;
 pub mod resume;
 mod simd;
 pub mod stats;
+pub mod view;
 
 pub use error::{Error, Result};

@@ -9,8 +9,9 @@ use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
 use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
-use crate::output::{quantise_clean_planar_into, BitDepth, Codes};
 use crate::plan::FramePlan;
+pub use crate::quantise::DisplayImage;
+use crate::quantise::{quantise_clean_planar_into, BitDepth, Codes};
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::stats::{Analyser, FrameStats};
 use rayon::prelude::*;
@@ -123,17 +124,6 @@ impl<'a> CurveEval<'a> {
             CurveEval::Table(t) => t.scale_row(lum),
         }
     }
-}
-
-/// Display-linear RGB of one frame, interleaved, 1.0 = the display's peak.
-#[derive(Debug, Clone)]
-pub struct DisplayImage {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// `R, G, B` per pixel, display-linear, not clipped.
-    pub rgb: Vec<f32>,
 }
 
 /// Renders `frame` with `plan`; `stats` must be the frame's own statistics.

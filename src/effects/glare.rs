@@ -9,7 +9,7 @@
 //! The weights depend only on the view, so they are computed once per
 //! sequence and a frame costs one F × F matrix–vector product (F ≈ 1000).
 
-use crate::stats::fovea::View;
+use crate::view::View;
 use rayon::prelude::*;
 
 /// Fraction of a cell's light scattered into the veil (pcond).
@@ -96,7 +96,7 @@ impl VeilWeights {
                 })
                 .collect();
         }
-        (0..n).map(|j| crate::stats::dot_f64(&self.w[j * n..(j + 1) * n], &fovea_cd_m2[..n]) as f32).collect()
+        (0..n).map(|j| crate::simd::dot_f64(&self.w[j * n..(j + 1) * n], &fovea_cd_m2[..n]) as f32).collect()
     }
 }
 

@@ -113,6 +113,8 @@ struct Header {
     fps: Option<f64>,
     /// The `whiteLuminance` attribute, cd/m² of RGB (1, 1, 1).
     white_luminance: Option<f64>,
+    /// Byte position where the headers end and the offset tables begin.
+    headers_end: usize,
 }
 
 /// The frame an OpenEXR file holds, from its header alone.
@@ -180,7 +182,6 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
             bytes.len()
         )));
     }
-    check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
     // Subsampled luminance or colour planes cannot be placed pixel for pixel.
     let needed: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],
@@ -216,7 +217,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     // cd/m² of RGB (1, 1, 1), the standard attribute of an absolute file.
     let white_luminance =
         header.own_attributes.white_luminance.map(|v| v as f64).filter(|v| v.is_finite() && *v > 0.0);
-    Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta })
+    Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta, headers_end })
 }
 
 /// Checks every flat chunk's declared data size against the bytes that
@@ -354,7 +355,8 @@ fn check_dwa_chunks(bytes: &[u8], meta: &exr::meta::MetaData) -> std::result::Re
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
-    let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance } = header(file)?;
+    let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance, headers_end } = header(file)?;
+    check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
     check_dwa_chunks(bytes, &meta).map_err(err)?;
     let header = &meta.headers[cand.part];
     let display = header.shared_attributes.display_window;

@@ -12,6 +12,7 @@ pub mod structure;
 
 use crate::effects::glare::{VeilWeights, VEIL_KEEP};
 use crate::input::{BadPixels, Frame};
+use crate::simd::{min_max, sum_f64};
 use fovea::{SamplePattern, View};
 use histogram::{LogHistogram, LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use serde::{Deserialize, Serialize};
@@ -108,57 +109,6 @@ pub struct Analyser {
     col_edges: Vec<usize>,
     /// Row edges of the structure grid's blocks, `ny + 1` of them.
     row_edges: Vec<usize>,
-}
-
-/// `Σ term(chunk, k)` over eight-wide chunks, accumulated in f64 over eight
-/// independent lanes so the compiler can vectorise it: one running sum is a
-/// chain of dependent adds (the foveal image of a 1080p frame took 3 ms of
-/// its 4.3 ms of statistics that way, the veil of its 966 cells 1.28 ms
-/// instead of 0.29).
-#[inline(always)]
-fn lane_sum<I: Iterator>(chunks: I, term: impl Fn(&I::Item, usize) -> f64) -> f64 {
-    let mut acc = [0.0f64; 8];
-    for c in chunks {
-        for (k, a) in acc.iter_mut().enumerate() {
-            *a += term(&c, k);
-        }
-    }
-    acc.iter().sum()
-}
-
-/// `Σ v` in f64 ([`lane_sum`]).
-#[inline]
-pub(crate) fn sum_f64(v: &[f32]) -> f64 {
-    let c = v.chunks_exact(8);
-    let tail: f64 = c.remainder().iter().map(|&x| x as f64).sum();
-    lane_sum(c, |c, k| c[k] as f64) + tail
-}
-
-/// `Σ a·b` in f64 ([`lane_sum`]).
-#[inline]
-pub(crate) fn dot_f64(a: &[f32], b: &[f32]) -> f64 {
-    let (ac, bc) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f64 = ac.remainder().iter().zip(bc.remainder()).map(|(&x, &y)| x as f64 * y as f64).sum();
-    lane_sum(ac.zip(bc), |(x, y), k| x[k] as f64 * y[k] as f64) + tail
-}
-
-/// Smallest and largest of `v` (∞ and 0 when empty), over eight independent
-/// lanes so the compiler can vectorise it (the luminance is finite and ≥ 0,
-/// so lane order does not change the result).
-fn min_max(v: &[f32]) -> (f32, f32) {
-    const LANES: usize = 8;
-    let (mut lo, mut hi) = ([f32::INFINITY; LANES], [0.0f32; LANES]);
-    let chunks = v.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for k in 0..LANES {
-            lo[k] = lo[k].min(c[k]);
-            hi[k] = hi[k].max(c[k]);
-        }
-    }
-    let fold = |(a, b): (f32, f32), &x: &f32| (a.min(x), b.max(x));
-    let (a, b) = tail.iter().fold((f32::INFINITY, 0.0f32), fold);
-    (lo.iter().fold(a, |m, &x| m.min(x)), hi.iter().fold(b, |m, &x| m.max(x)))
 }
 
 impl Analyser {
