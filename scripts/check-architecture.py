@@ -111,8 +111,9 @@ for d, _, fs in list(os.walk(SRC)) + [(ROOT, None, ["README.md"])] + list(os.wal
             continue
         p = os.path.join(d, f)
         text = open(p, encoding="utf-8").read()
-        if "../shared" in text and f.endswith(".rs"):
-            problems.append(f"{os.path.relpath(p, ROOT)} points outside the repository (../shared)")
+        for outside in ("../shared/docs", "../shared/reference"):
+            if outside in text:
+                problems.append(f"{os.path.relpath(p, ROOT)} points outside the repository ({outside})")
         for doc in re.findall(r"\b(docs/[A-Za-z0-9_./-]+\.md)\b", text):
             named.add((doc, os.path.relpath(p, ROOT)))
         for doc in re.findall(r"\b(SCIENCE|ARCHITECTURE|CONVENTIONS)\.md\b", text):

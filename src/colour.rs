@@ -6,10 +6,10 @@
 //! primaries (the EXR `chromaticities` attribute, Radiance's standard
 //! primaries for `.hdr`) decide that conversion, so luminance follows the file.
 //!
-//! Scotopic luminance (SCIENCE.md §0, §4). Deviation, on purpose: the XYZ
+//! Scotopic luminance (docs/science.md §0, §4). Deviation, on purpose: the XYZ
 //! formula of Larson et al. 1997, `Ys = Y (1.33 (1 + (Y+Z)/X) − 1.68)`, is a
 //! non-linear fit and lands 0.78 mean / 4.56 p99 L* from pcond on the
-//! reference `colour` scene (pcond README), outside the 3.0 p99 budget.
+//! reference `colour` scene (tests/data/pcond/README.md), outside the 3.0 p99 budget.
 //! Scotopic luminance is linear in the light, so eyetone uses pcond's linear
 //! fit (`0.062 R + 0.608 G + 0.330 B` in Radiance primaries) carried through
 //! XYZ to whatever primaries the input has, and normalised by the value of the

@@ -1,7 +1,7 @@
 //! Splitting a shot across processes or machines: `analyze` (per-frame
 //! statistics of any frame range), `plan` (the sequential fold over all the
 //! pieces, small and fast) and `render` (any chunk, independently). Because
-//! the eye's state depends only on statistics (docs/ARCHITECTURE.md), the
+//! the eye's state depends only on statistics (docs/architecture.md), the
 //! three give the same bytes as one `map`.
 //!
 //! Both files are versioned JSON. A state file records what it was made from

@@ -1,4 +1,4 @@
-//! The pipeline: the only module with threads (docs/ARCHITECTURE.md).
+//! The pipeline: the only module with threads (docs/architecture.md).
 //!
 //! ```text
 //! read (1, in order) ──▶ decode + analyse (a worker) ──▶ plan (1, in order)

@@ -1,6 +1,6 @@
 //! The plan: the one sequential step. It folds the adaptation state over
 //! the frames' statistics and emits, per frame, everything rendering needs
-//! (docs/ARCHITECTURE.md): the tone curve, the effects' strengths and the
+//! (docs/architecture.md): the tone curve, the effects' strengths and the
 //! ratio of the eye's adaptation to the frame's own.
 //!
 //! Temporal Ward 97 splits the histogram into *level* and *shape*. Each

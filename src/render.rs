@@ -1,7 +1,7 @@
 //! Rendering one frame from its plan: acuity blur → veil → colour loss →
-//! tone curve (SCIENCE.md §4 order), giving display-linear RGB (1.0 = Ldmax).
+//! tone curve (docs/science.md §4 order), giving display-linear RGB (1.0 = Ldmax).
 //! A pure function of the frame, its statistics and its plan, so any frame
-//! can be rendered alone and gives the same bytes (docs/ARCHITECTURE.md).
+//! can be rendered alone and gives the same bytes (docs/architecture.md).
 
 use crate::buffers::Recycler;
 use crate::config::Quality;

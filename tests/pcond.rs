@@ -1,5 +1,5 @@
 //! Ward 97 and its effects against Radiance `pcond`, the 1997 paper's
-//! authors' program (reference data copied from ../shared/reference/pcond).
+//! authors' program (reference data and their README copied into tests/data/pcond/).
 //! Metric: |ΔL*| of display luminance relative to Ldmax, over all pixels.
 
 use eyetone::adapt::{Model, Params};

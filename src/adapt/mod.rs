@@ -1,5 +1,5 @@
 //! Temporal adaptation: how the eye's adaptation luminance follows the
-//! scene through time (SCIENCE.md §5). Every model is integrated *exactly*
+//! scene through time (docs/science.md §5). Every model is integrated *exactly*
 //! over the frame time `dt_s` with the target held constant for the frame,
 //! so the same light change gives the same state at 24 and 120 fps.
 //!
@@ -91,7 +91,7 @@ pub const ROD_I0: f64 = 16.0;
 pub const KRAWCZYK_TAU_ROD_S: f64 = 0.4;
 /// See [`KRAWCZYK_TAU_ROD_S`].
 pub const KRAWCZYK_TAU_CONE_S: f64 = 0.1;
-/// Lowest luminance the models see (SCIENCE.md §0), cd/m².
+/// Lowest luminance the models see (docs/science.md §0), cd/m².
 const FLOOR: f64 = 1e-7;
 
 /// Exact first-order step toward `g` held for `dt_s`: `A ← G + (A − G) e^(−dt/τ)`,
@@ -102,7 +102,7 @@ pub fn first_order_step(a: f64, g: f64, dt_s: f64, tau_s: f64) -> f64 {
     a + (g - a) * k
 }
 
-/// Exact bleaching step (SCIENCE.md §5): `dB/dt = (1 − B)/τb − G B / I0`,
+/// Exact bleaching step (docs/science.md §5): `dB/dt = (1 − B)/τb − G B / I0`,
 /// `λ = 1/τb + G/I0`, `B∞ = 1/(τb λ)`, `B ← B∞ + (B − B∞) e^(−λ dt)`.
 /// Stays in (0, 1] for any `G ≥ 0` and `dt ≥ 0`.
 #[inline]

@@ -1,6 +1,6 @@
 //! Tone curves: Ward Larson, Rushmeier & Piatko 1997 histogram adjustment
 //! (the default), Ward 1994's contrast-based scale factor, Tumblin &
-//! Rushmeier 1999, and a plain log-mean linear scale (SCIENCE.md §1–3).
+//! Rushmeier 1999, and a plain log-mean linear scale (docs/science.md §1–3).
 //!
 //! A [`ToneCurve`] maps world luminance (cd/m²) to a display value, linear,
 //! 1.0 = the display's peak `Ldmax`. It is small and serialisable: it is the
@@ -155,7 +155,7 @@ impl ToneCurve {
     }
 }
 
-/// Ward 1994 contrast-based scale factor (SCIENCE.md §1):
+/// Ward 1994 contrast-based scale factor (docs/science.md §1):
 /// `m = [(1.219 + Lda^0.4)/(1.219 + Lwa^0.4)]^2.5`, `Lda = Ldmax/2`.
 pub fn ward94(lwa_cd_m2: f64, display: &Display) -> ToneCurve {
     let lda = display.ld_max_cd_m2 / 2.0;
@@ -163,13 +163,13 @@ pub fn ward94(lwa_cd_m2: f64, display: &Display) -> ToneCurve {
     ToneCurve::Linear { scale: m, ld_max_cd_m2: display.ld_max_cd_m2 }
 }
 
-/// Tumblin–Rushmeier, 1999 revision (SCIENCE.md §2), `Lda = 20`, `Cmax = 100`.
+/// Tumblin–Rushmeier, 1999 revision (docs/science.md §2), `Lda = 20`, `Cmax = 100`.
 pub fn tumblin99(lwa_cd_m2: f64, display: &Display) -> ToneCurve {
     const LDA: f64 = 20.0;
     const CMAX: f64 = 100.0;
     let gamma = |l: f64| if l <= 100.0 { 1.855 + 0.4 * (l + 2.3e-5).log10() } else { 2.655 };
     let lwa = lwa_cd_m2.max(1e-7);
-    // SCIENCE.md §2 writes `ln Lda` here (the 1999 paper's form); kept as written.
+    // docs/science.md §2 writes `ln Lda` here (the 1999 paper's form); kept as written.
     let gamma_wd = gamma(lwa) / (1.855 + 0.4 * LDA.ln());
     let m = CMAX.powf((gamma_wd - 1.0) / 2.0);
     ToneCurve::Power {

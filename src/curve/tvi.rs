@@ -1,7 +1,7 @@
 //! Threshold-versus-intensity: the smallest visible luminance difference
 //! `ΔLt(La)` for an observer adapted to `La` (Ferwerda, Pattanaik, Shirley &
-//! Greenberg 1996, rods and cones combined; the table of SCIENCE.md §3), and
-//! Blackwell's JND used by Ward 1994 (SCIENCE.md §1).
+//! Greenberg 1996, rods and cones combined; the table of docs/science.md §3), and
+//! Blackwell's JND used by Ward 1994 (docs/science.md §1).
 
 /// `ΔLt(La)` in cd/m² (Ferwerda et al. 1996). Each power is evaluated only
 /// inside its own branch, where its base is positive.

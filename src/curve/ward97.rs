@@ -1,5 +1,5 @@
 //! Histogram adjustment (Ward Larson, Rushmeier & Piatko 1997, §4), as
-//! pcond implements it (SCIENCE.md §3, pcond README items 4–6):
+//! pcond implements it (docs/science.md §3; tests/data/pcond/README.md items 4–6):
 //!
 //! 1. range: top `1.01 ×` the brightest sample, bottom stretched by one extra
 //!    bin below the darkest (whose half of bin 1 moves to bin 0);
@@ -98,7 +98,7 @@ pub struct Ward97Input<'a> {
 }
 
 /// The linear fallback scale: `ΔLt(Lmid)/ΔLt(Lwa)` with the human ceiling
-/// (Ward 94 with the tvi), else `Lmid / Lwa` (SCIENCE.md §3.7).
+/// (Ward 94 with the tvi), else `Lmid / Lwa` (docs/science.md §3.7).
 pub fn linear_fallback(lwa_cd_m2: f64, ceiling: Ceiling, display: &Display) -> ToneCurve {
     let lwa = lwa_cd_m2.max(LUM_MIN_CD_M2);
     let lmid = display.ld_mid_cd_m2();

@@ -3,7 +3,7 @@
 //! flat, new-style run-length and old-style run-length scanlines, the
 //! `EXPOSURE` and `PRIMARIES` header lines, and standard `-Y H +X W` or
 //! flipped resolution strings. Luminance is `179 · Y` unless
-//! `--nits-per-unit` says otherwise (SCIENCE.md §0).
+//! `--nits-per-unit` says otherwise (docs/science.md §0).
 
 use super::{FileBytes, Pixels, MAX_PIXELS};
 use crate::colour::Chromaticities;

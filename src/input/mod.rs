@@ -4,7 +4,7 @@
 //! Every frame leaves this module in the same form: planar scene-linear
 //! Rec.709 RGB scaled to cd/m², its photopic luminance, and counts of the
 //! pixels that had to be sanitised (NaN, ±Inf and negatives become 0, as
-//! SCIENCE.md §0 asks, before any statistic sees them).
+//! docs/science.md §0 asks, before any statistic sees them).
 
 mod exr_file;
 mod hdr;

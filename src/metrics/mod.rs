@@ -1,5 +1,5 @@
 //! Flicker and temporal-coherence metrics of a written PNG sequence, for
-//! eyetone's output or any other tone mapper's (docs/science.md, "Flicker").
+//! eyetone's output or any other tone mapper's (docs/science.md §6).
 //!
 //! Flicker is the part of the output's change that the input does not
 //! explain *and* that is not smooth. An intended light change is content,

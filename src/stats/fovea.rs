@@ -1,7 +1,7 @@
 //! The foveal adaptation image (Ward Larson et al. 1997 §4.1): the frame
 //! box-filtered so that each cell covers 1° of visual angle, plus pcond's
 //! full-resolution point samples (16 per cell) at positions fixed for the
-//! whole sequence, so that sampling itself cannot flicker (SCIENCE.md §3.2).
+//! whole sequence, so that sampling itself cannot flicker (docs/science.md §3.2).
 
 pub use crate::view::{View, MAX_CELLS};
 
@@ -79,7 +79,7 @@ mod tests {
         let v = View::new(320, 180, 40.0);
         assert_eq!((v.cells_x, v.cells_y), (42, 23));
         assert!((v.fov_y_deg - 23.1).abs() < 0.05);
-        // pcond README: 7.7 cycles/degree at 320 x 180 and 40°.
+        // tests/data/pcond/README.md: 7.7 cycles/degree at 320 x 180 and 40°.
         assert!((v.display_cycles_per_degree() - 7.7).abs() < 0.05);
     }
 

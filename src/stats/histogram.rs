@@ -1,12 +1,12 @@
 //! The fixed global log-luminance grid every frame's histogram lives on
-//! (SCIENCE.md §5: "1/16 ln unit from ln 1e-7 to ln 1e7"; eyetone uses a
-//! finer 1/64 ln unit so that re-binning into Ward 97's 100 bins over a
-//! frame's own range moves the curve by well under 0.1 L*). Because every
+//! (docs/science.md §3.3): 1/64 ln unit from ln 1e-7 to ln 1e7, fine enough
+//! that re-binning into Ward 97's 100 bins over a frame's own range moves
+//! the curve by well under 0.1 L*. Because every
 //! frame shares the grid, histograms can be blended bin by bin through time.
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// Lowest luminance the grid holds, cd/m² (SCIENCE.md §0 visible range).
+/// Lowest luminance the grid holds, cd/m² (docs/science.md §0 visible range).
 pub const LUM_MIN_CD_M2: f64 = 1e-7;
 /// Highest luminance the grid holds, cd/m².
 pub const LUM_MAX_CD_M2: f64 = 1e7;

@@ -3,7 +3,7 @@
 //! samples, 50 % / 50 % as in pcond), log-means and sanitisation counts.
 //!
 //! A [`FrameStats`] is all the temporal stage ever sees of a frame
-//! (docs/ARCHITECTURE.md), so it is deterministic for a given frame and
+//! (docs/architecture.md), so it is deterministic for a given frame and
 //! options and serialisable (`eyetone analyze`).
 
 pub mod fovea;

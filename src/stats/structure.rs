@@ -1,4 +1,4 @@
-//! The structure grid for cut detection (docs/science.md, "Cuts"): log
+//! The structure grid for cut detection (docs/science.md §7): log
 //! luminance on a grid twice as fine as the 1° cells, high-pass filtered so
 //! that what is left is reflectance edges, which a change of illumination
 //! leaves alone (lights going off or on, a flash, a sunrise), and a scene
