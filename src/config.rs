@@ -8,6 +8,7 @@ use crate::input::ReadOptions;
 use serde::{Deserialize, Serialize};
 
 /// The tone-mapping operator.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Operator {
@@ -23,6 +24,7 @@ pub enum Operator {
 }
 
 /// Whether a visibility effect runs.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum EffectMode {
@@ -53,6 +55,7 @@ impl Default for Effects {
 }
 
 /// Speed against exactness of the per-pixel work (issue 6).
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Quality {
@@ -67,6 +70,7 @@ pub enum Quality {
 }
 
 /// What happens to the eye at a hard cut.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum OnCut {
@@ -75,6 +79,27 @@ pub enum OnCut {
     Reset,
     /// Adapt through the cut like any light change.
     Adapt,
+}
+
+/// Reads a cut list: one frame number per line that starts a new shot;
+/// blank lines and `#` comments are skipped (what an edit decision list
+/// exports reduce to).
+pub fn read_cut_list(path: &std::path::Path) -> crate::error::Result<Vec<i64>> {
+    let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.split('#').next().unwrap_or("").trim();
+        if t.is_empty() {
+            continue;
+        }
+        let n = t.parse::<i64>().map_err(|_| crate::error::Error::CutList {
+            path: path.to_path_buf(),
+            line: i + 1,
+            text: t.to_string(),
+        })?;
+        out.push(n);
+    }
+    Ok(out)
 }
 
 /// Hard-cut handling.

@@ -65,6 +65,16 @@ pub enum Error {
         /// What happened.
         reason: String,
     },
+    /// A line of a cut list (`--cuts`) is not a frame number.
+    #[error("{path}:{line}: not a frame number: {text:?}")]
+    CutList {
+        /// The list.
+        path: PathBuf,
+        /// Its 1-based line number.
+        line: usize,
+        /// The line, without its comment.
+        text: String,
+    },
     /// A temporal-stability check failed (`eyetone check`).
     #[error("check failed: {0}")]
     CheckFailed(String),

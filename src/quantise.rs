@@ -17,12 +17,15 @@ pub struct DisplayImage {
 }
 
 /// PNG sample depth.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum BitDepth {
     /// 8 bits per channel.
     #[default]
+    #[cfg_attr(feature = "cli", value(name = "8"))]
     Eight,
     /// 16 bits per channel.
+    #[cfg_attr(feature = "cli", value(name = "16"))]
     Sixteen,
 }
 

@@ -199,3 +199,59 @@ pub struct Report {
     /// Per frame, in order.
     pub frames: Vec<FrameReport>,
 }
+
+impl Report {
+    /// One line on what a `map` run did, for the terminal.
+    pub fn summary(&self, output: &str, secs: f64) -> String {
+        let n = self.frames.len();
+        let count = |f: &dyn Fn(&FrameReport) -> bool| self.frames.iter().filter(|r| f(r)).count();
+        format!(
+            "wrote {n} frames to {output} in {secs:.2} s ({:.1} frames/s); {} linear fallback(s), {} cut(s), \
+             {} held frame(s) not decoded again; glare ran on {}, colour loss on {}, acuity on {} frame(s)",
+            n as f64 / secs.max(1e-9),
+            count(&|f| f.fallback),
+            self.cuts.len(),
+            count(&|f| f.times.repeat),
+            count(&|f| f.glare.ran),
+            count(&|f| f.scotopic.ran),
+            count(&|f| f.acuity.ran),
+        )
+    }
+
+    /// What the user should know about the input, beyond the summary:
+    /// alpha channels ignored, frames with another calibration.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.frames.iter().any(|f| f.alpha_ignored) {
+            let ignored: Vec<i64> =
+                self.frames.iter().filter(|f| f.alpha_ignored).filter_map(|f| f.frame).collect();
+            notes.push(format!(
+                "the alpha channel is all zero over an image with light in it{}: written opaque",
+                if ignored.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (frames {})", frame_list(&ignored))
+                }
+            ));
+        }
+        if let Some(c) = self.calibration.as_ref().filter(|c| !c.disagreeing_frames.is_empty()) {
+            notes.push(format!(
+                "{} frame(s) carry another calibration than the first ({}): all were read at {} cd/m² per unit",
+                c.disagreeing_frames.len(),
+                frame_list(&c.disagreeing_frames),
+                c.nits_per_unit
+            ));
+        }
+        notes
+    }
+}
+
+/// `1, 2, 3, 4, 5, … 40` for a long list of frame numbers.
+pub fn frame_list(frames: &[i64]) -> String {
+    let shown: Vec<String> = frames.iter().take(5).map(|f| f.to_string()).collect();
+    if frames.len() > 5 {
+        format!("{}, … {}", shown.join(", "), frames[frames.len() - 1])
+    } else {
+        shown.join(", ")
+    }
+}

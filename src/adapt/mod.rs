@@ -26,6 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which adaptation model runs.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Model {

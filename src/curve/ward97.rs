@@ -31,6 +31,7 @@ pub const TOLERANCE: f64 = 0.025;
 pub const MAX_ITERATIONS: usize = 100;
 
 /// Which ceiling limits the histogram.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Ceiling {

@@ -104,6 +104,7 @@ pub(crate) fn check_budget(w: usize, h: usize, opts: &ReadOptions) -> std::resul
 }
 
 /// What to do with an input's alpha channel.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum AlphaMode {

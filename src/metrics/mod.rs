@@ -38,6 +38,7 @@
 //! The kernels are pure functions over slices so they can be tested on
 //! sequences with known answers.
 
+pub mod check;
 pub mod svg;
 
 use crate::colour::{lstar, srgb_eotf};

@@ -179,3 +179,37 @@ mod tests {
         assert_eq!(svg.matches("stroke-dasharray").count(), 2);
     }
 }
+
+/// `flicker --plot`: input level and the eye's adaptation (cones, rods) in
+/// log10 cd/m² where they are known, over output mean L*, on one time axis
+/// with cuts marked.
+pub fn flicker_plot(r: &super::FlickerReport, title: &str) -> String {
+    use super::FrameMeasure;
+    let t = |i: usize| i as f64 / r.fps;
+    let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
+    let series = |name, colour, f: &dyn Fn(&FrameMeasure) -> Option<f64>| Series {
+        name,
+        colour,
+        points: r.frames.iter().enumerate().filter_map(|(i, m)| f(m).map(|v| (t(i), v))).collect(),
+    };
+    let mut level = vec![series("input log-mean", "#1f77b4", &|m| m.input_key_ev.map(log10))];
+    if r.frames.iter().any(|f| f.adaptation_ev.is_some()) {
+        level.push(series("eye's adaptation", "#2ca02c", &|m| m.adaptation_ev.map(log10)));
+    }
+    if r.frames.iter().any(|f| f.cone_ev.is_some()) {
+        level.push(series("cones", "#9467bd", &|m| m.cone_ev.map(log10)));
+        level.push(series("rods", "#8c564b", &|m| m.rod_ev.map(log10)));
+    }
+    let mut list = Vec::new();
+    if level.iter().any(|s| !s.points.is_empty()) {
+        level.retain(|s| !s.points.is_empty());
+        list.push(Panel { y_label: "log10 cd/m²", y_range: None, series: level });
+    }
+    list.push(Panel {
+        y_label: "output mean L*",
+        y_range: Some((0.0, 100.0)),
+        series: vec![series("output mean L*", "#d62728", &|m| Some(m.mean_lstar))],
+    });
+    let cuts: Vec<f64> = r.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
+    panels(title, "time (s)", &list, &cuts)
+}

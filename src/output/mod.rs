@@ -11,6 +11,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Deflate effort.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Compression {

@@ -1,0 +1,307 @@
+//! The command line's arguments: clap types over the library's own enums
+//! (which derive `ValueEnum` behind the `cli` feature, so nothing is
+//! mirrored here).
+
+use clap::{Args, Parser, Subcommand};
+use eyetone::adapt::{Model, Params};
+use eyetone::config::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
+use eyetone::curve::{ward97::Ceiling, Display};
+use eyetone::input::{AlphaMode, FrameRange, ReadOptions};
+use eyetone::output::{BitDepth, Compression, EncodeOptions};
+use std::path::PathBuf;
+
+/// Tone maps HDR frame sequences the way a human eye sees them over time.
+///
+/// eyetone reads OpenEXR or Radiance HDR frames, measures each frame's
+/// luminance statistics, follows the eye's adaptation through time and writes
+/// numbered sRGB PNGs (Ward Larson, Rushmeier & Piatko 1997 histogram
+/// adjustment with glare, colour loss and acuity loss).
+///
+/// Example: eyetone map sequences/lights-off/frame.%04d.exr -o out/lights-off/frame.%04d.png
+#[derive(Parser, Debug)]
+#[command(name = "eyetone", version, about, long_about, after_help = EXIT_CODES)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+pub(crate) const EXIT_CODES: &str = "Exit codes: 0 success, 1 bad input or a failed check (the message names the file and frame), 2 usage error.";
+
+#[derive(Subcommand, Debug)]
+pub(crate) enum Command {
+    /// Tone map a sequence into numbered PNGs.
+    Map(MapArgs),
+    /// Measure flicker of a written PNG sequence (eyetone's or any tone mapper's).
+    Flicker(FlickerArgs),
+    /// Like flicker, but exit 1 naming the worst frame when a threshold is exceeded.
+    Check(CheckArgs),
+    /// Farm step 1: per-frame statistics of a sequence or any frame range of it.
+    Analyze(AnalyzeArgs),
+    /// Farm step 2: merge statistics pieces and run the eye over the whole shot.
+    Plan(PlanArgs),
+    /// Farm step 3: render any chunk with a state file; same bytes as `map`.
+    Render(RenderArgs),
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct AnalyzeArgs {
+    /// Input pattern, folder or file.
+    pub(crate) input: String,
+    /// Where to write the statistics (JSON).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) stats: PathBuf,
+    /// Frames to analyse, inclusive: 10-40, 10- or 25.
+    #[arg(long, value_name = "A-B")]
+    pub(crate) frames: Option<FrameRange>,
+    #[command(flatten)]
+    pub(crate) common: CommonArgs,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct PlanArgs {
+    /// Statistics files from any number of `analyze` runs, in any order.
+    #[arg(required = true)]
+    pub(crate) stats: Vec<PathBuf>,
+    /// Where to write the state (JSON): per-frame plans for `render`.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) state: PathBuf,
+    #[command(flatten)]
+    pub(crate) common: CommonArgs,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct RenderArgs {
+    /// Input pattern, folder or file (the one that was analysed).
+    pub(crate) input: String,
+    /// Output pattern, as for map.
+    #[arg(short, long)]
+    pub(crate) output: String,
+    /// The state file written by `plan`.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) state: PathBuf,
+    /// Frames to render, inclusive.
+    #[arg(long, value_name = "A-B")]
+    pub(crate) frames: Option<FrameRange>,
+    /// PNG sample depth.
+    #[arg(long, value_enum, default_value_t = BitDepth::Eight)]
+    pub(crate) bit_depth: BitDepth,
+    /// Deflate effort.
+    #[arg(long, value_enum, default_value_t = Compression::Fast)]
+    pub(crate) png_compression: Compression,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
+    /// Worker threads, which decode and render (default: one per core).
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct FlickerArgs {
+    /// The PNGs: a pattern (out/frame.%04d.png), a folder, or a file.
+    pub(crate) output: String,
+    /// The input sequence, for the input key (M1 jump, M3) and static pixels (M2).
+    #[arg(long, value_name = "PATTERN")]
+    pub(crate) input: Option<String>,
+    /// The run's --report, for cuts, adaptation and tone curves (M4).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) report: Option<PathBuf>,
+    /// Frames per second (default: the report's, else 24).
+    #[arg(long)]
+    pub(crate) fps: Option<f64>,
+    /// File of frame numbers that start a shot.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) cuts: Option<PathBuf>,
+    /// cd/m² per unit of the input (as for map).
+    #[arg(long, value_name = "CD/M2")]
+    pub(crate) nits_per_unit: Option<f64>,
+    /// Write the metrics as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) json: Option<PathBuf>,
+    /// Draw mean output brightness, input log-mean and adaptation over time.
+    #[arg(long, value_name = "FILE.svg")]
+    pub(crate) plot: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct CheckArgs {
+    #[command(flatten)]
+    pub(crate) flicker: FlickerArgs,
+    /// Largest allowed GBF_hf (RMS of mean L* around its ±0.25 s average), L*.
+    #[arg(long, default_value_t = 0.5)]
+    pub(crate) max_gbf_hf: f64,
+    /// Largest allowed mean-L* step while the input is static, L*.
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) max_gbf_jump: f64,
+    /// Largest allowed fraction of frames with a brightness reversal.
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) max_reversals: f64,
+    /// Largest allowed tone-curve step between frames, display JNDs (needs --report).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) max_m4: f64,
+    /// Largest allowed per-pixel flicker M2 over static pixels, L* (needs --input).
+    #[arg(long, default_value_t = 0.5)]
+    pub(crate) max_m2: f64,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct MapArgs {
+    /// Input: a pattern (shot/beauty.%04d.exr or shot/beauty.####.exr), a folder of numbered frames, or one file.
+    pub(crate) input: String,
+    /// Output: a pattern (out/frame.%04d.png or out/frame.####.png; input frame numbers are kept), a folder, or one file for a single frame.
+    #[arg(short, long)]
+    pub(crate) output: String,
+    /// Frames to map, inclusive: 10-40, 10- or 25.
+    #[arg(long, value_name = "A-B")]
+    pub(crate) frames: Option<FrameRange>,
+    #[command(flatten)]
+    pub(crate) common: CommonArgs,
+    /// PNG sample depth (8 or 16 bits, sRGB-encoded).
+    #[arg(long, value_enum, default_value_t = BitDepth::Eight)]
+    pub(crate) bit_depth: BitDepth,
+    /// Deflate effort: fast (~11 ms per 1080p frame), balanced (~600 ms, 4 % smaller), high.
+    #[arg(long, value_enum, default_value_t = Compression::Fast)]
+    pub(crate) png_compression: Compression,
+    /// Write a JSON report of every frame (statistics, eye state, curve, effects, stage times).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) report: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
+    /// Worker threads, which decode and render (default: one per core).
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// Continue a killed run: keep the PNGs already written, replay their statistics, write the rest (same bytes as one run).
+    #[arg(long)]
+    pub(crate) resume: bool,
+}
+
+/// Options shared by every command that computes frames.
+#[derive(Args, Debug)]
+pub(crate) struct CommonArgs {
+    /// Tone-mapping operator.
+    #[arg(long, value_enum, default_value_t = Operator::Ward97)]
+    pub(crate) operator: Operator,
+    /// Ward 97 ceiling: human (never more visible than in the world) or linear (never exaggerate contrast).
+    #[arg(long, value_enum, default_value_t = Ceiling::Human)]
+    pub(crate) ceiling: Ceiling,
+    /// Eye adaptation model through time.
+    #[arg(long, value_enum, default_value_t = Model::Pattanaik00)]
+    pub(crate) adaptation: Model,
+    /// Physiology speed-up for artistic use (2 = adapt twice as fast).
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    pub(crate) time_scale: f64,
+    /// ev-speed: brightening speed, EV per second.
+    #[arg(long, default_value_t = 3.0, value_name = "EV/S")]
+    pub(crate) ev_up: f64,
+    /// ev-speed: darkening speed, EV per second.
+    #[arg(long, default_value_t = 1.0, value_name = "EV/S")]
+    pub(crate) ev_down: f64,
+    /// Time constant of the histogram-shape smoothing, seconds (noise and small flicker are averaged over it).
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub(crate) histogram_tau: f64,
+    /// Artistic limit: the displayed adaptation moves at most this many EV per second. Off by default, so the display follows the adaptation model; a limit departs from the model (a lights-off then shows no recovery).
+    #[arg(long, value_name = "EV/S")]
+    pub(crate) max_speed: Option<f64>,
+    /// Veiling glare: auto runs it only where a bright source needs it.
+    #[arg(long, value_enum, default_value_t = EffectMode::Auto)]
+    pub(crate) glare: EffectMode,
+    /// Scotopic colour loss: auto runs it only in mesopic and scotopic frames.
+    #[arg(long, value_enum, default_value_t = EffectMode::Auto)]
+    pub(crate) scotopic: EffectMode,
+    /// Acuity loss: auto runs it only where the eye resolves less than the display shows.
+    #[arg(long, value_enum, default_value_t = EffectMode::Auto)]
+    pub(crate) acuity: EffectMode,
+    /// Shortcut for --glare auto --scotopic auto --acuity auto (overrides them).
+    #[arg(long)]
+    pub(crate) human: bool,
+    /// Horizontal field of view of the frames, degrees.
+    #[arg(long, default_value_t = 40.0, value_name = "DEG")]
+    pub(crate) fov: f64,
+    /// Display peak luminance, cd/m².
+    #[arg(long, default_value_t = 100.0, value_name = "CD/M2")]
+    pub(crate) ld_max: f64,
+    /// Display dynamic range Ldmax/Ldmin.
+    #[arg(long, default_value_t = 100.0, value_name = "RATIO")]
+    pub(crate) ld_range: f64,
+    /// cd/m² per unit of input. Default: the file's own (an EXR's whiteLuminance, 179 for Radiance .hdr); an EXR without one is taken as relative, 1.0 = 100 cd/m² (SDR reference white), and the run says so.
+    #[arg(long, value_name = "CD/M2")]
+    pub(crate) nits_per_unit: Option<f64>,
+    /// Frames per second (default: the file's framesPerSecond attribute, else 24).
+    #[arg(long)]
+    pub(crate) fps: Option<f64>,
+    /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
+    #[arg(long)]
+    pub(crate) layer: Option<String>,
+    /// Memory for frames, MB: a frame needing more than an eighth of it (20 bytes a pixel) is refused from its header, before anything is allocated. Default: half of the machine's memory.
+    #[arg(long, value_name = "MB")]
+    pub(crate) memory_limit: Option<u64>,
+    /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.
+    #[arg(long, value_enum, default_value_t = AlphaMode::Keep)]
+    pub(crate) alpha: AlphaMode,
+    /// File of frame numbers that start a new shot (one per line).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) cuts: Option<PathBuf>,
+    /// Do not detect hard cuts from the input.
+    #[arg(long)]
+    pub(crate) no_cut_detection: bool,
+    /// At a cut: reset the eye to the new shot's steady state, or adapt through it.
+    #[arg(long, value_enum, default_value_t = OnCut::Reset)]
+    pub(crate) on_cut: OnCut,
+    /// Start adapted to the first N frames pooled instead of the first frame.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub(crate) preroll: usize,
+    /// Treat missing frame numbers as elapsed time instead of an error.
+    #[arg(long)]
+    pub(crate) allow_gaps: bool,
+    /// exact (the curve's formula per pixel, the yardstick), balanced (4096-entry table) or fast (1024 entries, bit-trick log).
+    #[arg(long, value_enum, default_value_t = Quality::Balanced)]
+    pub(crate) quality: Quality,
+}
+
+impl CommonArgs {
+    /// The library's configuration from these options (validated by the library).
+    pub(crate) fn config(&self) -> eyetone::Result<Config> {
+        let cut_frames = match &self.cuts {
+            Some(p) => eyetone::config::read_cut_list(p)?,
+            None => Vec::new(),
+        };
+        let effects = if self.human {
+            Effects::default()
+        } else {
+            Effects { glare: self.glare, scotopic: self.scotopic, acuity: self.acuity }
+        };
+        Ok(Config {
+            read: ReadOptions {
+                nits_per_unit: self.nits_per_unit,
+                layer: self.layer.clone(),
+                alpha: self.alpha,
+                max_frame_bytes: Some(
+                    self.memory_limit.map_or_else(super::system::half_of_memory, |mb| mb << 20) / 8,
+                ),
+            },
+            fov_deg: self.fov,
+            display: Display { ld_max_cd_m2: self.ld_max, ld_range: self.ld_range },
+            operator: self.operator,
+            ceiling: self.ceiling,
+            adaptation: Params {
+                model: self.adaptation,
+                time_scale: self.time_scale,
+                ev_up_per_s: self.ev_up,
+                ev_down_per_s: self.ev_down,
+                histogram_tau_s: self.histogram_tau,
+                max_speed_ev_per_s: self.max_speed,
+            },
+            effects,
+            cuts: Cuts { detect: !self.no_cut_detection, frames: cut_frames, on_cut: self.on_cut },
+            fps: self.fps,
+            preroll_frames: self.preroll,
+            quality: self.quality,
+        })
+    }
+}
+
+/// The PNG settings of `map` and `render`.
+pub(crate) fn encode_options(bit_depth: BitDepth, compression: Compression) -> EncodeOptions {
+    EncodeOptions { bit_depth, compression }
+}

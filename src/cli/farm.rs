@@ -1,0 +1,41 @@
+//! The farm's three steps: `analyze`, `plan`, `render`.
+
+use super::args::{encode_options, AnalyzeArgs, PlanArgs, RenderArgs};
+use super::progress::Bar;
+use eyetone::farm::{self, StateFile, StatsFile};
+use eyetone::pipeline;
+
+pub(crate) fn analyze(a: &AnalyzeArgs) -> anyhow::Result<()> {
+    let config = a.common.config()?;
+    let stats = farm::analyze(&a.input, a.frames, a.common.allow_gaps, &config)?;
+    pipeline::write_json(&a.stats, &stats)?;
+    eprintln!("analysed {} frames into {}", stats.frames.len(), a.stats.display());
+    Ok(())
+}
+
+pub(crate) fn plan(a: &PlanArgs) -> anyhow::Result<()> {
+    let config = a.common.config()?;
+    let t = std::time::Instant::now();
+    let mut pieces = Vec::new();
+    for p in &a.stats {
+        let s: StatsFile = pipeline::read_json(p)?;
+        pieces.push((p.display().to_string(), s));
+    }
+    let state = farm::plan(&pieces, &config, a.common.allow_gaps)?;
+    pipeline::write_json(&a.state, &state)?;
+    let secs = t.elapsed().as_secs_f64();
+    eprintln!("planned {} frames into {} in {secs:.3} s", state.frames.len(), a.state.display());
+    Ok(())
+}
+
+pub(crate) fn render(a: &RenderArgs) -> anyhow::Result<()> {
+    let state: StateFile = pipeline::read_json(&a.state)?;
+    let bar = Bar::new(a.quiet);
+    let encode = encode_options(a.bit_depth, a.png_compression);
+    let reports = farm::render(&a.input, &a.output, &state, &a.state, a.frames, encode, a.threads, &bar)?;
+    bar.finish();
+    if !a.quiet {
+        eprintln!("rendered {} frames to {}", reports.len(), a.output);
+    }
+    Ok(())
+}

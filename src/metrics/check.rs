@@ -1,0 +1,136 @@
+//! What `flicker` prints and what `check` decides: the per-shot table, the
+//! notes on what could not be measured, and the thresholds (with their
+//! defaults, which the README documents).
+
+use super::{FlickerReport, M2Scope, ShotMetrics};
+use serde::{Deserialize, Serialize};
+
+/// `check`'s limits. The defaults pass eyetone's own output for every light
+/// transition under every temporal model and fail injected flicker
+/// (tests/check.rs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Thresholds {
+    /// Largest GBF_hf, L*.
+    pub max_gbf_hf: f64,
+    /// Largest GBF_jump, L*.
+    pub max_gbf_jump: f64,
+    /// Largest fraction of frames with a brightness reversal (M3).
+    pub max_reversals: f64,
+    /// Largest M4, display JNDs.
+    pub max_m4: f64,
+    /// Largest M2, L*.
+    pub max_m2: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds { max_gbf_hf: 0.5, max_gbf_jump: 1.0, max_reversals: 0.0, max_m4: 1.0, max_m2: 0.5 }
+    }
+}
+
+impl Thresholds {
+    /// Each limit that `s` exceeds, in words naming the worst frame.
+    pub fn failures(&self, s: &ShotMetrics) -> Vec<String> {
+        let at = |f: Option<i64>| f.map_or(String::new(), |f| format!(" (worst at frame {f})"));
+        let mut failed = Vec::new();
+        if s.gbf_hf > self.max_gbf_hf {
+            failed.push(format!("GBF_hf {:.3} L* > {}", s.gbf_hf, self.max_gbf_hf));
+        }
+        if s.gbf_jump > self.max_gbf_jump {
+            failed.push(format!(
+                "GBF_jump {:.3} L* > {}{}",
+                s.gbf_jump,
+                self.max_gbf_jump,
+                at(s.gbf_jump_frame)
+            ));
+        }
+        if s.m3 > self.max_reversals {
+            failed.push(format!("reversals {:.3} > {} (frames {:?})", s.m3, self.max_reversals, s.m3_frames));
+        }
+        if let Some(m4) = s.m4.filter(|m| *m > self.max_m4) {
+            failed.push(format!("M4 {m4:.3} JND > {}{}", self.max_m4, at(s.m4_frame)));
+        }
+        if let Some(m2) = s.m2.filter(|m| *m > self.max_m2) {
+            failed.push(format!("M2 {m2:.3} L* > {}", self.max_m2));
+        }
+        failed
+    }
+}
+
+/// The per-shot metrics as a markdown table (what `flicker` prints).
+pub fn markdown_table(r: &FlickerReport) -> String {
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let mut out = String::from(
+        "| shot | frames | GBF_hf (L*) | GBF_jump (L*) | M2 p95 (L*) | M3 reversals | M4 (JND) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (i, s) in r.shots.iter().enumerate() {
+        out += &format!(
+            "| {} | {}-{} | {:.3} | {:.3}{} | {} | {:.3} | {}{} |\n",
+            i + 1,
+            s.first.unwrap_or(0),
+            s.last.unwrap_or(0),
+            s.gbf_hf,
+            s.gbf_jump,
+            s.gbf_jump_frame.map_or(String::new(), |f| format!(" @{f}")),
+            fmt(s.m2),
+            s.m3,
+            fmt(s.m4),
+            s.m4_frame.filter(|_| s.m4.is_some_and(|m| m > 0.0)).map_or(String::new(), |f| format!(" @{f}")),
+        );
+    }
+    out
+}
+
+/// What the metrics could not do on this run, for the user to read.
+pub fn notes(r: &FlickerReport) -> Vec<&'static str> {
+    let mut notes = Vec::new();
+    if !r.gated {
+        notes.push(
+            "the input's light level is unknown (give --input or --report), so light changes count as flicker",
+        );
+    }
+    if r.shots.iter().any(|s| s.m2.is_some() && s.m2_scope == M2Scope::AllPixels) {
+        notes.push("M2 is over all pixels: without --input, static pixels cannot be told");
+    }
+    notes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shot() -> ShotMetrics {
+        ShotMetrics {
+            first: Some(1),
+            last: Some(10),
+            gbf_hf: 0.0,
+            gbf_jump: 0.0,
+            gbf_jump_frame: None,
+            m2: Some(0.1),
+            m2_pixels: 10,
+            m2_scope: M2Scope::StaticPixels,
+            m3: 0.0,
+            m3_frames: vec![],
+            m4: Some(0.2),
+            m4_frame: Some(3),
+        }
+    }
+
+    #[test]
+    fn each_limit_fails_on_its_own_metric_naming_the_frame() {
+        let t = Thresholds::default();
+        assert!(t.failures(&shot()).is_empty());
+        let cases: [(fn(&mut ShotMetrics), &str); 5] = [
+            (|s| s.gbf_hf = 0.6, "GBF_hf 0.600 L* > 0.5"),
+            (|s| (s.gbf_jump, s.gbf_jump_frame) = (2.0, Some(7)), "GBF_jump 2.000 L* > 1 (worst at frame 7)"),
+            (|s| (s.m3, s.m3_frames) = (0.1, vec![4]), "reversals 0.100 > 0 (frames [4])"),
+            (|s| s.m4 = Some(1.5), "M4 1.500 JND > 1 (worst at frame 3)"),
+            (|s| s.m2 = Some(0.7), "M2 0.700 L* > 0.5"),
+        ];
+        for (set, want) in cases {
+            let mut s = shot();
+            set(&mut s);
+            assert_eq!(t.failures(&s), vec![want.to_string()]);
+        }
+    }
+}
