@@ -30,7 +30,7 @@ use crate::report::{
 use crate::resume::{checkpoint_path, Checkpoint, CHECKPOINT_VERSION};
 use crate::stats::histogram::grid_ln_min;
 use crate::stats::{Analyser, FrameStats};
-use crossbeam_channel::{bounded, RecvTimeoutError};
+use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::BTreeMap;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -204,11 +204,34 @@ struct Worker<'a> {
     rows: Rows,
     analyser: &'a Analyser,
     failure: &'a Failure,
-    planes: &'a Recycler<f32>,
-    files: &'a Recycler<u8>,
-    codes: &'a Recycler<u8>,
-    pngs: &'a Recycler<u8>,
-    pyramid: &'a Recycler<f32>,
+    pools: &'a Pools,
+}
+
+/// The buffers frames borrow and give back once written (crate::buffers).
+struct Pools {
+    /// Three planes per frame in flight (the luminance plane is never made:
+    /// the statistics take it row by row), plus the planner's held frame.
+    planes: Recycler<f32>,
+    /// One file per frame in flight, and the reader's last.
+    files: Recycler<u8>,
+    /// Quantised codes, one per frame in flight.
+    codes: Recycler<u8>,
+    /// Encoded PNGs, one per frame in flight.
+    pngs: Recycler<u8>,
+    /// The acuity pyramid: three planes a level, up to a dozen levels, per worker.
+    pyramid: Recycler<f32>,
+}
+
+impl Pools {
+    fn new(in_flight: usize, threads: usize) -> Pools {
+        Pools {
+            planes: Recycler::new(3 * in_flight + 3),
+            files: Recycler::new(in_flight + 2),
+            codes: Recycler::new(in_flight),
+            pngs: Recycler::new(in_flight),
+            pyramid: Recycler::new(36 * threads),
+        }
+    }
 }
 
 impl Worker<'_> {
@@ -221,10 +244,11 @@ impl Worker<'_> {
             Read::Bytes { index, bytes } => (index, bytes),
         };
         let sf = &self.seq.frames[index];
-        let decoded =
-            guarded("decode", sf, || decode_and_analyse(&bytes, sf, self.config, self.analyser, self.planes));
+        let decoded = guarded("decode", sf, || {
+            decode_and_analyse(&bytes, sf, self.config, self.analyser, &self.pools.planes)
+        });
         if let Some(b) = Arc::into_inner(bytes) {
-            self.files.give(b);
+            self.pools.files.give(b);
         }
         match decoded {
             Ok((frame, stats, times)) => {
@@ -257,19 +281,19 @@ impl Worker<'_> {
         let t = Instant::now();
         let target = CodesTarget {
             bit_depth: encode.bit_depth,
-            data: self.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
-            pyramid: self.pyramid,
+            data: self.pools.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
+            pyramid: &self.pools.pyramid,
             rows: self.rows,
         };
         let codes = render_codes_into(&p.frame, &p.stats, &p.plan, self.analyser, target);
         times.render_ms = ms(t);
         let (file_nits_per_unit, alpha_ignored) = (p.frame.file_nits_per_unit, p.frame.alpha_ignored);
-        recycle(p.frame, self.planes);
+        recycle(p.frame, &self.pools.planes);
         let t = Instant::now();
         let sf = &self.seq.frames[p.index];
         let path = self.out.path(sf.number);
         let encoded = match guarded("encode", sf, || {
-            Ok(encode_codes_into(&codes, encode.compression, self.pngs.take()))
+            Ok(encode_codes_into(&codes, encode.compression, self.pools.pngs.take()))
         }) {
             Ok(e) => e,
             Err(e) => {
@@ -277,7 +301,7 @@ impl Worker<'_> {
                 return false;
             }
         };
-        self.codes.give(codes.data);
+        self.pools.codes.give(codes.data);
         match encoded {
             Ok(bytes) => {
                 times.encode_ms = ms(t);
@@ -382,31 +406,9 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     // Resume: the frames whose PNG is on disk (a prefix: frames are written
     // in order) are neither decoded nor rendered again when the checkpoint
     // covers them; those past it are analysed and planned, not rendered.
-    let (on_disk, checkpoint) = if job.resume {
-        let on_disk = seq.frames.iter().take_while(|f| out.path(f.number).exists()).count();
-        let c = Checkpoint::read(&ckpt_path)?;
-        if let Some(c) = &c {
-            c.check_matches(&ckpt_path, &job.input, &job.output, &seq, config, &job.encode)?;
-        }
-        let usable = config.adaptation.model != crate::adapt::Model::Shot;
-        (on_disk, c.filter(|c| usable && c.written <= on_disk))
-    } else {
-        (0, None)
-    };
+    let (on_disk, checkpoint) = resume_point(job, &seq, &out, config, &ckpt_path)?;
     let from = checkpoint.as_ref().map_or(0, |c| c.written);
-    let mut planner = match checkpoint {
-        Some(c) => Planner::resume(config, analyser.view.clone(), c.state),
-        None => {
-            let mut p = Planner::new(config, analyser.view.clone());
-            if config.adaptation.model == crate::adapt::Model::Shot {
-                p.prime(&analyse_frames(&seq.frames, config, &analyser)?);
-            } else if config.preroll_frames > 1 {
-                let k = config.preroll_frames.min(n);
-                p.prime(&analyse_frames(&seq.frames[..k], config, &analyser)?);
-            }
-            p
-        }
-    };
+    let mut planner = start_planner(config, &analyser, &seq, checkpoint)?;
     for (k, s) in analyse_frames(&seq.frames[from..on_disk], config, &analyser)?.iter().enumerate() {
         planner.plan(s, dts[from + k]);
     }
@@ -451,6 +453,62 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     if let Some(e) = saver.error.lock().ok().and_then(|mut e| e.take()) {
         return Err(e);
     }
+    Ok(run_report(config, &seq, &calibration, dt_s, resumed, reports))
+}
+
+/// Where a run starts: how many frames' PNGs are on disk already (a prefix:
+/// frames are written in order) and, with `--resume`, the checkpoint that
+/// covers them (refused when made with other options or input; not used
+/// with shot pooling, which needs the whole shot).
+fn resume_point(
+    job: &MapJob,
+    seq: &Sequence,
+    out: &OutputPattern,
+    config: &Config,
+    ckpt_path: &Path,
+) -> Result<(usize, Option<Checkpoint>)> {
+    if !job.resume {
+        return Ok((0, None));
+    }
+    let on_disk = seq.frames.iter().take_while(|f| out.path(f.number).exists()).count();
+    let c = Checkpoint::read(ckpt_path)?;
+    if let Some(c) = &c {
+        c.check_matches(ckpt_path, &job.input, &job.output, seq, config, &job.encode)?;
+    }
+    let usable = config.adaptation.model != crate::adapt::Model::Shot;
+    Ok((on_disk, c.filter(|c| usable && c.written <= on_disk)))
+}
+
+/// The planner before the first frame to plan: the checkpoint's state, or
+/// a new one, primed with the shot (shot pooling) or the pre-roll.
+fn start_planner(
+    config: &Config,
+    analyser: &Analyser,
+    seq: &Sequence,
+    checkpoint: Option<Checkpoint>,
+) -> Result<Planner> {
+    if let Some(c) = checkpoint {
+        return Ok(Planner::resume(config, analyser.view.clone(), c.state));
+    }
+    let mut p = Planner::new(config, analyser.view.clone());
+    if config.adaptation.model == crate::adapt::Model::Shot {
+        p.prime(&analyse_frames(&seq.frames, config, analyser)?);
+    } else if config.preroll_frames > 1 {
+        let k = config.preroll_frames.min(seq.frames.len());
+        p.prime(&analyse_frames(&seq.frames[..k], config, analyser)?);
+    }
+    Ok(p)
+}
+
+/// The run's report from its frames' reports.
+fn run_report(
+    config: &Config,
+    seq: &Sequence,
+    calibration: &Calibration,
+    dt_s: f64,
+    resumed: Option<Resumed>,
+    reports: Vec<FrameReport>,
+) -> Report {
     let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
     // Frames whose own calibration is not the one the run took from the first.
     let first_file = reports.first().and_then(|r| r.file_nits_per_unit);
@@ -458,7 +516,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         CalibrationSource::Option => Vec::new(),
         _ => reports.iter().filter(|r| r.file_nits_per_unit != first_file).filter_map(|r| r.frame).collect(),
     };
-    Ok(Report {
+    Report {
         version: REPORT_VERSION,
         eyetone: env!("CARGO_PKG_VERSION").into(),
         calibration: Some(RunCalibration {
@@ -474,7 +532,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         curve_ln_step: CURVE_STEP_LN,
         cuts,
         frames: reports,
-    })
+    }
 }
 
 /// Forwards progress, and after each frame written saves the checkpoint
@@ -553,9 +611,8 @@ pub fn stream(
     let n = seq.frames.len();
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
     // Frames in flight: one per worker would leave no slack for a slow
-    // frame; `threads + 2` keeps every worker busy (measured: no slower than
-    // `2 × threads + 2` on 500 frames at 960×540, nor than `threads + 3` at
-    // 1080p) with peak memory ~20 % lower, reached early (docs/bench.md).
+    // frame; `threads + 2` keeps every worker busy with less peak memory
+    // than more (docs/bench.md).
     let in_flight = threads + 2;
     // With a worker per core the frames are the parallelism; with fewer
     // (`--threads` below the core count) each frame's rows are shared out.
@@ -567,200 +624,25 @@ pub fn stream(
     for _ in 0..in_flight {
         let _ = permit_tx.send(());
     }
+    let (read_tx, read_rx) = bounded::<Read>(in_flight);
     let (dec_tx, dec_rx) = bounded::<Decoded>(in_flight);
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
-    let mut reports: Vec<FrameReport> = Vec::with_capacity(n);
-
-    let (read_tx, read_rx) = bounded::<Read>(in_flight);
-    // Each frame's buffers come back here once it is written (crate::buffers):
-    // three planes per frame in flight (the luminance plane is never made:
-    // the statistics take it row by row), plus the planner's held frame;
-    // one file, codes and PNG buffer per frame in flight.
-    let planes = Recycler::<f32>::new(3 * in_flight + 3);
-    let (files, codes_pool, pngs) =
-        (Recycler::<u8>::new(in_flight + 2), Recycler::new(in_flight), Recycler::new(in_flight));
-    // The acuity pyramid: three planes a level, up to a dozen levels, per renderer.
-    let pyramid = Recycler::<f32>::new(36 * threads);
-    let (planes, files, codes_pool, pngs, pyramid) = (&planes, &files, &codes_pool, &pngs, &pyramid);
-
-    let worker = Worker {
-        seq,
-        out,
-        config,
-        encode,
-        size,
-        rows,
-        analyser,
-        failure: &failure,
-        planes,
-        files,
-        codes: codes_pool,
-        pngs,
-        pyramid,
-    };
+    let pools = Pools::new(in_flight, threads);
+    let worker = Worker { seq, out, config, encode, size, rows, analyser, failure: &failure, pools: &pools };
+    let mut reports: Vec<FrameReport> = Vec::new();
     std::thread::scope(|scope| {
-        let worker = &worker;
-        // Read, in order: one file at a time, compared with the one before.
-        {
-            let (failure, permit_rx) = (&failure, permit_rx.clone());
-            scope.spawn(move || {
-                let mut last: Option<Arc<Vec<u8>>> = None;
-                for index in 0..n {
-                    loop {
-                        match permit_rx.recv_timeout(Duration::from_millis(50)) {
-                            Ok(()) => break,
-                            Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
-                            Err(_) => return,
-                        }
-                    }
-                    if failure.cancelled() {
-                        return;
-                    }
-                    let path = &seq.frames[index].path;
-                    let mut bytes = files.take();
-                    if let Err(e) = std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
-                        return failure.set(index, Error::io(path, e));
-                    }
-                    let work = if last.as_ref().is_some_and(|l| **l == bytes) {
-                        files.give(bytes);
-                        Read::Repeat { index }
-                    } else {
-                        let bytes = Arc::new(bytes);
-                        if let Some(old) = last.replace(bytes.clone()).and_then(Arc::into_inner) {
-                            files.give(old);
-                        }
-                        Read::Bytes { index, bytes }
-                    };
-                    if read_tx.send(work).is_err() {
-                        return;
-                    }
-                }
-            });
-        }
-
-        // Workers: each takes the next job, a planned frame to render and
-        // encode before a read file to decode and analyse (the later stage
-        // first, as it frees a frame soonest). One pool of `threads` workers
-        // instead of a pool per stage: two pools put twice as many busy
-        // threads as cores, and their time slicing evicted each other's
-        // working set (1080p ZIP, effects auto: 920 context switches on 24
-        // frames against 94 for the I/O floor; docs/bench.md).
+        let (worker, failure, pools) = (&worker, &failure, &pools);
+        scope.spawn(move || read_files(seq, failure, &pools.files, permit_rx, read_tx));
         for _ in 0..threads {
             let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
             let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
-            scope.spawn(move || {
-                // Dropped once there is nothing left to decode, so that the
-                // planner sees the end of the decoded frames.
-                let mut dec_tx = Some(dec_tx);
-                let render = |p: Planned| worker.render(p, &enc_tx);
-                loop {
-                    if worker.failure.cancelled() {
-                        break;
-                    }
-                    let go_on = match plan_rx.try_recv() {
-                        Ok(p) => render(p),
-                        Err(_) if dec_tx.is_none() => plan_rx.recv().is_ok_and(render),
-                        Err(_) => crossbeam_channel::select! {
-                            recv(plan_rx) -> p => p.is_ok_and(render),
-                            recv(read_rx) -> r => match (r, &dec_tx) {
-                                (Ok(work), Some(tx)) => worker.decode(work, tx),
-                                _ => {
-                                    dec_tx = None;
-                                    true
-                                }
-                            },
-                        },
-                    };
-                    if !go_on {
-                        break;
-                    }
-                }
-            });
+            scope.spawn(move || work(worker, read_rx, plan_rx, dec_tx, enc_tx));
         }
-        drop(dec_tx);
-        drop(read_rx);
-        drop(plan_rx);
-        drop(enc_tx);
-
-        // Write, in order.
-        let writer = {
-            let failure = &failure;
-            scope.spawn(move || {
-                let mut pending: BTreeMap<usize, Encoded> = BTreeMap::new();
-                let mut next_write = 0usize;
-                let mut done = Vec::with_capacity(n);
-                for e in enc_rx.iter() {
-                    pending.insert(e.index, e);
-                    while let Some(mut e) = pending.remove(&next_write) {
-                        let sf = &seq.frames[e.index];
-                        let path = out.path(sf.number);
-                        let t = Instant::now();
-                        if let Err(err) = guarded("write", sf, || write_atomic(&path, &e.bytes, sf.number)) {
-                            failure.set(e.index, err);
-                            return done;
-                        }
-                        e.report.times.write_ms = ms(t);
-                        pngs.give(std::mem::take(&mut e.bytes));
-                        progress.frame_written(sf.number, &path);
-                        done.push(e.report);
-                        next_write += 1;
-                        let _ = permit_tx.send(());
-                    }
-                    if failure.cancelled() {
-                        break;
-                    }
-                }
-                done
-            })
-        };
-
-        // Plan, in order, on this thread. A repeated frame takes the frame
-        // before's decoded planes and statistics (with its own number).
-        let mut pending: BTreeMap<usize, Decoded> = BTreeMap::new();
-        let mut next_plan = 0usize;
-        let mut last: Option<(Arc<Frame>, FrameStats)> = None;
-        'plan: for d in dec_rx.iter() {
-            pending.insert(d.index(), d);
-            while let Some(d) = pending.remove(&next_plan) {
-                let (frame, stats, times) = match d {
-                    Decoded::Frame { frame, stats, times, .. } => (frame, *stats, times),
-                    Decoded::Repeat { index } => {
-                        let Some((frame, prev)) = &last else {
-                            failure.set(
-                                index,
-                                Error::Sequence("a repeated frame came before any decoded one".into()),
-                            );
-                            break 'plan;
-                        };
-                        let stats = FrameStats { number: seq.frames[index].number, ..prev.clone() };
-                        (frame.clone(), stats, StageTimes { repeat: true, ..Default::default() })
-                    }
-                };
-                let t = Instant::now();
-                let plan = match guarded("plan", &seq.frames[next_plan], || plan(next_plan, &stats)) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        failure.set(next_plan, e);
-                        break 'plan;
-                    }
-                };
-                let mut times = times;
-                times.plan_ms = ms(t);
-                if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
-                    recycle(old, planes);
-                }
-                if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
-                    break 'plan;
-                }
-                next_plan += 1;
-            }
-            if failure.cancelled() {
-                break;
-            }
-        }
-        drop(plan_tx);
-        drop(dec_rx);
+        drop((dec_tx, read_rx, plan_rx, enc_tx));
+        let writer =
+            scope.spawn(move || write_frames(seq, out, failure, &pools.pngs, progress, permit_tx, enc_rx));
+        plan_frames(seq, failure, &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
     });
 
@@ -771,6 +653,176 @@ pub fn stream(
         return Err(Error::Sequence(format!("only {} of {n} frames were written", reports.len())));
     }
     Ok(reports)
+}
+
+/// The reader: one file at a time, in order, each compared with the one
+/// before (a byte-identical file is a held frame: not decoded again). Waits
+/// for a permit before each, so no more frames are in flight than permits.
+fn read_files(
+    seq: &Sequence,
+    failure: &Failure,
+    files: &Recycler<u8>,
+    permit_rx: Receiver<()>,
+    read_tx: Sender<Read>,
+) {
+    let mut last: Option<Arc<Vec<u8>>> = None;
+    for index in 0..seq.frames.len() {
+        loop {
+            match permit_rx.recv_timeout(Duration::from_millis(50)) {
+                Ok(()) => break,
+                Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
+                Err(_) => return,
+            }
+        }
+        if failure.cancelled() {
+            return;
+        }
+        let path = &seq.frames[index].path;
+        let mut bytes = files.take();
+        if let Err(e) = std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
+            return failure.set(index, Error::io(path, e));
+        }
+        let work = if last.as_ref().is_some_and(|l| **l == bytes) {
+            files.give(bytes);
+            Read::Repeat { index }
+        } else {
+            let bytes = Arc::new(bytes);
+            if let Some(old) = last.replace(bytes.clone()).and_then(Arc::into_inner) {
+                files.give(old);
+            }
+            Read::Bytes { index, bytes }
+        };
+        if read_tx.send(work).is_err() {
+            return;
+        }
+    }
+}
+
+/// A worker: takes the next job, a planned frame to render and encode
+/// before a read file to decode and analyse (the later stage first, as it
+/// frees a frame soonest). One pool of workers rather than a pool per
+/// stage: two pools put twice as many busy threads as cores, and their time
+/// slicing evicted each other's working set (docs/bench.md).
+fn work(
+    worker: &Worker<'_>,
+    read_rx: Receiver<Read>,
+    plan_rx: Receiver<Planned>,
+    dec_tx: Sender<Decoded>,
+    enc_tx: Sender<Encoded>,
+) {
+    // Dropped once there is nothing left to decode, so that the planner
+    // sees the end of the decoded frames.
+    let mut dec_tx = Some(dec_tx);
+    let render = |p: Planned| worker.render(p, &enc_tx);
+    loop {
+        if worker.failure.cancelled() {
+            break;
+        }
+        let go_on = match plan_rx.try_recv() {
+            Ok(p) => render(p),
+            Err(_) if dec_tx.is_none() => plan_rx.recv().is_ok_and(render),
+            Err(_) => crossbeam_channel::select! {
+                recv(plan_rx) -> p => p.is_ok_and(render),
+                recv(read_rx) -> r => match (r, &dec_tx) {
+                    (Ok(work), Some(tx)) => worker.decode(work, tx),
+                    _ => {
+                        dec_tx = None;
+                        true
+                    }
+                },
+            },
+        };
+        if !go_on {
+            break;
+        }
+    }
+}
+
+/// The writer: puts encoded frames back in order, writes each atomically,
+/// returns its permit and reports progress; gives the frames' reports.
+fn write_frames(
+    seq: &Sequence,
+    out: &OutputPattern,
+    failure: &Failure,
+    pngs: &Recycler<u8>,
+    progress: &dyn Progress,
+    permit_tx: Sender<()>,
+    enc_rx: Receiver<Encoded>,
+) -> Vec<FrameReport> {
+    let mut pending: BTreeMap<usize, Encoded> = BTreeMap::new();
+    let mut next_write = 0usize;
+    let mut done = Vec::with_capacity(seq.frames.len());
+    for e in enc_rx.iter() {
+        pending.insert(e.index, e);
+        while let Some(mut e) = pending.remove(&next_write) {
+            let sf = &seq.frames[e.index];
+            let path = out.path(sf.number);
+            let t = Instant::now();
+            if let Err(err) = guarded("write", sf, || write_atomic(&path, &e.bytes, sf.number)) {
+                failure.set(e.index, err);
+                return done;
+            }
+            e.report.times.write_ms = ms(t);
+            pngs.give(std::mem::take(&mut e.bytes));
+            progress.frame_written(sf.number, &path);
+            done.push(e.report);
+            next_write += 1;
+            let _ = permit_tx.send(());
+        }
+        if failure.cancelled() {
+            break;
+        }
+    }
+    done
+}
+
+/// The planner, on the calling thread: puts decoded frames back in order
+/// and plans each. A repeated frame takes the frame before's decoded planes
+/// and statistics (with its own number).
+fn plan_frames(
+    seq: &Sequence,
+    failure: &Failure,
+    planes: &Recycler<f32>,
+    dec_rx: Receiver<Decoded>,
+    plan_tx: Sender<Planned>,
+    plan: &mut PlanFn<'_>,
+) {
+    let mut pending: BTreeMap<usize, Decoded> = BTreeMap::new();
+    let mut next_plan = 0usize;
+    let mut last: Option<(Arc<Frame>, FrameStats)> = None;
+    for d in dec_rx.iter() {
+        pending.insert(d.index(), d);
+        while let Some(d) = pending.remove(&next_plan) {
+            let (frame, stats, times) = match d {
+                Decoded::Frame { frame, stats, times, .. } => (frame, *stats, times),
+                Decoded::Repeat { index } => {
+                    let Some((frame, prev)) = &last else {
+                        let e = Error::Sequence("a repeated frame came before any decoded one".into());
+                        return failure.set(index, e);
+                    };
+                    let stats = FrameStats { number: seq.frames[index].number, ..prev.clone() };
+                    (frame.clone(), stats, StageTimes { repeat: true, ..Default::default() })
+                }
+            };
+            let t = Instant::now();
+            let plan = match guarded("plan", &seq.frames[next_plan], || plan(next_plan, &stats)) {
+                Ok(p) => p,
+                Err(e) => return failure.set(next_plan, e),
+            };
+            let mut times = times;
+            times.plan_ms = ms(t);
+            if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
+                recycle(old, planes);
+            }
+            if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
+                return;
+            }
+            next_plan += 1;
+        }
+        if failure.cancelled() {
+            return;
+        }
+    }
 }
 
 /// Writes a JSON file atomically.

@@ -221,41 +221,8 @@ impl Blur {
                 .filter(|&&e| e > 0)
                 .fold((u8::MAX, 0u8), |(lo, hi), &e| (lo.min(e), hi.max(e)))
         };
-        let rows = &mut scratch.levels;
-        rows.resize_with(top + 1, Default::default);
-        if e_max > 0 {
-            let first = (e_min as usize - 1).max(1);
-            for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
-                let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
-                let (i0, i1) = (tap.i0 as usize, tap.i1 as usize);
-                let lerp = |d: &mut Vec<f32>, a: &[f32], b: &[f32]| {
-                    d.clear();
-                    d.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * tap.t));
-                };
-                if self.banded {
-                    let made = &mut scratch.made;
-                    if made.blur != Some(self.id) {
-                        *made = Level1Rows { blur: Some(self.id), ..Default::default() };
-                    }
-                    // Made here, not by a closure handed to `claim`: a closure
-                    // is compiled for the baseline even inside the AVX2 render.
-                    let ([s0, s1], to_make) = made.claim([i0, i1]);
-                    for (s, j) in to_make.into_iter().flatten() {
-                        for (o, p) in made.rows[s].1.iter_mut().zip(rgb) {
-                            o.resize(l.w, 0.0);
-                            halve_row(p, w, self.levels[0].h, j, o);
-                        }
-                    }
-                    for (k, d) in dst.iter_mut().enumerate() {
-                        lerp(d, &made.rows[s0].1[k], &made.rows[s1].1[k]);
-                    }
-                } else {
-                    for (d, p) in dst.iter_mut().zip(&l.px) {
-                        lerp(d, &p[i0 * l.w..][..l.w], &p[i1 * l.w..][..l.w]);
-                    }
-                }
-            }
-        }
+        self.tap_levels(rgb, y, (e_min, e_max), &mut scratch.levels, &mut scratch.made);
+        let rows = &scratch.levels;
         if all_level1 {
             // One run of level 1 over the whole row: tapped and blended in one
             // loop (the common case; no tapped row stored and read back).
@@ -278,9 +245,73 @@ impl Blur {
             }
         }
 
-        // Runs of one level (the rate is smooth, so runs are long): each run's
-        // loop has its rows and taps fixed.
-        let level = &scratch.level[..];
+        self.blend_runs([pr, pg, pb], rate, &scratch.level, rows, &scratch.up1, &mut scratch.weight, out);
+    }
+
+    /// Each level from `e_min − 1` (at least 1) to `e_max` interpolated
+    /// vertically at row `y` into `rows[e]`, planar (level 1's rows made on
+    /// demand when the blur is banded).
+    #[inline(always)]
+    fn tap_levels(
+        &self,
+        rgb: &[Vec<f32>; 3],
+        y: usize,
+        (e_min, e_max): (u8, u8),
+        rows: &mut Vec<[Vec<f32>; 3]>,
+        made: &mut Level1Rows,
+    ) {
+        let (w, top) = (self.width, self.top);
+        rows.resize_with(top + 1, Default::default);
+        if e_max > 0 {
+            let first = (e_min as usize - 1).max(1);
+            for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
+                let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
+                let (i0, i1) = (tap.i0 as usize, tap.i1 as usize);
+                let lerp = |d: &mut Vec<f32>, a: &[f32], b: &[f32]| {
+                    d.clear();
+                    d.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * tap.t));
+                };
+                if self.banded {
+                    if made.blur != Some(self.id) {
+                        *made = Level1Rows { blur: Some(self.id), ..Default::default() };
+                    }
+                    // Made here, not by a closure handed to `claim`: a closure
+                    // is compiled for the baseline even inside the AVX2 render.
+                    let ([s0, s1], to_make) = made.claim([i0, i1]);
+                    for (s, j) in to_make.into_iter().flatten() {
+                        for (o, p) in made.rows[s].1.iter_mut().zip(rgb) {
+                            o.resize(l.w, 0.0);
+                            halve_row(p, w, self.levels[0].h, j, o);
+                        }
+                    }
+                    for (k, d) in dst.iter_mut().enumerate() {
+                        lerp(d, &made.rows[s0].1[k], &made.rows[s1].1[k]);
+                    }
+                } else {
+                    for (d, p) in dst.iter_mut().zip(&l.px) {
+                        lerp(d, &p[i0 * l.w..][..l.w], &p[i1 * l.w..][..l.w]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The row's pixels by runs of one level (`level`, per pixel; the rate is
+    /// smooth, so runs are long), each blended from its two levels' rows
+    /// (`up1`: level 1 at every column); level 0 is the pixel itself.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn blend_runs(
+        &self,
+        [pr, pg, pb]: [&[f32]; 3],
+        rate_row: &[f32],
+        level: &[u8],
+        rows: &[[Vec<f32>; 3]],
+        up1: &[Vec<f32>; 3],
+        weights: &mut Vec<f32>,
+        out: [&mut [f32]; 3],
+    ) {
+        let w = self.width;
         let [or, og, ob] = out;
         let mut x0 = 0;
         while x0 < w {
@@ -301,11 +332,11 @@ impl Blur {
             let s = 2.0 / (1usize << e) as f32;
             let weight = |r: f32| (2.0 - r * s).clamp(0.0, 1.0);
             let mix = |lo: f32, hi: f32, r: f32| blend_by(weight(r), lo, hi);
-            let rate = &rate[span.clone()];
+            let rate = &rate_row[span.clone()];
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself. The
                 // weight is worked out once for the three channels (same bits).
-                let d = &mut scratch.weight;
+                let d = &mut *weights;
                 d.clear();
                 d.extend(rate.iter().map(|&r| weight(r)));
                 let blend = |o: &mut [f32], lo: &[f32], hi: &[f32]| {

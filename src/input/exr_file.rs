@@ -560,47 +560,7 @@ fn read_blocks(
         .map(|_| if scanlines { pool.take_overwritten(w * h, 0.0) } else { pool.take_filled(w * h, 0.0) })
         .collect();
     let mut written = vec![false; if scanlines { bases.len() * h } else { 0 }];
-    let part = cand.part;
-    let decoded = (|| -> std::result::Result<(), String> {
-        use exr::block::reader::ChunksReader as _;
-        let reader = exr::block::read(std::io::Cursor::new(bytes), false)
-            .and_then(|r| {
-                r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0))
-            })
-            .map_err(|e| e.to_string())?;
-        let table = half_table();
-        let mut blocks = reader.sequential_decompressor(false);
-        while let Some(block) = blocks.decompress_next_block() {
-            let block = block.map_err(|e| e.to_string())?;
-            for line in block.lines(&header.channels) {
-                let Some((k, half)) = target.get(line.location.channel).copied().flatten() else {
-                    continue;
-                };
-                let (x, y, n) =
-                    (line.location.position.x(), line.location.position.y(), line.location.sample_count);
-                let dst = (x + n <= w && y < h).then(|| &mut planes[k][y * w + x..y * w + x + n]);
-                let Some(dst) = dst else {
-                    return Err("a block lies outside the data window".into());
-                };
-                if scanlines {
-                    if x != 0 || n != w {
-                        return Err("a scanline block holds a partial row".into());
-                    }
-                    written[k * h + y] = true;
-                }
-                if half {
-                    for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(2)) {
-                        *d = table[u16::from_ne_bytes([b[0], b[1]]) as usize];
-                    }
-                } else {
-                    for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(4)) {
-                        *d = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
-                    }
-                }
-            }
-        }
-        Ok(())
-    })();
+    let decoded = decode_blocks(bytes, cand.part, header, &target, &mut planes, &mut written);
     if let Err(e) = decoded {
         for p in planes {
             pool.give(p);
@@ -621,6 +581,57 @@ fn read_blocks(
         }
     };
     Some(Ok((rgb, alpha)))
+}
+
+/// Decodes part `part`'s full-resolution blocks into `planes` (channel `i`
+/// of the part goes to plane `target[i].0`, half if `target[i].1`), marking
+/// in `written` (plane-major, one flag a row) the scanline rows it wrote.
+fn decode_blocks(
+    bytes: &[u8],
+    part: usize,
+    header: &exr::meta::header::Header,
+    target: &[Option<(usize, bool)>],
+    planes: &mut [Vec<f32>],
+    written: &mut [bool],
+) -> std::result::Result<(), String> {
+    let (w, h) = (header.layer_size.x(), header.layer_size.y());
+    let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
+    use exr::block::reader::ChunksReader as _;
+    let reader = exr::block::read(std::io::Cursor::new(bytes), false)
+        .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
+        .map_err(|e| e.to_string())?;
+    let table = half_table();
+    let mut blocks = reader.sequential_decompressor(false);
+    while let Some(block) = blocks.decompress_next_block() {
+        let block = block.map_err(|e| e.to_string())?;
+        for line in block.lines(&header.channels) {
+            let Some((k, half)) = target.get(line.location.channel).copied().flatten() else {
+                continue;
+            };
+            let (x, y, n) =
+                (line.location.position.x(), line.location.position.y(), line.location.sample_count);
+            let dst = (x + n <= w && y < h).then(|| &mut planes[k][y * w + x..y * w + x + n]);
+            let Some(dst) = dst else {
+                return Err("a block lies outside the data window".into());
+            };
+            if scanlines {
+                if x != 0 || n != w {
+                    return Err("a scanline block holds a partial row".into());
+                }
+                written[k * h + y] = true;
+            }
+            if half {
+                for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(2)) {
+                    *d = table[u16::from_ne_bytes([b[0], b[1]]) as usize];
+                }
+            } else {
+                for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(4)) {
+                    *d = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Every half value as f32 (256 KB, built once): exact, and several times

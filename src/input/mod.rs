@@ -245,39 +245,7 @@ impl Frame {
                     b[i] = px[2];
                 }
             } else {
-                for i in 0..width {
-                    let mut px = [r[i], g[i], b[i]];
-                    let (mut nan, mut inf, mut neg) = (false, false, false);
-                    for c in px.iter_mut() {
-                        if c.is_nan() {
-                            nan = true;
-                            *c = 0.0;
-                        } else if c.is_infinite() {
-                            inf = true;
-                            *c = 0.0;
-                        } else if *c < 0.0 {
-                            neg = true;
-                            *c = 0.0;
-                        }
-                        *c *= scale;
-                        if !c.is_finite() {
-                            // A huge finite value times the calibration overflowed.
-                            inf = true;
-                            *c = 0.0;
-                        }
-                    }
-                    bad.nan += nan as u64;
-                    bad.inf += inf as u64;
-                    bad.negative += neg as u64;
-                    lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-                    if let Some(m) = &to709 {
-                        let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
-                        px = [v[0] as f32, v[1] as f32, v[2] as f32];
-                    }
-                    r[i] = px[0];
-                    g[i] = px[1];
-                    b[i] = px[2];
-                }
+                sanitise_row([r, g, b], lum_row, wy, scale, to709.as_ref(), &mut bad);
             }
             if let Some(sink) = rows.as_mut() {
                 sink(y, lum_row);
@@ -302,6 +270,54 @@ impl Frame {
             content_hash: 0,
             file_nits_per_unit: None,
         }
+    }
+}
+
+/// One row the fast paths cannot take, pixel by pixel: NaN, ±∞ and
+/// negative samples (and values the calibration overflows) become 0 and are
+/// counted, the rest are calibrated by `scale` and converted to Rec.709 by
+/// `to709`; `lum_row` gets the photopic luminance (weights `wy`).
+#[inline]
+fn sanitise_row(
+    [r, g, b]: [&mut [f32]; 3],
+    lum_row: &mut [f32],
+    wy: [f32; 3],
+    scale: f32,
+    to709: Option<&[[f64; 3]; 3]>,
+    bad: &mut BadPixels,
+) {
+    for i in 0..lum_row.len() {
+        let mut px = [r[i], g[i], b[i]];
+        let (mut nan, mut inf, mut neg) = (false, false, false);
+        for c in px.iter_mut() {
+            if c.is_nan() {
+                nan = true;
+                *c = 0.0;
+            } else if c.is_infinite() {
+                inf = true;
+                *c = 0.0;
+            } else if *c < 0.0 {
+                neg = true;
+                *c = 0.0;
+            }
+            *c *= scale;
+            if !c.is_finite() {
+                // A huge finite value times the calibration overflowed.
+                inf = true;
+                *c = 0.0;
+            }
+        }
+        bad.nan += nan as u64;
+        bad.inf += inf as u64;
+        bad.negative += neg as u64;
+        lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+        if let Some(m) = to709 {
+            let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
+            px = [v[0] as f32, v[1] as f32, v[2] as f32];
+        }
+        r[i] = px[0];
+        g[i] = px[1];
+        b[i] = px[2];
     }
 }
 

@@ -120,7 +120,8 @@ mod tests {
     fn each_limit_fails_on_its_own_metric_naming_the_frame() {
         let t = Thresholds::default();
         assert!(t.failures(&shot()).is_empty());
-        let cases: [(fn(&mut ShotMetrics), &str); 5] = [
+        type Case = (fn(&mut ShotMetrics), &'static str);
+        let cases: [Case; 5] = [
             (|s| s.gbf_hf = 0.6, "GBF_hf 0.600 L* > 0.5"),
             (|s| (s.gbf_jump, s.gbf_jump_frame) = (2.0, Some(7)), "GBF_jump 2.000 L* > 1 (worst at frame 7)"),
             (|s| (s.m3, s.m3_frames) = (0.1, vec![4]), "reversals 0.100 > 0 (frames [4])"),

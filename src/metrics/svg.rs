@@ -43,6 +43,17 @@ fn tick_label(v: f64, step: f64) -> String {
     format!("{v:.digits$}")
 }
 
+/// The range of a panel's values with a 5 % margin (±1 around a constant).
+fn data_range(p: &Panel<'_>) -> (f64, f64) {
+    let ys = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)).filter(|y| y.is_finite());
+    let (a, b) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    match (a.is_finite(), b > a) {
+        (true, true) => (a - 0.05 * (b - a), b + 0.05 * (b - a)),
+        (true, false) => (a - 1.0, a + 1.0),
+        _ => (0.0, 1.0),
+    }
+}
+
 /// Renders `panels` stacked on one time axis, with a vertical line at each
 /// of `marks` (cuts, in x units).
 pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -> String {
@@ -62,15 +73,7 @@ pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -
     let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
     for (k, p) in panels.iter().enumerate() {
         let y_top = top + k as f64 * (ph + gap);
-        let (y0, y1) = p.y_range.unwrap_or_else(|| {
-            let ys = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)).filter(|y| y.is_finite());
-            let (a, b) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
-            match (a.is_finite(), b > a) {
-                (true, true) => (a - 0.05 * (b - a), b + 0.05 * (b - a)),
-                (true, false) => (a - 1.0, a + 1.0),
-                _ => (0.0, 1.0),
-            }
-        });
+        let (y0, y1) = p.y_range.unwrap_or_else(|| data_range(p));
         let py = |y: f64| y_top + ph - (y - y0) / (y1 - y0) * ph;
         let _ = write!(
             s,
@@ -145,39 +148,10 @@ pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -
             );
         }
     }
-    let _ = write!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{x_label}</text></svg>"#,
-        (left + w - right) / 2.0,
-        height - 6.0
-    );
-    s.push('\n');
+    let centre = (left + w - right) / 2.0;
+    let _ =
+        writeln!(s, r#"<text x="{centre}" y="{}" text-anchor="middle">{x_label}</text></svg>"#, height - 6.0);
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(ticks(0.0, 3.0, 6), vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
-        assert_eq!(ticks(-7.3, 2.1, 5), vec![-6.0, -4.0, -2.0, 0.0, 2.0]);
-        assert_eq!(tick_label(0.5, 0.5), "0.5");
-        assert_eq!(tick_label(20.0, 20.0), "20");
-    }
-
-    #[test]
-    fn one_panel_group_per_panel_and_a_line_per_cut() {
-        let p = |label| Panel {
-            y_label: label,
-            y_range: None,
-            series: vec![Series { name: "a", colour: "red", points: vec![(0.0, 1.0), (1.0, 2.0)] }],
-        };
-        let svg = panels("t", "time (s)", &[p("x"), p("y")], &[0.5]);
-        assert_eq!(svg.matches(r#"<g class="panel">"#).count(), 2);
-        assert_eq!(svg.matches("stroke-dasharray").count(), 2);
-    }
 }
 
 /// `flicker --plot`: input level and the eye's adaptation (cones, rods) in
@@ -212,4 +186,29 @@ pub fn flicker_plot(r: &super::FlickerReport, title: &str) -> String {
     });
     let cuts: Vec<f64> = r.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
     panels(title, "time (s)", &list, &cuts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_cover_the_range() {
+        assert_eq!(ticks(0.0, 3.0, 6), vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
+        assert_eq!(ticks(-7.3, 2.1, 5), vec![-6.0, -4.0, -2.0, 0.0, 2.0]);
+        assert_eq!(tick_label(0.5, 0.5), "0.5");
+        assert_eq!(tick_label(20.0, 20.0), "20");
+    }
+
+    #[test]
+    fn one_panel_group_per_panel_and_a_line_per_cut() {
+        let p = |label| Panel {
+            y_label: label,
+            y_range: None,
+            series: vec![Series { name: "a", colour: "red", points: vec![(0.0, 1.0), (1.0, 2.0)] }],
+        };
+        let svg = panels("t", "time (s)", &[p("x"), p("y")], &[0.5]);
+        assert_eq!(svg.matches(r#"<g class="panel">"#).count(), 2);
+        assert_eq!(svg.matches("stroke-dasharray").count(), 2);
+    }
 }
