@@ -147,7 +147,7 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
         let config = Config { effects, quality, ..Config::default() };
         let mut planner = Planner::new(&config, analyser.view.clone());
         let plans: Vec<_> = stats.iter().map(|s| planner.plan(s, 1.0 / 24.0)).collect();
-        picks.iter().map(|&i| render(frames[i].as_ref().unwrap(), &stats[i], &plans[i], &analyser)).collect()
+        picks.iter().map(|&i| render(frames[i].as_ref().unwrap(), &plans[i])).collect()
     };
     let lstar = |img: &DisplayImage| -> Vec<f64> {
         img.rgb

@@ -66,17 +66,13 @@ fn stages(c: &mut Criterion) {
             }
             let plan = planner.plan(&stats, 1.0 / 24.0);
             g.bench_function(format!("render_{quality:?}_{name}").to_lowercase(), |b| {
-                b.iter(|| pool.install(|| render(black_box(&frame), &stats, &plan, &analyser)))
+                b.iter(|| pool.install(|| render(black_box(&frame), &plan)))
             });
             if name == "off" || quality == Quality::Balanced {
                 // What the pipeline runs: rendering fused with 8-bit quantisation.
                 let label = if name == "off" { String::new() } else { format!("_{name}") };
                 g.bench_function(format!("render_codes_{quality:?}{label}").to_lowercase(), |b| {
-                    b.iter(|| {
-                        pool.install(|| {
-                            render_codes(black_box(&frame), &stats, &plan, &analyser, BitDepth::Eight)
-                        })
-                    })
+                    b.iter(|| pool.install(|| render_codes(black_box(&frame), &plan, BitDepth::Eight)))
                 });
             }
             if quality == Quality::Balanced && name == "glare_acuity" {
@@ -92,7 +88,7 @@ fn stages(c: &mut Criterion) {
                             pyramid: &pyramid,
                             rows: Rows::Sequential,
                         };
-                        let c = render_codes_into(black_box(&frame), &stats, &plan, &analyser, target);
+                        let c = render_codes_into(black_box(&frame), &plan, target);
                         codes.give(c.data);
                     })
                 });
@@ -102,7 +98,7 @@ fn stages(c: &mut Criterion) {
     let config = Config { effects: off, ..Config::default() };
     let mut planner = Planner::new(&config, analyser.view.clone());
     planner.prime(std::slice::from_ref(&stats));
-    let img = render(&frame, &stats, &planner.plan(&stats, 1.0 / 24.0), &analyser);
+    let img = render(&frame, &planner.plan(&stats, 1.0 / 24.0));
     for (bits, bit_depth) in [(8, BitDepth::Eight), (16, BitDepth::Sixteen)] {
         g.bench_function(format!("quantise{bits}"), |b| {
             b.iter(|| pool.install(|| quantise(black_box(&img), bit_depth)))

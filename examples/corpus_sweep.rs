@@ -45,7 +45,7 @@ fn main() {
                 let an = Analyser::new(frame.width, frame.height, config.fov_deg, true);
                 let stats = an.analyse(&frame);
                 let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-                let img = render(&frame, &stats, &plan, &an);
+                let img = render(&frame, &plan);
                 let finite = img.rgb.iter().all(|v| v.is_finite() && *v >= 0.0);
                 let png = encode_png(&img, &EncodeOptions::default());
                 if finite && png.is_ok() {

@@ -114,7 +114,7 @@ fn main() {
             let an = Analyser::new(frame.width, frame.height, 40.0, true);
             let stats = an.analyse(&frame);
             let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-            let img = render(&frame, &stats, &plan, &an);
+            let img = render(&frame, &plan);
             if img.rgb.iter().any(|v| !v.is_finite()) {
                 return Err("non-finite output".into());
             }

@@ -24,7 +24,7 @@ use std::path::Path;
 /// Version of the statistics file format.
 pub const STATS_VERSION: u32 = 1;
 /// Version of the state file format.
-pub const STATE_VERSION: u32 = 1;
+pub const STATE_VERSION: u32 = 2;
 
 /// What an `analyze` run measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -65,12 +65,10 @@ pub struct MadeFrom {
 pub struct StateFrame {
     /// Everything rendering needs.
     pub plan: FramePlan,
-    /// Foveal log-mean of the analysed frame, cd/m²: `render` recomputes it
-    /// and refuses a frame that differs.
+    /// Foveal log-mean of the analysed frame, cd/m² (for the record).
     pub fingerprint_cd_m2: f64,
     /// XXH3-64 of the frame's file when it was analysed: `render` hashes the
-    /// bytes it reads and refuses a changed file (0: made before hashes).
-    #[serde(default)]
+    /// bytes it reads and refuses a changed file.
     pub content_hash: u64,
 }
 
@@ -176,9 +174,22 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
         let k = config.preroll_frames.min(frames.len());
         planner.prime(&frames[..k].iter().map(|f| (*f).clone()).collect::<Vec<_>>());
     }
+    // Statistics files leave the cells' veil out (it follows from the
+    // foveal image); the plans carry it for rendering, so it is worked out
+    // here, once per frame.
+    let veil = (config.effects.glare != EffectMode::Off)
+        .then(|| Analyser::new(first.width, first.height, config.fov_deg, true));
     let mut out = Vec::with_capacity(frames.len());
     let mut prev: Option<i64> = None;
     for s in frames.iter().copied() {
+        let filled;
+        let s = match &veil {
+            Some(an) if s.veil_cd_m2.is_none() && s.fovea_veiled.is_some() => {
+                filled = FrameStats { veil_cd_m2: an.veil(&s.fovea_cd_m2), ..s.clone() };
+                &filled
+            }
+            _ => s,
+        };
         let dt = match (prev, s.number) {
             (Some(a), Some(b)) => (b - a).max(1) as f64 * dt_s,
             _ => dt_s,
@@ -205,6 +216,8 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
 }
 
 /// Renders frames of `input` (optionally a range) with the plans of `state`.
+/// Frames are decoded and not analysed (the plans carry what rendering
+/// needs), so the reports' statistics fields are empty.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
     input: &str,
@@ -236,12 +249,13 @@ pub fn render(
         }
     }
     let (w, h) = (state.made_from.width, state.made_from.height);
-    let analyser = Analyser::new(w, h, config.fov_deg, config.effects.glare != EffectMode::Off);
     let numbers: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
     let paths: Vec<String> = seq.frames.iter().map(|f| f.path.display().to_string()).collect();
+    // The plans carry all rendering needs, so frames are decoded and not
+    // analysed; each file's content hash must be the one planned from.
     let mut plan_fn = |i: usize, stats: &FrameStats| -> Result<FramePlan> {
         let sf = plans[&numbers[i]];
-        if sf.content_hash != 0 && stats.content_hash != sf.content_hash {
+        if stats.content_hash != sf.content_hash {
             return Err(Error::StateFile {
                 path: state_path.to_path_buf(),
                 reason: format!(
@@ -253,17 +267,7 @@ pub fn render(
                 ),
             });
         }
-        if stats.fovea_log_mean_cd_m2 != sf.fingerprint_cd_m2 {
-            return Err(Error::StateFile {
-                path: state_path.to_path_buf(),
-                reason: format!(
-                    "frame {} ({}) is not the frame this state was planned from (different input or options)",
-                    crate::error::FrameLabel(numbers[i]),
-                    paths[i]
-                ),
-            });
-        }
         Ok(sf.plan.clone())
     };
-    stream(&seq, &out, config, encode, threads, &analyser, (w, h), &mut plan_fn, progress)
+    stream(&seq, &out, config, encode, threads, None, (w, h), &mut plan_fn, progress)
 }

@@ -171,14 +171,17 @@ fn decode_and_analyse(
     bytes: &[u8],
     f: &SequenceFrame,
     config: &Config,
-    analyser: &Analyser,
+    analyser: Option<&Analyser>,
+    (w, h): (usize, usize),
     planes: &Recycler<f32>,
 ) -> Result<(Frame, FrameStats, StageTimes)> {
     let t = Instant::now();
-    let mut rows = analyser.rows();
-    let frame =
-        decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l| rows.row(y, l))?;
-    let (w, h) = (analyser.view.width, analyser.view.height);
+    let mut rows = analyser.map(Analyser::rows);
+    let frame = decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l| {
+        if let Some(r) = rows.as_mut() {
+            r.row(y, l)
+        }
+    })?;
     if (frame.width, frame.height) != (w, h) {
         return Err(Error::decode(
             &f.path,
@@ -188,8 +191,13 @@ fn decode_and_analyse(
     }
     let decode_ms = ms(t);
     let t = Instant::now();
-    fault("statistics", f)?;
-    let stats = rows.finish(&frame);
+    let stats = match rows {
+        Some(rows) => {
+            fault("statistics", f)?;
+            rows.finish(&frame)
+        }
+        None => FrameStats::unmeasured(&frame),
+    };
     Ok((frame, stats, StageTimes { decode_ms, analyse_ms: ms(t), ..Default::default() }))
 }
 
@@ -202,7 +210,7 @@ struct Worker<'a> {
     encode: EncodeOptions,
     size: (usize, usize),
     rows: Rows,
-    analyser: &'a Analyser,
+    analyser: Option<&'a Analyser>,
     failure: &'a Failure,
     pools: &'a Pools,
 }
@@ -245,7 +253,7 @@ impl Worker<'_> {
         };
         let sf = &self.seq.frames[index];
         let decoded = guarded("decode", sf, || {
-            decode_and_analyse(&bytes, sf, self.config, self.analyser, &self.pools.planes)
+            decode_and_analyse(&bytes, sf, self.config, self.analyser, self.size, &self.pools.planes)
         });
         if let Some(b) = Arc::into_inner(bytes) {
             self.pools.files.give(b);
@@ -285,7 +293,7 @@ impl Worker<'_> {
             pyramid: &self.pools.pyramid,
             rows: self.rows,
         };
-        let codes = render_codes_into(&p.frame, &p.stats, &p.plan, self.analyser, target);
+        let codes = render_codes_into(&p.frame, &p.plan, target);
         times.render_ms = ms(t);
         let (file_nits_per_unit, alpha_ignored) = (p.frame.file_nits_per_unit, p.frame.alpha_ignored);
         recycle(p.frame, &self.pools.planes);
@@ -367,7 +375,8 @@ pub fn analyse_frames(
         .par_iter()
         .map(|f| {
             let bytes = std::fs::read(&f.path).map_err(|e| Error::io(&f.path, e))?;
-            let (frame, stats, _) = decode_and_analyse(&bytes, f, config, analyser, &planes)?;
+            let size = (analyser.view.width, analyser.view.height);
+            let (frame, stats, _) = decode_and_analyse(&bytes, f, config, Some(analyser), size, &planes)?;
             for plane in frame.rgb {
                 planes.give(plane);
             }
@@ -448,7 +457,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     let reports = if rest.frames.is_empty() {
         Vec::new()
     } else {
-        stream(&rest, &out, config, job.encode, job.threads, &analyser, size, &mut plan_fn, &saver)?
+        stream(&rest, &out, config, job.encode, job.threads, Some(&analyser), size, &mut plan_fn, &saver)?
     };
     if let Some(e) = saver.error.lock().ok().and_then(|mut e| e.take()) {
         return Err(e);
@@ -595,7 +604,10 @@ fn recycle(frame: Arc<Frame>, pool: &Recycler<f32>) {
 }
 
 /// Streams `seq` through decode → statistics → `plan` → render → encode →
-/// in-order writing, and returns the per-frame reports.
+/// in-order writing, and returns the per-frame reports. Without an
+/// `analyser` frames are decoded and not analysed: `plan` then gets each
+/// frame's identity and content hash only ([`FrameStats::unmeasured`]), as
+/// the farm's `render` needs, whose plans were made elsewhere.
 #[allow(clippy::too_many_arguments)]
 pub fn stream(
     seq: &Sequence,
@@ -603,7 +615,7 @@ pub fn stream(
     config: &Config,
     encode: EncodeOptions,
     threads: Option<usize>,
-    analyser: &Analyser,
+    analyser: Option<&Analyser>,
     size: (usize, usize),
     plan: &mut PlanFn<'_>,
     progress: &dyn Progress,

@@ -116,6 +116,64 @@ pub struct FramePlan {
     /// How exactly rendering evaluates the curve.
     #[serde(default)]
     pub quality: crate::config::Quality,
+    /// The 1° cell grid, columns × rows (what the veil and rates are on).
+    #[serde(default)]
+    pub cells: [usize; 2],
+    /// The veil on each cell, cd/m², when glare runs (docs/science.md §4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub veil_cd_m2: Option<Vec<f32>>,
+    /// Acuity's sampling rate on each cell, pixels per resolvable cycle
+    /// over the effect's strength (perimeter cells copied inward), when
+    /// acuity runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acuity_rate: Option<Vec<f32>>,
+}
+
+impl FramePlan {
+    /// Veiling glare's strength as rendered (0 when it does not run).
+    pub fn glare_strength(&self) -> f32 {
+        if self.glare.ran {
+            self.glare.strength as f32
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The cells' veil (when glare runs) and acuity's per-cell sampling rates
+/// (when it runs) for `stats`: the rates come from the veiled foveal image
+/// as the eye sees it (`acuity_lum_scale`), pcond's rate factor over
+/// Shaler's resolvable frequency (docs/science.md §4).
+fn cell_effects(plan: &FramePlan, stats: &FrameStats, view: &View) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
+    use crate::effects::{acuity, glare};
+    let (nx, ny) = (view.cells_x, view.cells_y);
+    let glare_s = plan.glare_strength();
+    let keep = 1.0 - glare_s * glare::VEIL_K;
+    let veil = if glare_s > 0.0 { stats.veil_cd_m2.clone() } else { None };
+    if !plan.acuity.ran {
+        return (veil, None);
+    }
+    let s = plan.acuity.strength as f32;
+    let scale = plan.acuity_lum_scale;
+    let mut rate: Vec<f32> = (0..ny)
+        .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
+        .map(|(cx, cy)| {
+            let i = cy * nx + cx;
+            let mut l = stats.fovea_cd_m2[i];
+            if let Some(v) = &veil {
+                l = keep * l + glare_s * v[i];
+            }
+            let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
+                / acuity::resolvable_cpd(l as f64 * scale)) as f32;
+            if r > 1.0 {
+                1.0 + s * (r - 1.0)
+            } else {
+                r
+            }
+        })
+        .collect();
+    acuity::copy_perimeter(&mut rate, nx, ny);
+    (veil, Some(rate))
 }
 
 fn one() -> f64 {
@@ -523,7 +581,7 @@ impl Planner {
 
         self.remember(stats);
         self.index += 1;
-        FramePlan {
+        let mut plan = FramePlan {
             number: stats.number,
             curve,
             mode,
@@ -540,7 +598,12 @@ impl Planner {
             cut,
             cut_score,
             quality: self.config.quality,
-        }
+            cells: [self.view.cells_x, self.view.cells_y],
+            veil_cd_m2: None,
+            acuity_rate: None,
+        };
+        (plan.veil_cd_m2, plan.acuity_rate) = cell_effects(&plan, stats, &self.view);
+        plan
     }
 
     fn temporal(&self) -> bool {

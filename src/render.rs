@@ -13,7 +13,6 @@ use crate::plan::FramePlan;
 pub use crate::quantise::DisplayImage;
 use crate::quantise::{quantise_clean_planar_into, BitDepth, Codes};
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
-use crate::stats::{Analyser, FrameStats};
 use rayon::prelude::*;
 
 /// The tone curve as rendering evaluates it: by formula (`exact`) or from a
@@ -126,10 +125,9 @@ impl<'a> CurveEval<'a> {
     }
 }
 
-/// Renders `frame` with `plan`; `stats` must be the frame's own statistics.
-pub fn render(frame: &Frame, stats: &FrameStats, plan: &FramePlan, analyser: &Analyser) -> DisplayImage {
-    let r =
-        Renderer::new(frame, stats, plan, analyser, &Recycler::new(0), Rows::Parallel, crate::simd::avx2());
+/// Renders `frame` with its `plan`, which carries everything needed.
+pub fn render(frame: &Frame, plan: &FramePlan) -> DisplayImage {
+    let r = Renderer::new(frame, plan, &Recycler::new(0), Rows::Parallel, crate::simd::avx2());
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
@@ -158,16 +156,10 @@ pub enum Rows {
 /// image never exists in full (a 1080p frame's 25 MB less to write and read
 /// back: on a memory-bound machine that is most of the quantiser's cost).
 /// The bytes equal `quantise(&render(..))`.
-pub fn render_codes(
-    frame: &Frame,
-    stats: &FrameStats,
-    plan: &FramePlan,
-    analyser: &Analyser,
-    bit_depth: BitDepth,
-) -> Codes {
+pub fn render_codes(frame: &Frame, plan: &FramePlan, bit_depth: BitDepth) -> Codes {
     let target =
         CodesTarget { bit_depth, data: Vec::new(), pyramid: &Recycler::new(0), rows: Rows::Parallel };
-    render_codes_into(frame, stats, plan, analyser, target)
+    render_codes_into(frame, plan, target)
 }
 
 /// What [`render_codes_into`] renders into, and with what.
@@ -185,27 +177,14 @@ pub struct CodesTarget<'a> {
 
 /// [`render_codes`] into `target`'s allocation, with its pyramid pool and
 /// sharing of rows.
-pub fn render_codes_into(
-    frame: &Frame,
-    stats: &FrameStats,
-    plan: &FramePlan,
-    analyser: &Analyser,
-    target: CodesTarget<'_>,
-) -> Codes {
-    render_codes_simd(frame, stats, plan, analyser, target, crate::simd::avx2())
+pub fn render_codes_into(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>) -> Codes {
+    render_codes_simd(frame, plan, target, crate::simd::avx2())
 }
 
 /// [`render_codes_into`], with AVX2 (if the CPU has it) or without.
-fn render_codes_simd(
-    frame: &Frame,
-    stats: &FrameStats,
-    plan: &FramePlan,
-    analyser: &Analyser,
-    target: CodesTarget<'_>,
-    avx2: bool,
-) -> Codes {
+fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, avx2: bool) -> Codes {
     let CodesTarget { bit_depth, mut data, pyramid, rows } = target;
-    let r = Renderer::new(frame, stats, plan, analyser, pyramid, rows, avx2);
+    let r = Renderer::new(frame, plan, pyramid, rows, avx2);
     let w = frame.width;
     let bytes = w * 3 * bit_depth.bytes();
     // Every byte is written below, so a recycled buffer's old bytes are left.
@@ -270,49 +249,22 @@ struct Renderer<'a> {
 impl<'a> Renderer<'a> {
     fn new(
         frame: &'a Frame,
-        stats: &FrameStats,
         plan: &'a FramePlan,
-        analyser: &Analyser,
         pyramid: &Recycler<f32>,
         rows: Rows,
         avx2: bool,
     ) -> Renderer<'a> {
         let (w, h) = (frame.width, frame.height);
-        let view = &analyser.view;
-        let (nx, ny) = (view.cells_x, view.cells_y);
-        let glare_s = if plan.glare.ran { plan.glare.strength as f32 } else { 0.0 };
+        let [nx, ny] = plan.cells;
+        let glare_s = plan.glare_strength();
         let keep = 1.0 - glare_s * glare::VEIL_K;
-        let veil = match (glare_s > 0.0, &stats.veil_cd_m2) {
-            (false, _) => None,
-            (true, Some(v)) => Some(v.clone()),
-            (true, None) => analyser.veil(&stats.fovea_cd_m2),
-        };
-
-        // Acuity: blur at rates from the veiled foveal image as the eye sees it.
-        let blur = if plan.acuity.ran {
-            let s = plan.acuity.strength as f32;
-            let scale = plan.acuity_lum_scale;
-            let mut rate: Vec<f32> = (0..ny)
-                .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
-                .map(|(cx, cy)| {
-                    let i = cy * nx + cx;
-                    let mut l = stats.fovea_cd_m2[i];
-                    if let Some(v) = &veil {
-                        l = keep * l + glare_s * v[i];
-                    }
-                    let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
-                        / acuity::resolvable_cpd(l as f64 * scale)) as f32;
-                    if r > 1.0 {
-                        1.0 + s * (r - 1.0)
-                    } else {
-                        r
-                    }
-                })
-                .collect();
-            acuity::copy_perimeter(&mut rate, nx, ny);
-            acuity::Blur::new(&frame.rgb, w, h, &rate, (nx, ny), pyramid, rows == Rows::Parallel)
-        } else {
-            None
+        let veil = plan.veil_cd_m2.clone().filter(|_| glare_s > 0.0);
+        // Acuity: blur at the plan's per-cell rates.
+        let blur = match &plan.acuity_rate {
+            Some(rate) if plan.acuity.ran => {
+                acuity::Blur::new(&frame.rgb, w, h, rate, (nx, ny), pyramid, rows == Rows::Parallel)
+            }
+            _ => None,
         };
         Renderer {
             width: w,
@@ -442,6 +394,7 @@ impl<'a> Renderer<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stats::Analyser;
 
     #[test]
     fn avx2_rows_give_the_baseline_bits() {
@@ -489,7 +442,7 @@ mod tests {
                             pyramid: &pyramid,
                             rows: Rows::Sequential,
                         };
-                        render_codes_simd(&frame, &stats, &plan, &an, target, avx2)
+                        render_codes_simd(&frame, &plan, target, avx2)
                     };
                     let base = codes(false);
                     assert!(base.data.iter().any(|&c| c != 0) && base.data.contains(&255));

@@ -35,7 +35,7 @@ fn map_one(frame: &Frame, effects: Effects) -> (FramePlan, DisplayImage, Analyse
     let an = Analyser::new(frame.width, frame.height, 40.0, effects.glare != EffectMode::Off);
     let stats = an.analyse(frame);
     let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-    let img = render(frame, &stats, &plan, &an);
+    let img = render(frame, &plan);
     (plan, img, an)
 }
 
@@ -190,8 +190,8 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
             let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
             assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);
             for bits in [BitDepth::Eight, BitDepth::Sixteen] {
-                let fused = render_codes(frame, &stats, &plan, &an, bits);
-                let apart = quantise(&render(frame, &stats, &plan, &an), bits);
+                let fused = render_codes(frame, &plan, bits);
+                let apart = quantise(&render(frame, &plan), bits);
                 assert_eq!(fused, apart, "{quality:?} {bits:?} at {fov_deg}°");
                 assert!(fused.data.iter().any(|&b| b != 0));
                 // Rows in order (as the pipeline renders), into a dirty buffer.
@@ -202,7 +202,7 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
                     pyramid: &pyramid,
                     rows: Rows::Sequential,
                 };
-                let in_order = render_codes_into(frame, &stats, &plan, &an, target);
+                let in_order = render_codes_into(frame, &plan, target);
                 assert_eq!(in_order, fused, "{quality:?} {bits:?} at {fov_deg}°, rows in order");
             }
         }

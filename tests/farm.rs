@@ -153,3 +153,29 @@ fn render_refuses_a_file_changed_since_it_was_planned() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("frame.0003.exr") && err.contains("it changed since"), "{err}");
 }
+
+/// The state carries everything rendering needs (the curve, the cells'
+/// veil, acuity's rates), so `render` decodes and does not analyse: a fault
+/// planted in the statistics stage of frame 2 fails `map` and leaves
+/// `render` untouched, and the bytes still match `map`'s.
+#[test]
+fn render_decodes_without_analysing() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let input = seq("night-street");
+    eyetone_ok(&["analyze", &input, "--stats", &p("s.json"), "--glare", "on", "--acuity", "on"]);
+    eyetone_ok(&["plan", &p("s.json"), "--state", &p("state.json"), "--glare", "on", "--acuity", "on"]);
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+            .args(args)
+            .env("EYETONE_FAULT", "statistics:2")
+            .output()
+            .unwrap()
+    };
+    let mapped = run(&["map", &input, "-o", &p("map/f.%04d.png"), "-q", "--glare", "on", "--acuity", "on"]);
+    assert_eq!(mapped.status.code(), Some(1), "the fault fires where frames are analysed");
+    let rendered = run(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &p("state.json"), "-q"]);
+    assert!(rendered.status.success(), "{}", String::from_utf8_lossy(&rendered.stderr));
+    eyetone_ok(&["map", &input, "-o", &p("ok/f.%04d.png"), "-q", "--glare", "on", "--acuity", "on"]);
+    same_tree(&d.path().join("farm"), &d.path().join("ok"));
+}

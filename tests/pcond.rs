@@ -37,7 +37,7 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
     let stats = analyser.analyse(&input);
     let mut planner = Planner::new(&config, analyser.view.clone());
     let plan = planner.plan(&stats, 1.0 / 24.0);
-    let img = render(&input, &stats, &plan, &analyser);
+    let img = render(&input, &plan);
     let mut d: Vec<f64> = (0..input.width * input.height)
         .map(|i| {
             let p = &img.rgb[i * 3..i * 3 + 3];

@@ -51,7 +51,7 @@ proptest! {
             let stats = an.analyse(&frame);
             let plan = planner.plan(&stats, 1.0 / 24.0);
             prop_assert!(plan.eye.adaptation_cd_m2.is_finite() && plan.eye.adaptation_cd_m2 > 0.0);
-            let img = render(&frame, &stats, &plan, &an);
+            let img = render(&frame, &plan);
             for &x in &img.rgb {
                 prop_assert!(x.is_finite() && x >= 0.0, "output {}", x);
             }

@@ -111,6 +111,31 @@ pub struct Analyser {
     row_edges: Vec<usize>,
 }
 
+impl FrameStats {
+    /// A frame's identity (number, size, sanitised pixels, content hash)
+    /// with no statistics, for a stage whose plans were made from the
+    /// frame's statistics elsewhere (the farm's `render`).
+    pub fn unmeasured(frame: &Frame) -> FrameStats {
+        FrameStats {
+            number: frame.number,
+            width: frame.width,
+            height: frame.height,
+            fovea_cd_m2: Vec::new(),
+            fovea: HistPart::default(),
+            fovea_veiled: None,
+            veil_cd_m2: None,
+            samples: HistPart::default(),
+            fovea_log_mean_cd_m2: 0.0,
+            lum_min_cd_m2: 0.0,
+            lum_max_cd_m2: 0.0,
+            bad: frame.bad,
+            structure: Structure::default(),
+            scotopic_ratio: 1.0,
+            content_hash: frame.content_hash,
+        }
+    }
+}
+
 impl Analyser {
     /// An analyser for `width × height` frames with horizontal field
     /// `fov_x_deg`; `glare` precomputes the veil weights.
