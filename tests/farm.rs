@@ -157,8 +157,10 @@ fn render_refuses_a_file_changed_since_it_was_planned() {
 /// The state carries everything rendering needs (the curve, the cells'
 /// veil, acuity's rates), so `render` decodes and does not analyse: a fault
 /// planted in the statistics stage of frame 2 fails `map` and leaves
-/// `render` untouched, and the bytes still match `map`'s.
+/// `render` untouched, and the bytes still match `map`'s. (The fault hook
+/// is compiled into debug builds only.)
 #[test]
+#[cfg(debug_assertions)]
 fn render_decodes_without_analysing() {
     let d = tempfile::tempdir().unwrap();
     let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
