@@ -139,3 +139,18 @@ fn a_chunk_declaring_more_bytes_than_the_file_holds_is_refused_before_reading() 
     let peak = children_peak_rss();
     assert!(peak < 100 << 20, "peak {} MB", peak >> 20);
 }
+
+/// A fuzzing find (decode-only target): chunk offsets near `usize::MAX`
+/// overflowed the chunk-size check's arithmetic (a panic, caught, but a
+/// panic is a bug). Refused with a message instead, in the decoder alone.
+#[test]
+fn a_chunk_offset_near_the_top_of_memory_is_refused_without_a_panic() {
+    let found = root().join("tests/data/fuzz/chunk-offset-overflow.exr");
+    let bytes = std::fs::read(&found).unwrap();
+    let opts = eyetone::input::ReadOptions::default();
+    // The decoders' panics are caught and reported as "decoder failed"
+    // (tests/robust.rs); this file must be refused for what it is.
+    let err = eyetone::input::decode_frame(&bytes, &found, Some(1), &opts).unwrap_err().to_string();
+    assert!(!err.contains("decoder failed") && !err.contains("with overflow"), "{err}");
+    assert!(err.contains("chunk-offset-overflow.exr"), "{err}");
+}

@@ -235,10 +235,12 @@ fn check_chunk_sizes(
     meta: &exr::meta::MetaData,
 ) -> std::result::Result<(), String> {
     let multi = meta.requirements.is_multilayer();
-    let u64_at =
-        |at: usize| bytes.get(at..at + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
-    let i32_at =
-        |at: usize| bytes.get(at..at + 4).map(|b| i32::from_le_bytes(b.try_into().unwrap_or([0; 4])));
+    let u64_at = |at: usize| {
+        bytes.get(at..at.saturating_add(8)).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+    };
+    let i32_at = |at: usize| {
+        bytes.get(at..at.saturating_add(4)).map(|b| i32::from_le_bytes(b.try_into().unwrap_or([0; 4])))
+    };
     // The declared size of the chunk at `at`, checked; `None` where the
     // crate will fail on its own (no such part, deep, past the end).
     let chunk = |at: usize| -> std::result::Result<Option<(usize, usize)>, String> {
@@ -249,7 +251,7 @@ fn check_chunk_sizes(
         }
         let leader = 4 * usize::from(multi) + if h.blocks.has_tiles() { 16 } else { 4 };
         let Some(size) = at.checked_add(leader).and_then(i32_at) else { return Ok(None) };
-        let left = bytes.len().saturating_sub(at + leader + 4);
+        let left = bytes.len().saturating_sub(at.saturating_add(leader + 4));
         if size < 0 || size as usize > left {
             return Err(format!(
                 "a chunk at byte {at} declares {size} bytes of data, but only {left} bytes follow it"
@@ -260,7 +262,7 @@ fn check_chunk_sizes(
     let mut table = headers_end;
     for h in &meta.headers {
         for k in 0..h.chunk_count {
-            let Some(offset) = u64_at(table + 8 * k) else {
+            let Some(offset) = u64_at(table.saturating_add(8 * k)) else {
                 return Err("the file ends inside its chunk offset table".into());
             };
             // A bad offset is the crate's to report; only a size it would
@@ -269,12 +271,12 @@ fn check_chunk_sizes(
                 chunk(at)?;
             }
         }
-        table += 8 * h.chunk_count;
+        table = table.saturating_add(8 * h.chunk_count);
     }
     let mut at = table;
     for _ in 0..meta.headers.iter().map(|h| h.chunk_count).sum::<usize>() {
         match chunk(at)? {
-            Some((leader, size)) => at += leader + size,
+            Some((leader, size)) => at = at.saturating_add(leader + size),
             None => break,
         }
     }
