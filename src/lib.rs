@@ -41,6 +41,7 @@ pub mod curve;
 pub mod effects;
 pub mod error;
 pub mod farm;
+pub mod html;
 pub mod input;
 pub mod metrics;
 pub mod output;

@@ -41,6 +41,23 @@ pub(crate) enum Command {
     Plan(PlanArgs),
     /// Farm step 3: render any chunk with a state file; same bytes as `map`.
     Render(RenderArgs),
+    /// One self-contained HTML page of a run (map --report): settings, flicker per shot with pass/fail, time plots, filmstrip.
+    Report(ReportArgs),
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ReportArgs {
+    /// The run's report, as written by `map --report`.
+    pub(crate) report: PathBuf,
+    /// Where to write the page (HTML).
+    #[arg(short, long, value_name = "FILE.html")]
+    pub(crate) output: PathBuf,
+    /// The input sequence, for the input key and static pixels (default: the report's input folder, when it holds only that sequence).
+    #[arg(long, value_name = "PATTERN")]
+    pub(crate) input: Option<String>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -121,6 +138,9 @@ pub(crate) struct FlickerArgs {
     /// Draw mean output brightness, input log-mean and adaptation over time.
     #[arg(long, value_name = "FILE.svg")]
     pub(crate) plot: Option<PathBuf>,
+    /// Write one self-contained HTML page: metrics per shot with pass/fail, time plots, filmstrip (with --report, also the run's settings and effects).
+    #[arg(long, value_name = "FILE.html")]
+    pub(crate) html: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -19,5 +19,6 @@ pub(crate) fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(a) => farm::analyze(a),
         Command::Plan(a) => farm::plan(a),
         Command::Render(a) => farm::render(a),
+        Command::Report(a) => flicker::report(a),
     }
 }

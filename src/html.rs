@@ -1,0 +1,377 @@
+//! The shot page: one self-contained HTML file to look at a run before
+//! reading it. Inline SVG and CSS, thumbnails embedded as data URIs, no
+//! script and nothing fetched. It holds the run's settings, a per-shot table
+//! of the flicker metrics marked pass or fail against `check`'s thresholds,
+//! time plots on one time axis (input level and the eye's adaptation; output
+//! mean L*; which effects ran, with cuts and fallbacks), a filmstrip (evenly
+//! spaced frames plus each metric's worst) and, when a check fails, the
+//! worst frame beside the one before it, large.
+//!
+//! Bounded for long shots: plot points are thinned to what the plot's
+//! pixels can show, and the filmstrip is capped, so a 10,000-frame page is a
+//! few MB (docs/bench.md).
+
+use crate::error::{Error, FrameLabel, Result};
+use crate::input::Sequence;
+use crate::metrics::check::Thresholds;
+use crate::metrics::svg::{panels, Panel, Series};
+use crate::metrics::{FlickerReport, ShotMetrics};
+use crate::report::Report;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What the page shows and how big it gets.
+#[derive(Debug, Clone)]
+pub struct PageOptions {
+    /// `check`'s limits, for the pass/fail marks.
+    pub thresholds: Thresholds,
+    /// Evenly spaced thumbnails in the filmstrip (each metric's worst frame
+    /// is added to them).
+    pub filmstrip: usize,
+    /// Thumbnail width, pixels.
+    pub thumb_width: usize,
+    /// Width of the large pair shown for a failed check, pixels.
+    pub large_width: usize,
+    /// Where the page will be written: links to the PNGs are made relative
+    /// to its folder.
+    pub page_path: PathBuf,
+    /// The page's title.
+    pub title: String,
+}
+
+impl Default for PageOptions {
+    fn default() -> Self {
+        PageOptions {
+            thresholds: Thresholds::default(),
+            filmstrip: 12,
+            thumb_width: 192,
+            large_width: 640,
+            page_path: PathBuf::from("report.html"),
+            title: "eyetone shot".into(),
+        }
+    }
+}
+
+/// Most points a plot series keeps (the plot is 820 px wide).
+const MAX_POINTS: usize = 1600;
+
+const STYLE: &str = "body{font-family:sans-serif;margin:24px;color:#222;max-width:1100px}\
+table{border-collapse:collapse;margin:8px 0 20px}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}\
+th{background:#f3f3f3}td.key{text-align:left}.pass{color:#17702a}.fail{color:#b00020;font-weight:bold}\
+.filmstrip{display:flex;flex-wrap:wrap;gap:8px}figure{margin:0;font-size:12px}figure img{display:block;border:1px solid #999}\
+.worst figcaption{color:#b00020}.pair{display:flex;gap:12px}.note{color:#666}";
+
+/// Builds the page for the written PNGs `output` (pattern, folder or file)
+/// measured as `metrics`, with the run's report when there is one.
+/// `progress(done, total)` is called as thumbnails are made.
+pub fn shot_page(
+    output: &str,
+    metrics: &FlickerReport,
+    run: Option<&Report>,
+    opts: &PageOptions,
+    progress: &dyn Fn(usize, usize),
+) -> Result<String> {
+    let seq = Sequence::discover_with(output, &["png"])?;
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>{STYLE}</style></head><body><h1>{t}</h1>",
+        t = escape(&opts.title)
+    );
+    settings(&mut h, output, metrics, run);
+    shots_table(&mut h, metrics, &opts.thresholds);
+    h.push_str("<h2>Through time</h2><div class=\"plots\">");
+    h.push_str(&plots(metrics, run));
+    h.push_str("</div>");
+    let picks = filmstrip_frames(metrics, opts.filmstrip);
+    let failed = worst_failure(metrics, &opts.thresholds);
+    let total = picks.len() + if failed.is_some() { 2 } else { 0 };
+    h.push_str("<h2>Filmstrip</h2><div class=\"filmstrip\">");
+    for (k, (i, why)) in picks.iter().enumerate() {
+        let path = &seq.frames.get(*i).ok_or_else(|| frames_mismatch(output))?.path;
+        figure(&mut h, path, seq.frames[*i].number, why, opts.thumb_width, &opts.page_path)?;
+        progress(k + 1, total);
+    }
+    h.push_str("</div>");
+    if let Some((i, what)) = failed {
+        let _ = write!(h, "<h2 class=\"fail\">Check failed: {}</h2><div class=\"pair\">", escape(&what));
+        for (k, j) in [i.saturating_sub(1), i].into_iter().enumerate() {
+            let f = seq.frames.get(j).ok_or_else(|| frames_mismatch(output))?;
+            let label = if k == 0 { "the frame before" } else { "the worst frame" };
+            figure(&mut h, &f.path, f.number, label, opts.large_width, &opts.page_path)?;
+            progress(picks.len() + k + 1, total);
+        }
+        h.push_str("</div>");
+    }
+    h.push_str("</body></html>\n");
+    Ok(h)
+}
+
+fn frames_mismatch(output: &str) -> Error {
+    Error::Sequence(format!("{output}: the PNGs are not the frames that were measured"))
+}
+
+fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&Report>) {
+    h.push_str("<h2>Settings</h2><table class=\"settings\">");
+    let mut row = |k: &str, v: String| {
+        let _ =
+            write!(h, "<tr><td class=\"key\">{}</td><td class=\"key\">{}</td></tr>", escape(k), escape(&v));
+    };
+    row("output", output.to_string());
+    row("frames", metrics.frames.len().to_string());
+    row("fps", format!("{}", metrics.fps));
+    row("gated on the input's level", metrics.gated.to_string());
+    if let Some(r) = run {
+        row("eyetone", r.eyetone.clone());
+        if let Some(c) = &r.calibration {
+            row("calibration", format!("{} cd/m² per unit ({:?})", c.nits_per_unit, c.source));
+        }
+        if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(&r.config) {
+            for (k, v) in m {
+                row(&k, v.to_string());
+            }
+        }
+    }
+    h.push_str("</table>");
+}
+
+fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {
+    h.push_str("<h2>Flicker per shot</h2><table class=\"shots\"><tr><th>shot</th><th>frames</th><th>GBF_hf (L*)</th><th>GBF_jump (L*)</th><th>M2 p95 (L*)</th><th>M3 reversals</th><th>M4 (JND)</th></tr>");
+    for (k, s) in metrics.shots.iter().enumerate() {
+        let _ = write!(
+            h,
+            "<tr class=\"shot\"><td>{}</td><td>{}–{}</td>",
+            k + 1,
+            FrameLabel(s.first),
+            FrameLabel(s.last)
+        );
+        for (value, pass) in verdicts(s, t) {
+            let (class, mark) = if pass { ("pass", "✓") } else { ("fail", "✗") };
+            let _ = write!(h, "<td class=\"{class}\">{value} {mark}</td>");
+        }
+        h.push_str("</tr>");
+    }
+    h.push_str("</table>");
+}
+
+/// Each metric's value and whether it is within its limit, in table order.
+fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [(String, bool); 5] {
+    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
+    [
+        (format!("{:.3}", s.gbf_hf), s.gbf_hf <= t.max_gbf_hf),
+        (format!("{:.3}", s.gbf_jump), s.gbf_jump <= t.max_gbf_jump),
+        (opt(s.m2), s.m2.is_none_or(|m| m <= t.max_m2)),
+        (format!("{:.3}", s.m3), s.m3 <= t.max_reversals),
+        (opt(s.m4), s.m4.is_none_or(|m| m <= t.max_m4)),
+    ]
+}
+
+/// The time plots: levels (when known), output mean L*, effects (with a run).
+fn plots(m: &FlickerReport, run: Option<&Report>) -> String {
+    let step = m.frames.len().div_ceil(MAX_POINTS).max(1);
+    let t = |i: usize| i as f64 / m.fps;
+    let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
+    let series = |name, colour, f: &dyn Fn(usize) -> Option<f64>| Series {
+        name,
+        colour,
+        points: (0..m.frames.len()).step_by(step).filter_map(|i| f(i).map(|v| (t(i), v))).collect(),
+    };
+    let mut list = Vec::new();
+    let mut level = vec![series("input log-mean", "#1f77b4", &|i| m.frames[i].input_key_ev.map(log10))];
+    level.push(series("eye's adaptation", "#2ca02c", &|i| m.frames[i].adaptation_ev.map(log10)));
+    level.push(series("cones", "#9467bd", &|i| m.frames[i].cone_ev.map(log10)));
+    level.push(series("rods", "#8c564b", &|i| m.frames[i].rod_ev.map(log10)));
+    level.retain(|s| !s.points.is_empty());
+    if !level.is_empty() {
+        list.push(Panel { y_label: "log10 cd/m²", y_range: None, series: level });
+    }
+    list.push(Panel {
+        y_label: "output mean L*",
+        y_range: Some((0.0, 100.0)),
+        series: vec![series("output mean L*", "#d62728", &|i| Some(m.frames[i].mean_lstar))],
+    });
+    if let Some(r) = run.filter(|r| r.frames.len() == m.frames.len()) {
+        let f = &r.frames;
+        let on = |ran: bool, s: f64| Some(if ran { s } else { 0.0 });
+        list.push(Panel {
+            y_label: "effects (strength)",
+            y_range: Some((0.0, 1.1)),
+            series: vec![
+                series("glare", "#ff7f0e", &|i| on(f[i].glare.ran, f[i].glare.strength)),
+                series("colour loss", "#17becf", &|i| on(f[i].scotopic.ran, f[i].scotopic.strength * 0.97)),
+                series("acuity", "#7f7f7f", &|i| on(f[i].acuity.ran, f[i].acuity.strength * 0.94)),
+                series("linear fallback", "#000000", &|i| Some(if f[i].fallback { 1.05 } else { 0.0 })),
+            ],
+        });
+    }
+    let cuts: Vec<f64> = m.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
+    // Inline SVG in HTML needs no namespace: the page names no URL at all.
+    panels("", "time (s)", &list, &cuts).replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
+}
+
+/// Frame indices for the filmstrip: `n` evenly spaced, then each metric's
+/// worst frame (labelled), without repeats.
+fn filmstrip_frames(m: &FlickerReport, n: usize) -> Vec<(usize, String)> {
+    let len = m.frames.len();
+    let mut picks: Vec<(usize, String)> = Vec::new();
+    let mut add = |i: usize, why: String| {
+        if i < len && !picks.iter().any(|(j, _)| *j == i) {
+            picks.push((i, why));
+        }
+    };
+    for k in 0..n.min(len) {
+        let i = if n > 1 { k * (len - 1) / (n - 1) } else { 0 };
+        add(i, String::new());
+    }
+    let index_of = |frame: Option<i64>| m.frames.iter().position(|f| f.frame == frame && frame.is_some());
+    let w = m.worst();
+    for (frame, name) in [
+        (w.gbf_jump_frame.filter(|_| w.gbf_jump > 0.0), "worst GBF_jump"),
+        (w.m4_frame.filter(|_| w.m4.is_some_and(|v| v > 0.0)), "worst M4"),
+        (w.m3_frames.first().copied(), "first reversal (M3)"),
+    ] {
+        if let Some(i) = index_of(frame) {
+            add(i, name.into());
+        }
+    }
+    picks
+}
+
+/// The worst frame of the first limit exceeded, with what was exceeded.
+fn worst_failure(m: &FlickerReport, t: &Thresholds) -> Option<(usize, String)> {
+    let w = m.worst();
+    let failures = t.failures(&w);
+    let first = failures.first()?.clone();
+    let frame = [w.gbf_jump_frame, w.m4_frame, w.m3_frames.first().copied()]
+        .into_iter()
+        .flatten()
+        .next()
+        .or(m.frames.iter().max_by(|a, b| a.mean_lstar.total_cmp(&b.mean_lstar)).and_then(|f| f.frame));
+    let i = m.frames.iter().position(|f| f.frame == frame).unwrap_or(0);
+    Some((i, first))
+}
+
+/// A thumbnail `width` pixels wide, linked to its PNG.
+fn figure(
+    h: &mut String,
+    png: &Path,
+    number: Option<i64>,
+    why: &str,
+    width: usize,
+    page: &Path,
+) -> Result<()> {
+    let thumb = thumbnail(png, number, width)?;
+    let class = if why.is_empty() { "thumb" } else { "thumb worst" };
+    let caption = if why.is_empty() {
+        format!("frame {}", FrameLabel(number))
+    } else {
+        format!("frame {} — {why}", FrameLabel(number))
+    };
+    let _ = write!(
+        h,
+        "<figure class=\"{class}\"><a href=\"{}\"><img alt=\"frame {}\" src=\"data:image/png;base64,{}\"></a><figcaption>{}</figcaption></figure>",
+        escape(&relative_to(png, page)),
+        FrameLabel(number),
+        base64(&thumb),
+        escape(&caption)
+    );
+    Ok(())
+}
+
+/// `png` box-filtered down to `width` pixels wide (never up), as an 8-bit
+/// RGB PNG.
+pub fn thumbnail(png: &Path, number: Option<i64>, width: usize) -> Result<Vec<u8>> {
+    let err = |reason: String| Error::Png { path: png.to_path_buf(), frame: FrameLabel(number), reason };
+    let file = std::fs::File::open(png).map_err(|e| Error::io(png, e))?;
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = dec.read_info().map_err(|e| err(e.to_string()))?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
+    let (w, h, ch) = (info.width as usize, info.height as usize, info.color_type.samples());
+    let k = w.div_ceil(width.max(1)).max(1);
+    let (tw, th) = (w.div_ceil(k), h.div_ceil(k));
+    let mut out = vec![0u8; tw * th * 3];
+    for ty in 0..th {
+        for tx in 0..tw {
+            let (mut sum, mut n) = ([0u32; 3], 0u32);
+            for y in ty * k..((ty + 1) * k).min(h) {
+                for x in tx * k..((tx + 1) * k).min(w) {
+                    let p = &buf[(y * w + x) * ch..];
+                    for (c, s) in sum.iter_mut().enumerate() {
+                        *s += p[if ch < 3 { 0 } else { c }] as u32;
+                    }
+                    n += 1;
+                }
+            }
+            for c in 0..3 {
+                out[(ty * tw + tx) * 3 + c] = ((sum[c] + n / 2) / n.max(1)) as u8;
+            }
+        }
+    }
+    let codes = crate::quantise::Codes {
+        width: tw,
+        height: th,
+        bit_depth: crate::quantise::BitDepth::Eight,
+        data: out,
+        channels: 3,
+    };
+    crate::output::encode_codes(&codes, crate::output::Compression::Balanced).map_err(err)
+}
+
+/// `path` relative to the folder of `page` when it lies inside it, else as given.
+fn relative_to(path: &Path, page: &Path) -> String {
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let dir = page.parent().filter(|d| !d.as_os_str().is_empty()).map_or_else(|| abs(Path::new(".")), abs);
+    let target = abs(path);
+    match target.strip_prefix(&dir) {
+        Ok(rel) => rel.to_string_lossy().into_owned(),
+        Err(_) => target.to_string_lossy().into_owned(),
+    }
+}
+
+/// Escapes text for HTML.
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// Standard base64 with padding (RFC 4648), for data URIs.
+pub fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc_4648_vectors() {
+        for (input, want) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(input.as_bytes()), want);
+        }
+    }
+
+    #[test]
+    fn escape_leaves_no_markup() {
+        assert_eq!(escape("<a href=\"x\">&</a>"), "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;");
+    }
+}

@@ -1,0 +1,87 @@
+//! Issue 20: the shot page. Its structure on shipped sequences: panels,
+//! thumbnails, one row per shot, pass/fail marks, and no URL anywhere.
+
+mod util;
+use util::*;
+
+fn count(h: &str, needle: &str) -> usize {
+    h.matches(needle).count()
+}
+
+/// Maps `name` and writes its page with `eyetone report`.
+fn page(name: &str, extra: &[&str]) -> (tempfile::TempDir, String) {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let (input, out, run) = (seq(name), p("out/f.%04d.png"), p("run.json"));
+    let mut args = vec!["map", &input, "-o", &out, "-q", "--report", &run];
+    args.extend_from_slice(extra);
+    eyetone_ok(&args);
+    eyetone_ok(&["report", &p("run.json"), "-o", &p("page.html"), "-q"]);
+    let html = std::fs::read_to_string(d.path().join("page.html")).unwrap();
+    (d, html)
+}
+
+#[test]
+fn a_run_page_has_three_panels_a_filmstrip_and_one_row_per_shot() {
+    let (_d, h) = page("lights-off", &[]);
+    assert_eq!(count(&h, "<g class=\"panel\">"), 3, "levels, output L*, effects");
+    // Twelve evenly spaced thumbnails and the worst GBF_jump frame (the drop).
+    assert_eq!(count(&h, "<figure class=\"thumb"), 13);
+    assert_eq!(count(&h, "data:image/png;base64,"), 13);
+    assert!(h.contains("frame 27 — worst GBF_jump"), "the worst frame is labelled");
+    assert_eq!(count(&h, "<tr class=\"shot\">"), 1);
+    assert_eq!(count(&h, "class=\"pass\""), 5, "every metric passes on lights-off");
+    assert_eq!(count(&h, "class=\"fail\""), 0);
+    assert!(h.contains("<a href=\"out/f.0001.png\">"), "thumbnails link to their PNG, relative to the page");
+    assert!(h.contains("pattanaik00"), "the run's settings");
+    for url in ["://", "src=\"//", "href=\"//", "<script", "<link", "@import", "url("] {
+        assert!(!h.contains(url), "{url} in the page");
+    }
+    // Self-contained: the thumbnails are real PNGs.
+    let at = h.find("data:image/png;base64,").unwrap() + 22;
+    assert!(h[at..].starts_with("iVBORw0KGgo"), "a PNG signature");
+}
+
+#[test]
+fn the_cut_reel_page_has_a_row_per_shot() {
+    let (_d, h) = page("cut-reel", &[]);
+    assert_eq!(count(&h, "<tr class=\"shot\">"), 14);
+}
+
+/// `flicker --html` works for any PNG sequence: without a run report there
+/// is no effects panel and no settings from the run; a check that fails
+/// marks the metric and shows the worst frame beside the one before it.
+#[test]
+fn check_html_marks_a_failure_and_shows_the_pair() {
+    let (d, _) = page("blink", &[]);
+    let out = d.path().join("out");
+    // A 6 L*-ish jump on one frame of a static stretch: swap in a brighter copy.
+    let (a, b) = (out.join("f.0020.png"), out.join("f.0021.png"));
+    let other = tempfile::tempdir().unwrap();
+    eyetone_ok(&[
+        "map",
+        &seq("blink").replace("%04d", "0021"),
+        "-o",
+        other.path().join("x.png").to_str().unwrap(),
+        "-q",
+        "--ld-max",
+        "60",
+    ]);
+    std::fs::copy(other.path().join("x.png"), &b).unwrap();
+    assert!(a.exists());
+    let html_path = d.path().join("check.html");
+    let o = eyetone(&[
+        "check",
+        out.to_str().unwrap(),
+        "--input",
+        &seq("blink"),
+        "--html",
+        html_path.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let h = std::fs::read_to_string(&html_path).unwrap();
+    assert!(count(&h, "class=\"fail\"") >= 2, "the metric's cell and the heading");
+    assert!(h.contains("Check failed"));
+    assert!(h.contains("the frame before") && h.contains("the worst frame"));
+    assert_eq!(count(&h, "<g class=\"panel\">"), 2, "no effects panel without a run report");
+}
