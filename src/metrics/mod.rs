@@ -44,7 +44,7 @@ pub mod svg;
 use crate::colour::{lstar, srgb_eotf};
 use crate::curve::tvi::tvi_cd_m2;
 use crate::error::{Error, FrameLabel, Result};
-use crate::input::{read_frame, ReadOptions, Sequence};
+use crate::input::{read_frame, ReadOptions, Sequence, SequenceFrame};
 use crate::report::Report;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -390,6 +390,28 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
     Ok(Decoded { lstar: lstars, mean_lstar: sum_l / n.max(1) as f64, key_ev: sum_ln / n.max(1) as f64 })
 }
 
+/// One frame decoded for [`measure`]: its PNG and, with the input, the
+/// input's ln luminance per pixel with its key and robust level (log2).
+struct Loaded {
+    png: Decoded,
+    input: Option<(Vec<f32>, f64, f64)>,
+}
+
+fn load(out: &SequenceFrame, input: Option<&SequenceFrame>, opts: &FlickerOptions) -> Result<Loaded> {
+    let png = decode_png(&out.path, out.number)?;
+    let input = match input {
+        Some(f) => {
+            let fr = read_frame(&f.path, f.number, &opts.read)?;
+            let ln: Vec<f32> = fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()).collect();
+            let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
+            let level = trimmed_mean(&ln) / std::f64::consts::LN_2;
+            Some((ln, mean / std::f64::consts::LN_2, level))
+        }
+        None => None,
+    };
+    Ok(Loaded { png, input })
+}
+
 /// What to measure against.
 #[derive(Debug, Clone, Default)]
 pub struct FlickerOptions {
@@ -536,30 +558,44 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             )));
         }
     }
-    let by_frame = |n: Option<i64>| opts.report.as_ref().and_then(|r| r.frames.iter().find(|f| f.frame == n));
+    let by_number: std::collections::HashMap<Option<i64>, &crate::report::FrameReport> =
+        opts.report.iter().flat_map(|r| r.frames.iter().rev().map(|f| (f.frame, f))).collect();
+    let by_frame = |n: Option<i64>| by_number.get(&n).copied();
     let mut frames: Vec<FrameMeasure> = Vec::with_capacity(seq.frames.len());
     let mut shots: Vec<ShotMetrics> = Vec::new();
     let mut shot_start = 0usize;
     let mut px: Option<PixelFlicker> = None;
     let mut prev_in: Option<Vec<f32>> = None;
     let pixel_gated = input.is_some();
+    // Frames are decoded a few at a time in parallel, then measured in order.
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut loaded: std::collections::VecDeque<Loaded> = std::collections::VecDeque::new();
     for (i, sf) in seq.frames.iter().enumerate() {
-        let d = decode_png(&sf.path, sf.number)?;
+        if loaded.is_empty() {
+            use rayon::prelude::*;
+            let end = (i + batch).min(seq.frames.len());
+            let got: Vec<Result<Loaded>> = (i..end)
+                .into_par_iter()
+                .map(|j| load(&seq.frames[j], input.as_ref().map(|s| &s.frames[j]), opts))
+                .collect();
+            for l in got {
+                loaded.push_back(l?);
+            }
+        }
+        let Loaded { png: d, input: inp } =
+            loaded.pop_front().ok_or_else(|| Error::Sequence("frames went missing".into()))?;
         let rep = by_frame(sf.number);
         let cut = i > 0 && (rep.is_some_and(|r| r.cut) || sf.number.is_some_and(|n| opts.cuts.contains(&n)));
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
         let mut input_level_ev = rep.map(|r| r.target_cd_m2.max(1e-7).log2());
         let mut in_ln: Option<Vec<f32>> = None;
-        if let Some(inp) = &input {
-            let f = &inp.frames[i];
-            let fr = read_frame(&f.path, f.number, &opts.read)?;
-            if fr.width * fr.height != d.lstar.len() {
-                return Err(Error::decode(&f.path, f.number, "input and output frames differ in size"));
+        if let Some((ln, key_ev, level_ev)) = inp {
+            if ln.len() != d.lstar.len() {
+                let f = input.as_ref().map_or(&sf.path, |s| &s.frames[i].path);
+                return Err(Error::decode(f, sf.number, "input and output frames differ in size"));
             }
-            let ln: Vec<f32> = fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()).collect();
-            let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
-            input_key_ev = Some(mean / std::f64::consts::LN_2);
-            input_level_ev = Some(trimmed_mean(&ln) / std::f64::consts::LN_2);
+            input_key_ev = Some(key_ev);
+            input_level_ev = Some(level_ev);
             in_ln = Some(ln);
         }
         if cut {
