@@ -16,9 +16,12 @@ fn main() {
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let bin = root.join("target/release/eyetone");
-    assert!(
-        Command::new("cargo").args(["build", "--release", "-q"]).current_dir(root).status().unwrap().success()
-    );
+    assert!(Command::new("cargo")
+        .args(["build", "--release", "-q"])
+        .current_dir(root)
+        .status()
+        .unwrap()
+        .success());
     let work = tempfile::tempdir().unwrap();
     let input = work.path().join("in");
     std::fs::create_dir(&input).unwrap();

@@ -412,6 +412,29 @@ fn load(out: &SequenceFrame, input: Option<&SequenceFrame>, opts: &FlickerOption
     Ok(Loaded { png, input })
 }
 
+/// Frame `i`, decoded: a few frames are decoded at a time in parallel
+/// (two per thread, so memory stays a few frames), then measured in order.
+fn next_loaded(
+    loaded: &mut std::collections::VecDeque<Loaded>,
+    i: usize,
+    seq: &Sequence,
+    input: Option<&Sequence>,
+    opts: &FlickerOptions,
+) -> Result<Loaded> {
+    use rayon::prelude::*;
+    if loaded.is_empty() {
+        let end = (i + 2 * rayon::current_num_threads().max(1)).min(seq.frames.len());
+        let got: Vec<Result<Loaded>> = (i..end)
+            .into_par_iter()
+            .map(|j| load(&seq.frames[j], input.map(|s| &s.frames[j]), opts))
+            .collect();
+        for l in got {
+            loaded.push_back(l?);
+        }
+    }
+    loaded.pop_front().ok_or_else(|| Error::Sequence("frames went missing".into()))
+}
+
 /// What to measure against.
 #[derive(Debug, Clone, Default)]
 pub struct FlickerOptions {
@@ -567,23 +590,9 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let mut px: Option<PixelFlicker> = None;
     let mut prev_in: Option<Vec<f32>> = None;
     let pixel_gated = input.is_some();
-    // Frames are decoded a few at a time in parallel, then measured in order.
-    let batch = 2 * rayon::current_num_threads().max(1);
     let mut loaded: std::collections::VecDeque<Loaded> = std::collections::VecDeque::new();
     for (i, sf) in seq.frames.iter().enumerate() {
-        if loaded.is_empty() {
-            use rayon::prelude::*;
-            let end = (i + batch).min(seq.frames.len());
-            let got: Vec<Result<Loaded>> = (i..end)
-                .into_par_iter()
-                .map(|j| load(&seq.frames[j], input.as_ref().map(|s| &s.frames[j]), opts))
-                .collect();
-            for l in got {
-                loaded.push_back(l?);
-            }
-        }
-        let Loaded { png: d, input: inp } =
-            loaded.pop_front().ok_or_else(|| Error::Sequence("frames went missing".into()))?;
+        let Loaded { png: d, input: inp } = next_loaded(&mut loaded, i, &seq, input.as_ref(), opts)?;
         let rep = by_frame(sf.number);
         let cut = i > 0 && (rep.is_some_and(|r| r.cut) || sf.number.is_some_and(|n| opts.cuts.contains(&n)));
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
