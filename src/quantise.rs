@@ -133,8 +133,7 @@ fn code8(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
 /// four samples at a time). Another sample gets some code, not a panic.
 /// The edge is compared as bits: non-negative floats order as their bits do
 /// (the top bucket's NaN edge lies above every one, as its float compare
-/// is false), and staying in the integer unit took 0.75–1.05 ms off a 1080p
-/// frame's 12–13 ms render (the quantiser was a third of it; docs/bench.md).
+/// is false), and staying in the integer unit is faster (docs/bench.md).
 #[inline(always)]
 fn code8_clean(buckets: &[Bucket; Q8_BUCKETS], v: f32) -> u32 {
     let bits = v.to_bits();
@@ -287,8 +286,7 @@ pub(crate) fn quantise_clean_planar_into(
 /// [`code8_clean`] eight samples at a time with AVX2: the bucket's edge and
 /// code by two gathers, the compare as signed integers (a clean sample's
 /// bits and every edge's, NaN included, are below 2³¹), and the three
-/// planes' codes interleaved by one byte shuffle. The same codes; a third
-/// of a 1080p render was the scalar quantiser, 1.4 ms of it went this way
+/// planes' codes interleaved by one byte shuffle. The same codes, faster
 /// (docs/bench.md). Any input is memory-safe: an index is at most 0xFFFF.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]

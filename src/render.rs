@@ -104,7 +104,7 @@ impl<'a> CurveEval<'a> {
     fn new(curve: &'a ToneCurve, quality: Quality) -> CurveEval<'a> {
         match quality {
             Quality::Exact => CurveEval::Exact(curve),
-            // 256 buckets an octave (≈ 12,000 entries, ≈ 0.4 ms to build).
+            // 256 buckets an octave (≈ 12,000 entries).
             Quality::Balanced => CurveEval::Table(BitsTable::new(curve, 15)),
             // 64 buckets an octave.
             Quality::Fast => CurveEval::Table(BitsTable::new(curve, 17)),
@@ -299,8 +299,7 @@ impl<'a> Renderer<'a> {
 
     /// [`Renderer::row_any`] compiled with AVX2: eight floats a vector in
     /// every loop it inlines (all of a row's: their functions are
-    /// `#[inline(always)]` for this). A 1080p frame with glare and acuity:
-    /// 11.4–11.5 → 10.1–10.5 ms, with the AVX2 quantiser (docs/bench.md).
+    /// `#[inline(always)]` for this); docs/bench.md has what it saves.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn row_avx2(&self, y: usize, scratch: &mut RowScratch) {

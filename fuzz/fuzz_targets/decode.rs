@@ -23,6 +23,6 @@ fuzz_target!(|data: &[u8]| {
     let an = Analyser::new(frame.width, frame.height, config.fov_deg, true);
     let stats = an.analyse(&frame);
     let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-    let codes = render_codes(&frame, &stats, &plan, &an, BitDepth::Eight);
+    let codes = render_codes(&frame, &plan, BitDepth::Eight);
     assert_eq!(codes.data.len(), frame.width * frame.height * codes.channels);
 });

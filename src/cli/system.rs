@@ -15,7 +15,7 @@ pub(crate) fn half_of_memory() -> u64 {
 /// Fixes glibc's mmap threshold at 1 MiB and its trim threshold at 64 MiB:
 /// left to rise, frame-sized buffers fragment the heap and peak memory
 /// creeps with sequence length; trimmed at 128 KiB, each worker's heap is
-/// handed back and faulted in again every frame (docs/bench.md, "Memory").
+/// handed back and faulted in again every frame (docs/bench.md, "Memory and length").
 pub(crate) fn fixed_mmap_threshold() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets allocator parameters; called before any thread starts.

@@ -112,8 +112,8 @@ impl Blur {
     /// Prepares the blur of `rgb` (`width × height`, planar) at the per-cell
     /// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle);
     /// `None` when no pixel needs it. The pyramid's planes come from `pool`
-    /// and go back with [`Blur::recycle`]: at 1080p they are 8 MB a frame,
-    /// and fresh pages cost about 2 µs each to fault in here (docs/bench.md).
+    /// and go back with [`Blur::recycle`]: fresh pages are slow to fault in
+    /// every frame (docs/bench.md).
     /// `parallel`: build the levels over rayon's pool (see `render::Rows`).
     pub fn new(
         rgb: &[Vec<f32>; 3],

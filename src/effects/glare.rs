@@ -54,7 +54,7 @@ impl VeilWeights {
         if n > MAX_PRECOMPUTED_CELLS {
             return VeilWeights { cells: n, w: Vec::new(), dirs };
         }
-        // Rows in parallel (4.7 ms on one core at 1080p, before the first frame).
+        // Rows in parallel: made once, before the first frame.
         let mut w = vec![0.0f32; n * n];
         w.par_chunks_mut(n.max(1)).enumerate().for_each(|(j, row)| {
             let mut sum = 0.0f64;

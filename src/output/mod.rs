@@ -15,7 +15,7 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Compression {
-    /// Fastest deflate with the Up filter (~11 ms per 1080p frame).
+    /// Fastest deflate with the Up filter.
     #[default]
     Fast,
     /// The `png` crate's balanced setting (~50× slower, ~4 % smaller).
@@ -107,9 +107,8 @@ const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x
 /// and deflated by `fdeflate` at its one level, as the `png` crate's fast
 /// setting does (the same bytes: a test checks), but into `buf` itself. The
 /// crate deflates into a vector of its own that grows by doubling and is
-/// then copied into `buf`: at 1080p a 2.4 MB allocation faulted in fresh
-/// every frame (about 600 page faults) and a copy; 24 frames of `map` took
-/// 1936 ms of CPU with it, 1821 ms without.
+/// then copied into `buf`: a frame-sized allocation faulted in fresh every
+/// frame, and a copy (docs/bench.md).
 fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
     const UP: u8 = 2;
     let row_bytes = codes.width * codes.channels * codes.bit_depth.bytes();
