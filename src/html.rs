@@ -52,7 +52,7 @@ impl Default for PageOptions {
     }
 }
 
-/// Most points a plot series keeps (the plot is 820 px wide).
+/// Most points a plot series keeps, about (the plot is 820 px wide).
 const MAX_POINTS: usize = 1600;
 
 const STYLE: &str = "body{font-family:sans-serif;margin:24px;color:#222;max-width:1100px}\
@@ -168,13 +168,15 @@ fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [(String, bool); 5] {
 
 /// The time plots: levels (when known), output mean L*, effects (with a run).
 fn plots(m: &FlickerReport, run: Option<&Report>) -> String {
-    let step = m.frames.len().div_ceil(MAX_POINTS).max(1);
+    // Two points (the lowest and highest, in time order) per bucket of
+    // frames, so a one-frame spike survives thinning.
+    let step = (2 * m.frames.len()).div_ceil(MAX_POINTS).max(1);
     let t = |i: usize| i as f64 / m.fps;
     let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
     let series = |name, colour, f: &dyn Fn(usize) -> Option<f64>| Series {
         name,
         colour,
-        points: (0..m.frames.len()).step_by(step).filter_map(|i| f(i).map(|v| (t(i), v))).collect(),
+        points: thin((0..m.frames.len()).filter_map(|i| f(i).map(|v| (t(i), v))).collect(), step),
     };
     let mut list = Vec::new();
     let mut level = vec![series("input log-mean", "#1f77b4", &|i| m.frames[i].input_key_ev.map(log10))];
@@ -207,6 +209,27 @@ fn plots(m: &FlickerReport, run: Option<&Report>) -> String {
     let cuts: Vec<f64> = m.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
     // Inline SVG in HTML needs no namespace: the page names no URL at all.
     panels("", "time (s)", &list, &cuts).replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
+}
+
+/// `points` thinned to the lowest and highest of every `step` in a row
+/// (kept in time order); unchanged when `step` is 1.
+fn thin(points: Vec<(f64, f64)>, step: usize) -> Vec<(f64, f64)> {
+    if step <= 1 {
+        return points;
+    }
+    let mut out = Vec::with_capacity(2 * points.len().div_ceil(step));
+    for bucket in points.chunks(step) {
+        let lo = bucket.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied();
+        let hi = bucket.iter().max_by(|a, b| a.1.total_cmp(&b.1)).copied();
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
+            out.push(a);
+            if b != a {
+                out.push(b);
+            }
+        }
+    }
+    out
 }
 
 /// Frame indices for the filmstrip: `n` evenly spaced, then each metric's
@@ -368,6 +391,16 @@ mod tests {
         ] {
             assert_eq!(base64(input.as_bytes()), want);
         }
+    }
+
+    #[test]
+    fn thinning_keeps_a_one_frame_spike() {
+        let mut p: Vec<(f64, f64)> = (0..10_000).map(|i| (i as f64, 50.0)).collect();
+        p[4321].1 = 90.0;
+        let thinned = thin(p, 13);
+        assert!(thinned.len() <= 2 * 10_000usize.div_ceil(13));
+        assert!(thinned.contains(&(4321.0, 90.0)));
+        assert!(thinned.windows(2).all(|w| w[0].0 < w[1].0), "time order");
     }
 
     #[test]
