@@ -260,18 +260,18 @@ fn filmstrip_frames(m: &FlickerReport, n: usize) -> Vec<(usize, String)> {
     picks
 }
 
-/// The worst frame of the first limit exceeded, with what was exceeded.
+/// The frame to show for the first limit exceeded, with what was exceeded:
+/// the metric's worst frame, or for a metric without one (GBF_hf, M2) the
+/// first frame whose mean L* stepped most from the one before.
 fn worst_failure(m: &FlickerReport, t: &Thresholds) -> Option<(usize, String)> {
-    let w = m.worst();
-    let failures = t.failures(&w);
-    let first = failures.first()?.clone();
-    let frame = [w.gbf_jump_frame, w.m4_frame, w.m3_frames.first().copied()]
-        .into_iter()
-        .flatten()
-        .next()
-        .or(m.frames.iter().max_by(|a, b| a.mean_lstar.total_cmp(&b.mean_lstar)).and_then(|f| f.frame));
-    let i = m.frames.iter().position(|f| f.frame == frame).unwrap_or(0);
-    Some((i, first))
+    let first = t.failures(&m.worst()).into_iter().next()?;
+    let by_frame = first.frame.and_then(|n| m.frames.iter().position(|f| f.frame == Some(n)));
+    let i = by_frame.unwrap_or_else(|| {
+        let step = |i: usize| (m.frames[i].mean_lstar - m.frames[i - 1].mean_lstar).abs();
+        // The first of equal steps: a one-frame spike is its own frame.
+        (1..m.frames.len()).rev().max_by(|&a, &b| step(a).total_cmp(&step(b))).unwrap_or(0)
+    });
+    Some((i, first.text))
 }
 
 /// A thumbnail `width` pixels wide, linked to its PNG.

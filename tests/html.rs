@@ -83,5 +83,11 @@ fn check_html_marks_a_failure_and_shows_the_pair() {
     assert!(count(&h, "class=\"fail\"") >= 2, "the metric's cell and the heading");
     assert!(h.contains("Check failed"));
     assert!(h.contains("the frame before") && h.contains("the worst frame"));
+    // GBF_hf fails first and has no frame of its own: the pair is the
+    // swapped-in frame 21 beside frame 20, not GBF_jump's frame 22.
+    assert!(
+        h.contains("frame 20 — the frame before") && h.contains("frame 21 — the worst frame"),
+        "the pair"
+    );
     assert_eq!(count(&h, "<g class=\"panel\">"), 2, "no effects panel without a run report");
 }

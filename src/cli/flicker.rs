@@ -109,7 +109,7 @@ pub(crate) fn check(c: &CheckArgs) -> anyhow::Result<()> {
         max_m4: c.max_m4,
         max_m2: c.max_m2,
     };
-    let failed = limits.failures(&r.worst());
+    let failed: Vec<String> = limits.failures(&r.worst()).into_iter().map(|e| e.text).collect();
     if failed.is_empty() {
         eprintln!("check passed: {}", c.flicker.output);
         Ok(())

@@ -28,30 +28,39 @@ impl Default for Thresholds {
     }
 }
 
+/// A limit that a shot exceeded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exceeded {
+    /// What was exceeded, in words naming the worst frame where there is one.
+    pub text: String,
+    /// The metric's worst frame, where the metric has one (all but M2).
+    pub frame: Option<i64>,
+}
+
 impl Thresholds {
-    /// Each limit that `s` exceeds, in words naming the worst frame.
-    pub fn failures(&self, s: &ShotMetrics) -> Vec<String> {
+    /// Each limit that `s` exceeds, in table order.
+    pub fn failures(&self, s: &ShotMetrics) -> Vec<Exceeded> {
         let at = |f: Option<i64>| f.map_or(String::new(), |f| format!(" (worst at frame {f})"));
         let mut failed = Vec::new();
+        let mut fail = |text: String, frame: Option<i64>| failed.push(Exceeded { text, frame });
         if s.gbf_hf > self.max_gbf_hf {
-            failed.push(format!("GBF_hf {:.3} L* > {}", s.gbf_hf, self.max_gbf_hf));
+            let text = format!("GBF_hf {:.3} L* > {}{}", s.gbf_hf, self.max_gbf_hf, at(s.gbf_hf_frame));
+            fail(text, s.gbf_hf_frame);
         }
         if s.gbf_jump > self.max_gbf_jump {
-            failed.push(format!(
-                "GBF_jump {:.3} L* > {}{}",
-                s.gbf_jump,
-                self.max_gbf_jump,
-                at(s.gbf_jump_frame)
-            ));
+            let text =
+                format!("GBF_jump {:.3} L* > {}{}", s.gbf_jump, self.max_gbf_jump, at(s.gbf_jump_frame));
+            fail(text, s.gbf_jump_frame);
         }
         if s.m3 > self.max_reversals {
-            failed.push(format!("reversals {:.3} > {} (frames {:?})", s.m3, self.max_reversals, s.m3_frames));
+            let text = format!("reversals {:.3} > {} (frames {:?})", s.m3, self.max_reversals, s.m3_frames);
+            fail(text, s.m3_frames.first().copied());
         }
         if let Some(m4) = s.m4.filter(|m| *m > self.max_m4) {
-            failed.push(format!("M4 {m4:.3} JND > {}{}", self.max_m4, at(s.m4_frame)));
+            fail(format!("M4 {m4:.3} JND > {}{}", self.max_m4, at(s.m4_frame)), s.m4_frame);
         }
         if let Some(m2) = s.m2.filter(|m| *m > self.max_m2) {
-            failed.push(format!("M2 {m2:.3} L* > {}", self.max_m2));
+            fail(format!("M2 {m2:.3} L* > {}", self.max_m2), None);
         }
         failed
     }
@@ -104,6 +113,7 @@ mod tests {
             first: Some(1),
             last: Some(10),
             gbf_hf: 0.0,
+            gbf_hf_frame: None,
             gbf_jump: 0.0,
             gbf_jump_frame: None,
             m2: Some(0.1),
@@ -131,7 +141,8 @@ mod tests {
         for (set, want) in cases {
             let mut s = shot();
             set(&mut s);
-            assert_eq!(t.failures(&s), vec![want.to_string()]);
+            let texts: Vec<String> = t.failures(&s).into_iter().map(|e| e.text).collect();
+            assert_eq!(texts, vec![want.to_string()]);
         }
     }
 }

@@ -98,6 +98,9 @@ pub struct ShotMetrics {
     /// M1: RMS of mean L* around its local quadratic trend over ±0.25 s,
     /// on static input, L*.
     pub gbf_hf: f64,
+    /// Frame furthest from the local trend (the largest residual in GBF_hf).
+    #[serde(default)]
+    pub gbf_hf_frame: Option<i64>,
     /// M1: largest second difference of mean L* on static input, L*.
     pub gbf_jump: f64,
     /// Frame of the largest step.
@@ -154,6 +157,7 @@ impl FlickerReport {
             first: self.frames.first().and_then(|f| f.frame),
             last: self.frames.last().and_then(|f| f.frame),
             gbf_hf: 0.0,
+            gbf_hf_frame: None,
             gbf_jump: 0.0,
             gbf_jump_frame: None,
             m2: None,
@@ -165,7 +169,10 @@ impl FlickerReport {
             m4_frame: None,
         };
         for s in &self.shots {
-            w.gbf_hf = w.gbf_hf.max(s.gbf_hf);
+            if s.gbf_hf >= w.gbf_hf {
+                w.gbf_hf = s.gbf_hf;
+                w.gbf_hf_frame = s.gbf_hf_frame;
+            }
             if s.gbf_jump >= w.gbf_jump {
                 w.gbf_jump = s.gbf_jump;
                 w.gbf_jump_frame = s.gbf_jump_frame;
@@ -231,22 +238,27 @@ fn quadratic_residual(b: &[f64], lo: usize, hi: usize, t: usize) -> f64 {
 
 /// M1 `GBF_hf`: RMS of `b` minus its local quadratic fit over `±half`
 /// frames, over the frames whose whole window is static (`steady[t]`: the
-/// step into frame `t` was static). 0 when no window is.
-pub fn gbf_hf(b: &[f64], steady: &[bool], half: usize) -> f64 {
+/// step into frame `t` was static), with the index of the largest residual.
+/// 0 when no window is.
+pub fn gbf_hf(b: &[f64], steady: &[bool], half: usize) -> (f64, Option<usize>) {
     let n = b.len();
-    let (mut sum, mut count) = (0.0, 0usize);
+    let (mut sum, mut count, mut worst) = (0.0, 0usize, (0.0f64, None));
     for t in 0..n {
         let (lo, hi) = (t.saturating_sub(half), (t + half).min(n - 1));
         if hi - lo < 3 || !steady[lo + 1..=hi].iter().all(|&s| s) {
             continue;
         }
-        sum += quadratic_residual(b, lo, hi, t).powi(2);
+        let r = quadratic_residual(b, lo, hi, t);
+        if r.abs() > worst.0 {
+            worst = (r.abs(), Some(t));
+        }
+        sum += r.powi(2);
         count += 1;
     }
     if count > 0 {
-        (sum / count as f64).sqrt()
+        ((sum / count as f64).sqrt(), worst.1)
     } else {
-        0.0
+        (0.0, None)
     }
 }
 
@@ -538,6 +550,7 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     let steady = static_steps(level.as_deref(), f.len());
     let half = (0.25 * fps).round() as usize;
     let (jump, jt) = gbf_jump(&b, &steady);
+    let (hf, hf_t) = gbf_hf(&b, &steady, half);
     let adaptation: Option<Vec<f64>> = f.iter().map(|m| m.adaptation_ev).collect();
     let eye = level
         .as_deref()
@@ -551,7 +564,8 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     ShotMetrics {
         first: f.first().and_then(|m| m.frame),
         last: f.last().and_then(|m| m.frame),
-        gbf_hf: gbf_hf(&b, &steady, half),
+        gbf_hf: hf,
+        gbf_hf_frame: hf_t.and_then(|t| f[t].frame),
         gbf_jump: jump,
         gbf_jump_frame: jt.and_then(|t| f[t].frame),
         m2,
@@ -715,7 +729,7 @@ mod tests {
     fn constant_sequence_scores_zero() {
         let b = vec![50.0; 48];
         let steady = vec![true; 48];
-        assert_eq!(gbf_hf(&b, &steady, 6), 0.0);
+        assert_eq!(gbf_hf(&b, &steady, 6).0, 0.0);
         assert_eq!(gbf_jump(&b, &steady).0, 0.0);
         let k = vec![3.0; 48];
         assert_eq!(reversals(&k, &k, None).0, 0.0);
@@ -727,13 +741,13 @@ mod tests {
         let b: Vec<f64> = (0..24).map(|t| if t % 2 == 0 { 48.0 } else { 52.0 }).collect();
         let steady = vec![true; 24];
         assert_eq!(gbf_jump(&b, &steady), (4.0, Some(2)));
-        assert!(gbf_hf(&b, &steady, 6) > 1.5, "{}", gbf_hf(&b, &steady, 6));
+        assert!(gbf_hf(&b, &steady, 6).0 > 1.5, "{}", gbf_hf(&b, &steady, 6).0);
         // An exponential recovery of 20 L* with τ = 0.08 s at 24 fps: 8 L*
         // in its first frame, settling.
         let rec: Vec<f64> = (0..48).map(|t| 40.0 - 20.0 * (-(t as f64) / (0.08 * 24.0)).exp()).collect();
         assert_eq!(gbf_jump(&rec, &[true; 48]).0, 0.0);
         let slow: Vec<f64> = (0..48).map(|t| 40.0 - 20.0 * (-(t as f64) / (0.4 * 24.0)).exp()).collect();
-        assert!(gbf_hf(&slow, &[true; 48], 6) < 0.1, "{}", gbf_hf(&slow, &[true; 48], 6));
+        assert!(gbf_hf(&slow, &[true; 48], 6).0 < 0.1, "{}", gbf_hf(&slow, &[true; 48], 6).0);
         // A one-frame step of h reads h.
         let step: Vec<f64> = (0..10).map(|t| if t < 5 { 30.0 } else { 33.0 }).collect();
         assert!((gbf_jump(&step, &[true; 10]).0 - 3.0).abs() < 1e-12);
@@ -741,7 +755,7 @@ mod tests {
         let k: Vec<f64> = (0..10).map(|t| if t < 5 { 0.0 } else { 5.0 }).collect();
         let moving = static_steps(Some(&k), 10);
         assert_eq!(gbf_jump(&step, &moving).0, 0.0);
-        assert_eq!(gbf_hf(&step, &moving, 2), 0.0);
+        assert_eq!(gbf_hf(&step, &moving, 2).0, 0.0);
     }
 
     #[test]
