@@ -14,7 +14,7 @@
 use crate::error::{Error, FrameLabel, Result};
 use crate::input::Sequence;
 use crate::metrics::check::Thresholds;
-use crate::metrics::svg::{panels, Panel, Series};
+use crate::metrics::svg::{panels, time_panels};
 use crate::metrics::{FlickerReport, ShotMetrics};
 use crate::report::Report;
 use std::fmt::Write as _;
@@ -166,70 +166,11 @@ fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [(String, bool); 5] {
     ]
 }
 
-/// The time plots: levels (when known), output mean L*, effects (with a run).
+/// The time plots ([`time_panels`]), thinned to about [`MAX_POINTS`] a series.
 fn plots(m: &FlickerReport, run: Option<&Report>) -> String {
-    // Two points (the lowest and highest, in time order) per bucket of
-    // frames, so a one-frame spike survives thinning.
-    let step = (2 * m.frames.len()).div_ceil(MAX_POINTS).max(1);
-    let t = |i: usize| i as f64 / m.fps;
-    let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
-    let series = |name, colour, f: &dyn Fn(usize) -> Option<f64>| Series {
-        name,
-        colour,
-        points: thin((0..m.frames.len()).filter_map(|i| f(i).map(|v| (t(i), v))).collect(), step),
-    };
-    let mut list = Vec::new();
-    let mut level = vec![series("input log-mean", "#1f77b4", &|i| m.frames[i].input_key_ev.map(log10))];
-    level.push(series("eye's adaptation", "#2ca02c", &|i| m.frames[i].adaptation_ev.map(log10)));
-    level.push(series("cones", "#9467bd", &|i| m.frames[i].cone_ev.map(log10)));
-    level.push(series("rods", "#8c564b", &|i| m.frames[i].rod_ev.map(log10)));
-    level.retain(|s| !s.points.is_empty());
-    if !level.is_empty() {
-        list.push(Panel { y_label: "log10 cd/m²", y_range: None, series: level });
-    }
-    list.push(Panel {
-        y_label: "output mean L*",
-        y_range: Some((0.0, 100.0)),
-        series: vec![series("output mean L*", "#d62728", &|i| Some(m.frames[i].mean_lstar))],
-    });
-    if let Some(r) = run.filter(|r| r.frames.len() == m.frames.len()) {
-        let f = &r.frames;
-        let on = |ran: bool, s: f64| Some(if ran { s } else { 0.0 });
-        list.push(Panel {
-            y_label: "effects (strength)",
-            y_range: Some((0.0, 1.1)),
-            series: vec![
-                series("glare", "#ff7f0e", &|i| on(f[i].glare.ran, f[i].glare.strength)),
-                series("colour loss", "#17becf", &|i| on(f[i].scotopic.ran, f[i].scotopic.strength * 0.97)),
-                series("acuity", "#7f7f7f", &|i| on(f[i].acuity.ran, f[i].acuity.strength * 0.94)),
-                series("linear fallback", "#000000", &|i| Some(if f[i].fallback { 1.05 } else { 0.0 })),
-            ],
-        });
-    }
-    let cuts: Vec<f64> = m.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
+    let (list, cuts) = time_panels(m, run, (2 * m.frames.len()).div_ceil(MAX_POINTS).max(1));
     // Inline SVG in HTML needs no namespace: the page names no URL at all.
     panels("", "time (s)", &list, &cuts).replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
-}
-
-/// `points` thinned to the lowest and highest of every `step` in a row
-/// (kept in time order); unchanged when `step` is 1.
-fn thin(points: Vec<(f64, f64)>, step: usize) -> Vec<(f64, f64)> {
-    if step <= 1 {
-        return points;
-    }
-    let mut out = Vec::with_capacity(2 * points.len().div_ceil(step));
-    for bucket in points.chunks(step) {
-        let lo = bucket.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied();
-        let hi = bucket.iter().max_by(|a, b| a.1.total_cmp(&b.1)).copied();
-        if let (Some(lo), Some(hi)) = (lo, hi) {
-            let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
-            out.push(a);
-            if b != a {
-                out.push(b);
-            }
-        }
-    }
-    out
 }
 
 /// Frame indices for the filmstrip: `n` evenly spaced, then each metric's
@@ -391,16 +332,6 @@ mod tests {
         ] {
             assert_eq!(base64(input.as_bytes()), want);
         }
-    }
-
-    #[test]
-    fn thinning_keeps_a_one_frame_spike() {
-        let mut p: Vec<(f64, f64)> = (0..10_000).map(|i| (i as f64, 50.0)).collect();
-        p[4321].1 = 90.0;
-        let thinned = thin(p, 13);
-        assert!(thinned.len() <= 2 * 10_000usize.div_ceil(13));
-        assert!(thinned.contains(&(4321.0, 90.0)));
-        assert!(thinned.windows(2).all(|w| w[0].0 < w[1].0), "time order");
     }
 
     #[test]

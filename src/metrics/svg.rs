@@ -154,43 +154,99 @@ pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -
     s
 }
 
-/// `flicker --plot`: input level and the eye's adaptation (cones, rods) in
-/// log10 cd/m² where they are known, over output mean L*, on one time axis
-/// with cuts marked.
-pub fn flicker_plot(r: &super::FlickerReport, title: &str) -> String {
-    use super::FrameMeasure;
+/// The time panels of a measured sequence, on one axis: input level and
+/// the eye's adaptation (cones, rods) in log10 cd/m² where they are known,
+/// output mean L*, and with a run's report the effects' strengths with its
+/// linear fallbacks; with the cut times. Each series keeps the lowest and
+/// highest of every `step` points ([`thin`]).
+pub fn time_panels(
+    r: &super::FlickerReport,
+    run: Option<&crate::report::Report>,
+    step: usize,
+) -> (Vec<Panel<'static>>, Vec<f64>) {
     let t = |i: usize| i as f64 / r.fps;
     let log10 = |ev: f64| ev * std::f64::consts::LN_2 / std::f64::consts::LN_10;
-    let series = |name, colour, f: &dyn Fn(&FrameMeasure) -> Option<f64>| Series {
+    let series = |name, colour, f: &dyn Fn(usize) -> Option<f64>| Series {
         name,
         colour,
-        points: r.frames.iter().enumerate().filter_map(|(i, m)| f(m).map(|v| (t(i), v))).collect(),
+        points: thin((0..r.frames.len()).filter_map(|i| f(i).map(|v| (t(i), v))).collect(), step),
     };
-    let mut level = vec![series("input log-mean", "#1f77b4", &|m| m.input_key_ev.map(log10))];
-    if r.frames.iter().any(|f| f.adaptation_ev.is_some()) {
-        level.push(series("eye's adaptation", "#2ca02c", &|m| m.adaptation_ev.map(log10)));
-    }
-    if r.frames.iter().any(|f| f.cone_ev.is_some()) {
-        level.push(series("cones", "#9467bd", &|m| m.cone_ev.map(log10)));
-        level.push(series("rods", "#8c564b", &|m| m.rod_ev.map(log10)));
-    }
+    let m = &r.frames;
+    let mut level = vec![
+        series("input log-mean", "#1f77b4", &|i| m[i].input_key_ev.map(log10)),
+        series("eye's adaptation", "#2ca02c", &|i| m[i].adaptation_ev.map(log10)),
+        series("cones", "#9467bd", &|i| m[i].cone_ev.map(log10)),
+        series("rods", "#8c564b", &|i| m[i].rod_ev.map(log10)),
+    ];
+    level.retain(|s| !s.points.is_empty());
     let mut list = Vec::new();
-    if level.iter().any(|s| !s.points.is_empty()) {
-        level.retain(|s| !s.points.is_empty());
+    if !level.is_empty() {
         list.push(Panel { y_label: "log10 cd/m²", y_range: None, series: level });
     }
     list.push(Panel {
         y_label: "output mean L*",
         y_range: Some((0.0, 100.0)),
-        series: vec![series("output mean L*", "#d62728", &|m| Some(m.mean_lstar))],
+        series: vec![series("output mean L*", "#d62728", &|i| Some(m[i].mean_lstar))],
     });
-    let cuts: Vec<f64> = r.frames.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
+    if let Some(f) = run.map(|r| &r.frames).filter(|f| f.len() == m.len()) {
+        // Offset a little, so lines at full strength do not hide each other.
+        let on = |ran: bool, s: f64| Some(if ran { s } else { 0.0 });
+        list.push(Panel {
+            y_label: "effects (strength)",
+            y_range: Some((0.0, 1.1)),
+            series: vec![
+                series("glare", "#ff7f0e", &|i| on(f[i].glare.ran, f[i].glare.strength)),
+                series("colour loss", "#17becf", &|i| on(f[i].scotopic.ran, f[i].scotopic.strength * 0.97)),
+                series("acuity", "#7f7f7f", &|i| on(f[i].acuity.ran, f[i].acuity.strength * 0.94)),
+                series("linear fallback", "#000000", &|i| Some(if f[i].fallback { 1.05 } else { 0.0 })),
+            ],
+        });
+    }
+    let cuts = m.iter().enumerate().filter(|(_, f)| f.cut).map(|(i, _)| t(i)).collect();
+    (list, cuts)
+}
+
+/// `points` thinned to the lowest and highest of every `step` in a row
+/// (kept in time order), so a one-frame spike survives; unchanged when
+/// `step` is 1.
+pub fn thin(points: Vec<(f64, f64)>, step: usize) -> Vec<(f64, f64)> {
+    if step <= 1 {
+        return points;
+    }
+    let mut out = Vec::with_capacity(2 * points.len().div_ceil(step));
+    for bucket in points.chunks(step) {
+        let lo = bucket.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied();
+        let hi = bucket.iter().max_by(|a, b| a.1.total_cmp(&b.1)).copied();
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
+            out.push(a);
+            if b != a {
+                out.push(b);
+            }
+        }
+    }
+    out
+}
+
+/// `flicker --plot`: the [`time_panels`] of a measured sequence, every point.
+pub fn flicker_plot(r: &super::FlickerReport, title: &str) -> String {
+    let (list, cuts) = time_panels(r, None, 1);
     panels(title, "time (s)", &list, &cuts)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thinning_keeps_a_one_frame_spike() {
+        let mut p: Vec<(f64, f64)> = (0..10_000).map(|i| (i as f64, 50.0)).collect();
+        p[4321].1 = 90.0;
+        let thinned = thin(p, 13);
+        assert!(thinned.len() <= 2 * 10_000usize.div_ceil(13));
+        assert!(thinned.contains(&(4321.0, 90.0)));
+        assert!(thinned.windows(2).all(|w| w[0].0 < w[1].0), "time order");
+    }
 
     #[test]
     fn ticks_are_round_and_cover_the_range() {
