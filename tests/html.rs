@@ -91,3 +91,18 @@ fn check_html_marks_a_failure_and_shows_the_pair() {
     );
     assert_eq!(count(&h, "<g class=\"panel\">"), 2, "no effects panel without a run report");
 }
+
+/// `report --input` is the sequence measured against: another sequence's
+/// frames are refused (they differ in number), and without it the report's
+/// input folder is used.
+#[test]
+fn report_measures_against_its_input() {
+    let (d, _) = page("lights-off", &[]);
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let o = eyetone(&["report", &p("run.json"), "-o", &p("x.html"), "-q", "--input", &seq("flash")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("input has 48 frames but the output 72"));
+    let o = eyetone(&["report", &p("run.json"), "-o", &p("y.html")]);
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("cannot be measured"), "the input folder was used");
+}

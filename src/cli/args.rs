@@ -7,7 +7,7 @@ use eyetone::adapt::{Model, Params};
 use eyetone::config::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
 use eyetone::curve::{ward97::Ceiling, Display};
 use eyetone::input::{AlphaMode, FrameRange, ReadOptions};
-use eyetone::output::{BitDepth, Compression, EncodeOptions};
+use eyetone::output::{BitDepth, Compression};
 use std::path::PathBuf;
 
 /// Tone maps HDR frame sequences the way a human eye sees them over time.
@@ -319,9 +319,4 @@ impl CommonArgs {
             quality: self.quality,
         })
     }
-}
-
-/// The PNG settings of `map` and `render`.
-pub(crate) fn encode_options(bit_depth: BitDepth, compression: Compression) -> EncodeOptions {
-    EncodeOptions { bit_depth, compression }
 }

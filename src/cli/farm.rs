@@ -1,8 +1,9 @@
 //! The farm's three steps: `analyze`, `plan`, `render`.
 
-use super::args::{encode_options, AnalyzeArgs, PlanArgs, RenderArgs};
+use super::args::{AnalyzeArgs, PlanArgs, RenderArgs};
 use super::progress::Bar;
 use eyetone::farm::{self, StateFile, StatsFile};
+use eyetone::output::EncodeOptions;
 use eyetone::pipeline;
 
 pub(crate) fn analyze(a: &AnalyzeArgs) -> anyhow::Result<()> {
@@ -31,7 +32,7 @@ pub(crate) fn plan(a: &PlanArgs) -> anyhow::Result<()> {
 pub(crate) fn render(a: &RenderArgs) -> anyhow::Result<()> {
     let state: StateFile = pipeline::read_json(&a.state)?;
     let bar = Bar::new(a.quiet);
-    let encode = encode_options(a.bit_depth, a.png_compression);
+    let encode = EncodeOptions { bit_depth: a.bit_depth, compression: a.png_compression };
     let reports = farm::render(&a.input, &a.output, &state, &a.state, a.frames, encode, a.threads, &bar)?;
     bar.finish();
     if !a.quiet {

@@ -90,7 +90,13 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
     // that sequence, else none (the report's levels still gate the metrics).
     let r = match &a.input {
         Some(i) => measure(Some(i.clone()))?,
-        None => measure(Some(folder(&first.input))).or_else(|_| measure(None))?,
+        None => measure(Some(folder(&first.input))).or_else(|e| {
+            eprintln!(
+                "eyetone: note: the input folder cannot be measured ({e}): the metrics are gated on the report's levels, \
+                 and M2 is over all pixels; give --input"
+            );
+            measure(None)
+        })?,
     };
     write_page(&output, &r, Some(&run), &a.output, a.quiet)?;
     if !a.quiet {

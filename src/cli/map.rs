@@ -1,7 +1,8 @@
 //! `eyetone map`: the whole job in one process.
 
-use super::args::{encode_options, MapArgs};
+use super::args::MapArgs;
 use super::progress::Bar;
+use eyetone::output::EncodeOptions;
 use eyetone::pipeline::{self, MapJob};
 
 pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
@@ -11,7 +12,7 @@ pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
         range: a.frames,
         allow_gaps: a.common.allow_gaps,
         config: a.common.config()?,
-        encode: encode_options(a.bit_depth, a.png_compression),
+        encode: EncodeOptions { bit_depth: a.bit_depth, compression: a.png_compression },
         threads: a.threads,
         resume: a.resume,
     };
