@@ -136,9 +136,7 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
     let mut stats = Vec::new();
     for (i, f) in seq.frames.iter().enumerate() {
         let frame = read_frame(&f.path, f.number, &ReadOptions::default()).unwrap();
-        let an = analyser.get_or_insert_with(|| {
-            Analyser::new(frame.width, frame.height, 40.0, effects.glare != EffectMode::Off)
-        });
+        let an = analyser.get_or_insert_with(|| Analyser::new(frame.width, frame.height, 40.0));
         stats.push(an.analyse(&frame));
         frames.push(picks.contains(&i).then_some(frame));
     }

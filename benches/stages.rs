@@ -43,7 +43,7 @@ fn stages(c: &mut Criterion) {
         });
     }
     let frame = read_frame(&dir.path().join("zip/f.0001.exr"), Some(1), &ReadOptions::default()).unwrap();
-    let analyser = Analyser::new(w, h, 40.0, true);
+    let analyser = Analyser::new(w, h, 40.0);
     g.bench_function("analyse", |b| b.iter(|| pool.install(|| analyser.analyse(black_box(&frame)))));
     let stats = analyser.analyse(&frame);
 

@@ -42,7 +42,7 @@ fn main() {
         match read_frame(p, None, &ReadOptions::default()) {
             Ok(frame) => {
                 let config = Config::default();
-                let an = Analyser::new(frame.width, frame.height, config.fov_deg, true);
+                let an = Analyser::new(frame.width, frame.height, config.fov_deg);
                 let stats = an.analyse(&frame);
                 let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
                 let img = render(&frame, &plan);

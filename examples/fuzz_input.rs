@@ -111,7 +111,7 @@ fn main() {
                     return if m.contains("decoder failed") { Err(m) } else { Ok(false) };
                 }
             };
-            let an = Analyser::new(frame.width, frame.height, 40.0, true);
+            let an = Analyser::new(frame.width, frame.height, 40.0);
             let stats = an.analyse(&frame);
             let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
             let img = render(&frame, &plan);

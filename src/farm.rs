@@ -97,8 +97,7 @@ pub fn analyze(
     config.validate()?;
     let seq = Sequence::discover(input, range, allow_gaps)?;
     let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
-    let analyser =
-        Analyser::new(first.width, first.height, config.fov_deg, config.effects.glare != EffectMode::Off);
+    let analyser = Analyser::new(first.width, first.height, config.fov_deg);
     let frames = analyse_frames(&seq.frames, config, &analyser)?;
     Ok(StatsFile {
         version: STATS_VERSION,
@@ -174,22 +173,9 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
         let k = config.preroll_frames.min(frames.len());
         planner.prime(&frames[..k].iter().map(|f| (*f).clone()).collect::<Vec<_>>());
     }
-    // Statistics files leave the cells' veil out (it follows from the
-    // foveal image); the plans carry it for rendering, so it is worked out
-    // here, once per frame.
-    let veil = (config.effects.glare != EffectMode::Off)
-        .then(|| Analyser::new(first.width, first.height, config.fov_deg, true));
     let mut out = Vec::with_capacity(frames.len());
     let mut prev: Option<i64> = None;
     for s in frames.iter().copied() {
-        let filled;
-        let s = match &veil {
-            Some(an) if s.veil_cd_m2.is_none() && s.fovea_veiled.is_some() => {
-                filled = FrameStats { veil_cd_m2: an.veil(&s.fovea_cd_m2), ..s.clone() };
-                &filled
-            }
-            _ => s,
-        };
         let dt = match (prev, s.number) {
             (Some(a), Some(b)) => (b - a).max(1) as f64 * dt_s,
             _ => dt_s,

@@ -403,12 +403,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     run_config.read.nits_per_unit = Some(calibration.nits_per_unit);
     let config = &run_config;
     let dt_s = frame_time_s(config.fps, first.fps);
-    let analyser = Analyser::new(
-        first.width,
-        first.height,
-        config.fov_deg,
-        config.effects.glare != crate::config::EffectMode::Off,
-    );
+    let analyser = Analyser::new(first.width, first.height, config.fov_deg);
     let size = (first.width, first.height);
     let dts = frame_dts(&seq.frames, dt_s);
     let ckpt_path = checkpoint_path(&out.path(seq.frames[0].number));

@@ -22,6 +22,7 @@ use crate::adapt::{self, EyeReport, Model, State};
 use crate::config::{Config, EffectMode, OnCut, Operator};
 use crate::curve::{self, tvi::tvi_cd_m2, ward97, ToneCurve};
 use crate::effects::acuity::resolvable_cpd;
+use crate::effects::glare::{VeilWeights, VEIL_KEEP};
 use crate::effects::scotopic::PHOTOPIC_MIN_CD_M2;
 use crate::stats::fovea::View;
 use crate::stats::histogram::{
@@ -30,6 +31,7 @@ use crate::stats::histogram::{
 use crate::stats::structure::Structure;
 use crate::stats::{FrameStats, HistPart};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Seconds an effect takes to fade fully in or out.
 pub const EFFECT_FADE_S: f64 = 0.5;
@@ -144,12 +146,17 @@ impl FramePlan {
 /// (when it runs) for `stats`: the rates come from the veiled foveal image
 /// as the eye sees it (`acuity_lum_scale`), pcond's rate factor over
 /// Shaler's resolvable frequency (docs/science.md §4).
-fn cell_effects(plan: &FramePlan, stats: &FrameStats, view: &View) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
+fn cell_effects(
+    plan: &FramePlan,
+    stats: &FrameStats,
+    view: &View,
+    veil_cd_m2: Option<Vec<f32>>,
+) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
     use crate::effects::{acuity, glare};
     let (nx, ny) = (view.cells_x, view.cells_y);
     let glare_s = plan.glare_strength();
     let keep = 1.0 - glare_s * glare::VEIL_K;
-    let veil = if glare_s > 0.0 { stats.veil_cd_m2.clone() } else { None };
+    let veil = veil_cd_m2.filter(|_| glare_s > 0.0);
     if !plan.acuity.ran {
         return (veil, None);
     }
@@ -225,7 +232,9 @@ impl PlanState {
 /// Plans one frame, `dt_s` after the frame whose state is `state`, for an
 /// observer in that state: what [`Planner::resume`] and one
 /// [`Planner::plan`] give, with the state after it. Render the plan with
-/// [`crate::render::render`] or [`crate::render::render_codes`].
+/// [`crate::render::render`] or [`crate::render::render_codes`]. Each call
+/// works out the view's glare weights again: for many frames keep a
+/// [`Planner`].
 pub fn plan_for_state(
     config: &Config,
     view: View,
@@ -247,11 +256,31 @@ pub struct Planner {
     /// For `shot`: pooled histogram per shot, keyed by the shot's first frame index.
     pooled: Option<Vec<(usize, Smoothed)>>,
     index: usize,
+    /// The view's glare weights, when glare may run (shared: up to 64 MB).
+    veil: Option<Arc<VeilWeights>>,
 }
 
-fn frame_hist(stats: &FrameStats, glare: f64) -> Smoothed {
+/// A frame's foveal cells as veiling glare leaves them.
+struct Veiled {
+    /// The veil `Lv` on each cell, cd/m².
+    veil_cd_m2: Vec<f32>,
+    /// Histogram part of the veiled cells, `0.92 Lf + Lv` (pcond).
+    part: HistPart,
+}
+
+impl Veiled {
+    fn of(weights: &VeilWeights, stats: &FrameStats) -> Veiled {
+        let veil_cd_m2 = weights.veil(&stats.fovea_cd_m2);
+        let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);
+        Veiled { part: HistPart::of_unit_samples(veiled), veil_cd_m2 }
+    }
+}
+
+/// The frame's histogram: the samples and the foveal cells, the cells
+/// blended with their `veiled` part at the glare's strength.
+fn frame_hist(stats: &FrameStats, veiled: Option<&HistPart>, glare: f64) -> Smoothed {
     let mut parts: Vec<(&HistPart, f64)> = vec![(&stats.samples, 1.0)];
-    match (&stats.fovea_veiled, glare > 0.0) {
+    match (veiled, glare > 0.0) {
         (Some(v), true) => {
             parts.push((v, glare));
             if glare < 1.0 {
@@ -419,7 +448,13 @@ pub fn maladapted_penalty(lw: f64, a: f64, g: f64) -> f64 {
 impl Planner {
     /// A planner for a sequence of frames of `view`.
     pub fn new(config: &Config, view: View) -> Planner {
+        let veil = (config.effects.glare != EffectMode::Off).then(|| Arc::new(VeilWeights::new(&view)));
+        Planner::with_veil(config, view, veil)
+    }
+
+    fn with_veil(config: &Config, view: View, veil: Option<Arc<VeilWeights>>) -> Planner {
         Planner {
+            veil,
             config: config.clone(),
             view,
             state: PlanState {
@@ -448,7 +483,7 @@ impl Planner {
     /// which pools whole shots ([`Planner::prime`]).
     pub fn resume(config: &Config, view: View, state: PlanState) -> Planner {
         let index = state.frames as usize;
-        Planner { config: config.clone(), view, state, pooled: None, index }
+        Planner { state, index, ..Planner::new(config, view) }
     }
 
     /// For `--adaptation shot` (all frames known in advance) and pre-roll:
@@ -458,11 +493,11 @@ impl Planner {
     pub fn prime(&mut self, all: &[FrameStats]) {
         if self.config.adaptation.model == Model::Shot {
             let mut pooled: Vec<(usize, Smoothed)> = Vec::new();
-            let mut probe = Planner::new(&self.config, self.view.clone());
+            let mut probe = Planner::with_veil(&self.config, self.view.clone(), None);
             for (i, s) in all.iter().enumerate() {
                 let cut = probe.is_cut(s);
                 probe.remember(s);
-                let h = frame_hist(s, self.glare_hint());
+                let h = self.hint_hist(s);
                 if i == 0 || cut {
                     pooled.push((i, h));
                 } else if let Some((_, acc)) = pooled.last_mut() {
@@ -472,9 +507,9 @@ impl Planner {
             self.pooled = Some(pooled);
         } else if self.config.preroll_frames > 1 && !all.is_empty() {
             let n = self.config.preroll_frames.min(all.len());
-            let mut acc = frame_hist(&all[0], self.glare_hint());
+            let mut acc = self.hint_hist(&all[0]);
             for s in &all[1..n] {
-                add_into(&mut acc, &frame_hist(s, self.glare_hint()));
+                add_into(&mut acc, &self.hint_hist(s));
             }
             // The same target and relative shape a first frame would start from.
             let g = acc.trimmed_log_mean_cd_m2(TARGET_TRIM);
@@ -487,11 +522,14 @@ impl Planner {
         }
     }
 
-    fn glare_hint(&self) -> f64 {
-        if self.config.effects.glare == EffectMode::On {
-            1.0
-        } else {
-            0.0
+    /// A frame's histogram for pooling ahead of the plan: veiled in full
+    /// when glare is forced on, else plain.
+    fn hint_hist(&self, stats: &FrameStats) -> Smoothed {
+        match &self.veil {
+            Some(w) if self.config.effects.glare == EffectMode::On => {
+                frame_hist(stats, Some(&Veiled::of(w, stats).part), 1.0)
+            }
+            _ => frame_hist(stats, None, 0.0),
         }
     }
 
@@ -536,18 +574,22 @@ impl Planner {
         let dt = dt_s * self.config.adaptation.time_scale;
 
         // Skip-rule metrics on the unveiled frame histogram (as pcond does).
-        let plain = frame_hist(stats, 0.0);
+        let plain = frame_hist(stats, None, 0.0);
         let range_ln = if plain.ln_max >= plain.ln_min {
             let (lo, hi, _) = ward97::histogram_range(plain.ln_min, plain.ln_max);
             hi - lo
         } else {
             0.0
         };
-        let glare = self.decide_glare(stats, range_ln, reset, dt_s);
+        let glare = self.decide_glare(range_ln, reset, dt_s);
+        let veiled = self.veil.as_deref().filter(|_| glare.strength > 0.0).map(|w| Veiled::of(w, stats));
         // The frame's histogram, with the veil at its strength; its log-mean is
         // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
         // small bright light, so a blinking lamp does not pump the frame).
-        let h = if glare.strength > 0.0 { frame_hist(stats, glare.strength) } else { plain.clone() };
+        let h = match &veiled {
+            Some(v) => frame_hist(stats, Some(&v.part), glare.strength),
+            None => plain.clone(),
+        };
         let lwa_frame = h.log_mean_cd_m2();
         let temporal = self.temporal();
         let target = if temporal { h.trimmed_log_mean_cd_m2(TARGET_TRIM) } else { lwa_frame };
@@ -602,7 +644,8 @@ impl Planner {
             veil_cd_m2: None,
             acuity_rate: None,
         };
-        (plan.veil_cd_m2, plan.acuity_rate) = cell_effects(&plan, stats, &self.view);
+        (plan.veil_cd_m2, plan.acuity_rate) =
+            cell_effects(&plan, stats, &self.view, veiled.map(|v| v.veil_cd_m2));
         plan
     }
 
@@ -611,11 +654,11 @@ impl Planner {
     }
 
     /// Veiling glare's decision, on pcond's world-range rule with hysteresis.
-    fn decide_glare(&mut self, stats: &FrameStats, range_ln: f64, reset: bool, dt_s: f64) -> EffectDecision {
+    fn decide_glare(&mut self, range_ln: f64, reset: bool, dt_s: f64) -> EffectDecision {
         decide(
             &mut self.state.tracks[0],
             self.config.effects.glare,
-            stats.fovea_veiled.is_some(),
+            self.veil.is_some(),
             |on| {
                 if on {
                     range_ln >= GLARE_MIN_RANGE_LN - GLARE_BAND_LN

@@ -428,7 +428,7 @@ mod tests {
                     adaptation: Params { model: Model::None, ..Params::default() },
                     ..Config::default()
                 };
-                let an = Analyser::new(w, h, fov_deg, true);
+                let an = Analyser::new(w, h, fov_deg);
                 let stats = an.analyse(&frame);
                 let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
                 assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);

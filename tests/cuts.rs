@@ -85,7 +85,7 @@ fn scaled(img: &Image, k: impl Fn(usize, usize) -> f32) -> Image {
 /// The frames of a sequence where eyetone (default options) starts a
 /// shot, and the largest cut score after the first frame.
 fn scored(frames: &[Image]) -> (Vec<usize>, f64) {
-    let an = Analyser::new(W, H, 40.0, true);
+    let an = Analyser::new(W, H, 40.0);
     let mut p = Planner::new(&Config::default(), an.view.clone());
     let (mut out, mut hi) = (Vec::new(), 0.0f64);
     for (t, img) in frames.iter().enumerate() {

@@ -32,7 +32,7 @@ fn map_one(frame: &Frame, effects: Effects) -> (FramePlan, DisplayImage, Analyse
         adaptation: Params { model: Model::None, ..Params::default() },
         ..Config::default()
     };
-    let an = Analyser::new(frame.width, frame.height, 40.0, effects.glare != EffectMode::Off);
+    let an = Analyser::new(frame.width, frame.height, 40.0);
     let stats = an.analyse(frame);
     let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
     let img = render(frame, &plan);
@@ -62,9 +62,9 @@ fn a_bright_source_raises_adaptation_and_casts_a_veil_that_falls_off() {
         with.target_cd_m2,
         without.target_cd_m2
     );
-    // The veil falls off with angle from the source cell.
-    let stats = an.analyse(&lit);
-    let veil = an.veil(&stats.fovea_cd_m2).unwrap();
+    // The veil the plan carries falls off with angle from the source cell.
+    let veil = with.veil_cd_m2.clone().expect("glare ran, so the plan carries its veil");
+    assert!(without.veil_cd_m2.is_none());
     let nx = an.view.cells_x;
     let (sx, sy) = (200 * nx / 320, 60 * an.view.cells_y / 180);
     let at = |dx: usize| veil[sy * nx + sx - dx];
@@ -72,8 +72,7 @@ fn a_bright_source_raises_adaptation_and_casts_a_veil_that_falls_off() {
     assert!(at(1) > 20.0, "a 1e5 cd/m² source veils its neighbour above the room: {}", at(1));
     // Removing the source removes its veil: what is left is k × the room.
     let dark = make(320, 180, room);
-    let s2 = an.analyse(&dark);
-    let v2 = an.veil(&s2.fovea_cd_m2).unwrap();
+    let v2 = map_one(&dark, fx(On, Off, Off)).0.veil_cd_m2.expect("glare forced on");
     let max = v2.iter().cloned().fold(0.0f32, f32::max);
     assert!(max < 0.08 * 15.0 + 1e-3, "veil without the source: {max}");
 }
@@ -185,7 +184,7 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
                 adaptation: Params { model: Model::None, ..Params::default() },
                 ..Config::default()
             };
-            let an = Analyser::new(frame.width, frame.height, fov_deg, true);
+            let an = Analyser::new(frame.width, frame.height, fov_deg);
             let stats = an.analyse(frame);
             let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
             assert!(plan.glare.ran && plan.scotopic.ran && plan.acuity.ran);

@@ -33,7 +33,7 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
         adaptation: Params { model: Model::None, ..Params::default() },
         ..Config::default()
     };
-    let analyser = Analyser::new(input.width, input.height, config.fov_deg, effects.glare != EffectMode::Off);
+    let analyser = Analyser::new(input.width, input.height, config.fov_deg);
     let stats = analyser.analyse(&input);
     let mut planner = Planner::new(&config, analyser.view.clone());
     let plan = planner.plan(&stats, 1.0 / 24.0);

@@ -45,7 +45,7 @@ proptest! {
         let effects = if human { Effects::default() } else { Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On } };
         let config = Config { effects, adaptation: Params { model, ..Params::default() }, ..Config::default() };
         let frame = make(w, h, &v);
-        let an = Analyser::new(w, h, 40.0, true);
+        let an = Analyser::new(w, h, 40.0);
         let mut planner = Planner::new(&config, an.view.clone());
         for _ in 0..3 {
             let stats = an.analyse(&frame);
@@ -70,7 +70,7 @@ proptest! {
         let dirty = make(w, h, &v);
         let clean_values: Vec<f32> = v.iter().map(|&x| if x.is_finite() && x > 0.0 { x } else { 0.0 }).collect();
         let clean = make(w, h, &clean_values);
-        let an = Analyser::new(w, h, 40.0, true);
+        let an = Analyser::new(w, h, 40.0);
         let (mut a, b) = (an.analyse(&dirty), an.analyse(&clean));
         a.bad = b.bad;
         prop_assert!(a == b);

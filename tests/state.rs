@@ -24,7 +24,7 @@ fn frame_k_alone_from_the_state_gives_the_bytes_of_map() {
     let path = |n: usize| root().join("sequences").join(name).join(format!("frame.{n:04}.exr"));
     let read = |n: usize| read_frame(&path(n), Some(n as i64), &ReadOptions::default()).unwrap();
     let first = read(1);
-    let an = Analyser::new(first.width, first.height, config.fov_deg, true);
+    let an = Analyser::new(first.width, first.height, config.fov_deg);
     // Frames 26 (just after the drop) and 40 (recovering), 1-based.
     for k in [26usize, 40] {
         let mut p = Planner::new(&config, an.view.clone());

@@ -42,7 +42,7 @@ fn tone_curves_agree_across_frame_rates() {
         type At = (f64, f64, bool, Vec<f64>);
         let mut all: Vec<Vec<At>> = Vec::new();
         for fps in [24usize, 30, 60, 120] {
-            let an = Analyser::new(bright.width, bright.height, 40.0, false);
+            let an = Analyser::new(bright.width, bright.height, 40.0);
             let (sb, sd) = (an.analyse(&bright), an.analyse(&dark));
             let mut p = Planner::new(&config(model), an.view.clone());
             let mut got = Vec::new();
@@ -122,7 +122,7 @@ fn state_stays_finite_on_black_constant_and_nan_frames() {
         1.0,
     );
     for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed, Model::None] {
-        let an = Analyser::new(16, 9, 40.0, true);
+        let an = Analyser::new(16, 9, 40.0);
         let mut p = Planner::new(
             &Config { adaptation: Params { model, ..Params::default() }, ..Config::default() },
             an.view.clone(),
@@ -147,7 +147,7 @@ fn state_stays_finite_on_black_constant_and_nan_frames() {
 
 #[test]
 fn lights_off_is_not_a_cut_but_a_new_scene_is() {
-    let an = Analyser::new(96, 54, 40.0, false);
+    let an = Analyser::new(96, 54, 40.0);
     let mut p = Planner::new(&config(Model::Pattanaik00), an.view.clone());
     let a = an.analyse(&frame(1.0));
     let b = an.analyse(&frame(1e-3));

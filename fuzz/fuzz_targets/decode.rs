@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let on = Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On };
     let config = Config { effects: on, ..Config::default() };
-    let an = Analyser::new(frame.width, frame.height, config.fov_deg, true);
+    let an = Analyser::new(frame.width, frame.height, config.fov_deg);
     let stats = an.analyse(&frame);
     let plan = Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
     let codes = render_codes(&frame, &plan, BitDepth::Eight);

@@ -10,7 +10,6 @@ pub mod fovea;
 pub mod histogram;
 pub mod structure;
 
-use crate::effects::glare::{VeilWeights, VEIL_KEEP};
 use crate::input::{BadPixels, Frame};
 use crate::simd::{min_max, sum_f64};
 use fovea::{SamplePattern, View};
@@ -34,6 +33,16 @@ pub struct HistPart {
 }
 
 impl HistPart {
+    /// The part of unit-weight samples `lum_cd_m2` (for example a foveal
+    /// image as veiling glare leaves it).
+    pub fn of_unit_samples(lum_cd_m2: impl IntoIterator<Item = f64>) -> HistPart {
+        let mut part = HistPart::default();
+        for l in lum_cd_m2 {
+            part.add(l, 1.0);
+        }
+        part
+    }
+
     fn add(&mut self, lum_cd_m2: f64, w: f64) {
         // Below the visible range a sample is black and is left out (pcond).
         if !(lum_cd_m2 >= LUM_MIN_CD_M2) {
@@ -61,13 +70,6 @@ pub struct FrameStats {
     pub fovea_cd_m2: Vec<f32>,
     /// Histogram part of the foveal cells, unveiled.
     pub fovea: HistPart,
-    /// Histogram part of the veiled foveal cells (`0.92 Lf + Lv`), when glare may run.
-    pub fovea_veiled: Option<HistPart>,
-    /// The veil `Lv` of each foveal cell, cd/m², when glare may run, kept for
-    /// rendering. Not written to statistics files: it follows from the
-    /// foveal image, and rendering works it out again when it is missing.
-    #[serde(skip)]
-    pub veil_cd_m2: Option<Vec<f32>>,
     /// Histogram part of the full-resolution samples (never veiled, as in pcond).
     pub samples: HistPart,
     /// Geometric mean of the foveal cells (floored at 1e-7), cd/m².
@@ -101,7 +103,6 @@ pub struct Analyser {
     /// The view.
     pub view: View,
     samples: SamplePattern,
-    veil: Option<VeilWeights>,
     /// The structure grid: blocks per cell across and down (2 where the
     /// frame has the pixels, else 1), so a cell is a union of blocks.
     fine: (usize, usize),
@@ -122,8 +123,6 @@ impl FrameStats {
             height: frame.height,
             fovea_cd_m2: Vec::new(),
             fovea: HistPart::default(),
-            fovea_veiled: None,
-            veil_cd_m2: None,
             samples: HistPart::default(),
             fovea_log_mean_cd_m2: 0.0,
             lum_min_cd_m2: 0.0,
@@ -138,8 +137,8 @@ impl FrameStats {
 
 impl Analyser {
     /// An analyser for `width × height` frames with horizontal field
-    /// `fov_x_deg`; `glare` precomputes the veil weights.
-    pub fn new(width: usize, height: usize, fov_x_deg: f64, glare: bool) -> Analyser {
+    /// `fov_x_deg`.
+    pub fn new(width: usize, height: usize, fov_x_deg: f64) -> Analyser {
         let view = View::new(width, height, fov_x_deg);
         let k = |cells: usize, px: usize| if 2 * cells <= px { 2 } else { 1 };
         let fine = (k(view.cells_x, width), k(view.cells_y, height));
@@ -148,22 +147,11 @@ impl Analyser {
         let edges = |n: usize, px: usize| (0..=n).map(|b| (b * px).div_ceil(n.max(1))).collect::<Vec<_>>();
         Analyser {
             samples: SamplePattern::new(&view),
-            veil: glare.then(|| VeilWeights::new(&view)),
             col_edges: edges(fine.0 * view.cells_x, width),
             row_edges: edges(fine.1 * view.cells_y, height),
             fine,
             view,
         }
-    }
-
-    /// Whether this analyser computes the veiled histogram.
-    pub fn has_glare(&self) -> bool {
-        self.veil.is_some()
-    }
-
-    /// The veil (cd/m²) of a foveal image, if glare is enabled.
-    pub fn veil(&self, fovea_cd_m2: &[f32]) -> Option<Vec<f32>> {
-        self.veil.as_ref().map(|v| v.veil(fovea_cd_m2))
     }
 
     /// Statistics of one frame (which must match the analyser's size), from
@@ -210,14 +198,6 @@ impl Analyser {
             fovea.add(l as f64, 1.0);
             sum_ln += (l as f64).max(LUM_MIN_CD_M2).ln();
         }
-        let veil_cd_m2 = self.veil(&fov);
-        let fovea_veiled = veil_cd_m2.as_ref().map(|v| {
-            let mut part = HistPart::default();
-            for (&l, &lv) in fov.iter().zip(v) {
-                part.add((VEIL_KEEP * l + lv) as f64, 1.0);
-            }
-            part
-        });
         let mut samples = HistPart::default();
         for (&v, &w) in values.iter().zip(&self.samples.weight) {
             samples.add(v as f64, w);
@@ -230,8 +210,6 @@ impl Analyser {
             fovea_log_mean_cd_m2: (sum_ln / fov.len().max(1) as f64).exp(),
             fovea_cd_m2: fov,
             fovea,
-            fovea_veiled,
-            veil_cd_m2,
             samples,
             lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
             lum_max_cd_m2: lum_max,
@@ -392,7 +370,7 @@ mod tests {
                 &crate::colour::Chromaticities::REC709,
                 1.0,
             );
-            let an = Analyser::new(w, h, fov_deg, true);
+            let an = Analyser::new(w, h, fov_deg);
             let stats = an.analyse(&frame);
             let fov = foveal_image(&frame.lum_cd_m2, &an.view);
             // The cells are sums of the structure grid's blocks: the same
