@@ -3,7 +3,7 @@
 
 use crate::adapt;
 use crate::curve::{ward97::Ceiling, Display};
-use crate::error::{Error, Result};
+use crate::error::{Error, OptionError, Result, Setting};
 use crate::input::ReadOptions;
 use serde::{Deserialize, Serialize};
 
@@ -168,42 +168,59 @@ impl Default for Config {
 impl Config {
     /// Checks every option's range; messages state the valid range.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(Error::InvalidOption(m));
-        if !(self.fov_deg > 0.0 && self.fov_deg < 180.0) {
-            return bad(format!("--fov must be in (0, 180) degrees, got {}", self.fov_deg));
-        }
-        if !(self.display.ld_max_cd_m2 > 0.0 && self.display.ld_max_cd_m2.is_finite()) {
-            return bad(format!(
-                "--ld-max must be a positive luminance in cd/m², got {}",
-                self.display.ld_max_cd_m2
-            ));
-        }
-        if !(self.display.ld_range > 1.0 && self.display.ld_range.is_finite()) {
-            return bad(format!("--ld-range must be greater than 1, got {}", self.display.ld_range));
-        }
-        if let Some(n) = self.read.nits_per_unit {
-            if !(n > 0.0 && n.is_finite()) {
-                return bad(format!("--nits-per-unit must be positive, got {n}"));
+        let check = |setting: Setting, ok: bool, valid: &'static str, value: f64| {
+            if ok {
+                Ok(())
+            } else {
+                Err(Error::from(OptionError::OutOfRange { setting, valid, value }))
             }
+        };
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        let fov = self.fov_deg;
+        check(Setting::FovDeg, fov > 0.0 && fov < 180.0, "in (0, 180) degrees", fov)?;
+        let d = &self.display;
+        check(Setting::LdMaxCdM2, positive(d.ld_max_cd_m2), "a positive luminance in cd/m²", d.ld_max_cd_m2)?;
+        check(Setting::LdRange, d.ld_range > 1.0 && d.ld_range.is_finite(), "greater than 1", d.ld_range)?;
+        if let Some(n) = self.read.nits_per_unit {
+            check(Setting::NitsPerUnit, positive(n), "positive", n)?;
         }
         if let Some(f) = self.fps {
-            if !(f > 0.0 && f <= 10_000.0) {
-                return bad(format!("--fps must be in (0, 10000], got {f}"));
-            }
+            check(Setting::Fps, f > 0.0 && f <= 10_000.0, "in (0, 10000]", f)?;
         }
         let a = &self.adaptation;
-        if !(a.time_scale > 0.0 && a.time_scale.is_finite()) {
-            return bad(format!("--time-scale must be positive, got {}", a.time_scale));
+        check(Setting::TimeScale, positive(a.time_scale), "positive", a.time_scale)?;
+        check(Setting::HistogramTauS, positive(a.histogram_tau_s), "positive seconds", a.histogram_tau_s)?;
+        if let Some(v) = a.max_speed_ev_per_s {
+            check(Setting::MaxSpeedEvPerS, v > 0.0, "positive EV per second", v)?;
         }
-        if !(a.histogram_tau_s > 0.0 && a.histogram_tau_s.is_finite()) {
-            return bad(format!("--histogram-tau must be positive seconds, got {}", a.histogram_tau_s));
-        }
-        if let Some(v) = a.max_speed_ev_per_s.filter(|v| !(*v > 0.0)) {
-            return bad(format!("--max-speed must be positive EV per second, got {v}"));
-        }
-        if !(a.ev_up_per_s > 0.0 && a.ev_down_per_s > 0.0) {
-            return bad("--ev-up and --ev-down must be positive EV per second".into());
-        }
+        check(Setting::EvUpPerS, a.ev_up_per_s > 0.0, "positive EV per second", a.ev_up_per_s)?;
+        check(Setting::EvDownPerS, a.ev_down_per_s > 0.0, "positive EV per second", a.ev_down_per_s)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_option_out_of_range_names_the_setting_its_range_and_the_value() {
+        assert!(Config::default().validate().is_ok());
+        let cases: [(fn(&mut Config), Setting, f64); 4] = [
+            (|c| c.fov_deg = 180.0, Setting::FovDeg, 180.0),
+            (|c| c.display.ld_range = 0.5, Setting::LdRange, 0.5),
+            (|c| c.fps = Some(0.0), Setting::Fps, 0.0),
+            (|c| c.adaptation.ev_down_per_s = -1.0, Setting::EvDownPerS, -1.0),
+        ];
+        for (set, want, v) in cases {
+            let mut c = Config::default();
+            set(&mut c);
+            match c.validate() {
+                Err(Error::InvalidOption(OptionError::OutOfRange { setting, value, .. })) => {
+                    assert_eq!((setting, value), (want, v));
+                }
+                other => panic!("{want:?}: {other:?}"),
+            }
+        }
     }
 }

@@ -21,11 +21,28 @@ pub enum Error {
         reason: String,
     },
     /// The input pattern matched nothing, or the sequence is not consistent.
-    #[error("{0}")]
-    Sequence(String),
-    /// An option is out of its valid range.
-    #[error("{0}")]
-    InvalidOption(String),
+    #[error(transparent)]
+    Sequence(#[from] SequenceError),
+    /// An option is out of its valid range, or the options do not fit together.
+    #[error(transparent)]
+    InvalidOption(#[from] OptionError),
+    /// A frame is larger than the memory a frame may take
+    /// ([`crate::input::ReadOptions::max_frame_bytes`]).
+    #[error("{path}: frame {frame}: a {width} x {height} frame needs about {} MB, over the memory limit of {} MB a frame", need_bytes >> 20, limit_bytes >> 20)]
+    FrameTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its frame number.
+        frame: FrameLabel,
+        /// Width in pixels.
+        width: usize,
+        /// Height in pixels.
+        height: usize,
+        /// What decoding it would take, bytes.
+        need_bytes: u64,
+        /// The limit, bytes.
+        limit_bytes: u64,
+    },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -42,6 +59,14 @@ pub enum Error {
         path: PathBuf,
         /// What was wrong.
         reason: String,
+    },
+    /// A `--resume` checkpoint that was made for another run.
+    #[error("{}: this checkpoint was made for {differs}; remove it to start again", path.display())]
+    StaleCheckpoint {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What the run it was made for had otherwise.
+        differs: RunDifference,
     },
     /// A PNG could not be encoded or decoded.
     #[error("{path}: frame {frame}: {reason}")]
@@ -94,10 +119,238 @@ impl Error {
         Error::Decode { path: path.into(), frame: FrameLabel(frame), reason: reason.into() }
     }
 
-    /// Whether the error is the user's input (exit code 1) rather than a usage error.
+    /// Whether the error is a usage error (exit code 2) rather than the
+    /// user's input (exit code 1).
     pub fn is_usage(&self) -> bool {
         matches!(self, Error::InvalidOption(_))
     }
+}
+
+/// What a checkpoint's run had that this run has otherwise.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunDifference {
+    /// Another checkpoint format.
+    #[error("format version {found} (this eyetone writes {expected})")]
+    Version {
+        /// The checkpoint's.
+        found: u32,
+        /// This eyetone's.
+        expected: u32,
+    },
+    /// Another input.
+    #[error("input {was:?}, not {now:?}")]
+    Input {
+        /// The checkpoint's.
+        was: String,
+        /// This run's.
+        now: String,
+    },
+    /// Another output.
+    #[error("output {was:?}, not {now:?}")]
+    Output {
+        /// The checkpoint's.
+        was: String,
+        /// This run's.
+        now: String,
+    },
+    /// Other frames.
+    #[error("{was} frames, not these {now}")]
+    Frames {
+        /// The checkpoint's count.
+        was: usize,
+        /// This run's.
+        now: usize,
+    },
+    /// Other PNG options (bit depth or compression).
+    #[error("other PNG options (bit depth or compression)")]
+    Encoding,
+    /// Other tone-mapping options, by their field names.
+    #[error("other options ({})", .0.join(", "))]
+    Options(Vec<String>),
+}
+
+/// A setting of [`crate::Config`] or of a run that an error can name. The
+/// library names it by its field; a front end maps it to its own spelling
+/// (the CLI's flags).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Setting {
+    /// `Config::fov_deg`.
+    FovDeg,
+    /// `Display::ld_max_cd_m2`.
+    LdMaxCdM2,
+    /// `Display::ld_range`.
+    LdRange,
+    /// `ReadOptions::nits_per_unit`.
+    NitsPerUnit,
+    /// `Config::fps`.
+    Fps,
+    /// `adapt::Params::time_scale`.
+    TimeScale,
+    /// `adapt::Params::histogram_tau_s`.
+    HistogramTauS,
+    /// `adapt::Params::max_speed_ev_per_s`.
+    MaxSpeedEvPerS,
+    /// `adapt::Params::ev_up_per_s`.
+    EvUpPerS,
+    /// `adapt::Params::ev_down_per_s`.
+    EvDownPerS,
+}
+
+impl Setting {
+    /// The setting's field name.
+    pub fn field(self) -> &'static str {
+        match self {
+            Setting::FovDeg => "fov_deg",
+            Setting::LdMaxCdM2 => "ld_max_cd_m2",
+            Setting::LdRange => "ld_range",
+            Setting::NitsPerUnit => "nits_per_unit",
+            Setting::Fps => "fps",
+            Setting::TimeScale => "time_scale",
+            Setting::HistogramTauS => "histogram_tau_s",
+            Setting::MaxSpeedEvPerS => "max_speed_ev_per_s",
+            Setting::EvUpPerS => "ev_up_per_s",
+            Setting::EvDownPerS => "ev_down_per_s",
+        }
+    }
+}
+
+impl std::fmt::Display for Setting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.field())
+    }
+}
+
+/// Options that are out of range or do not fit together.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OptionError {
+    /// A setting outside its valid range.
+    #[error("{setting} must be {valid}, got {value}")]
+    OutOfRange {
+        /// The setting.
+        setting: Setting,
+        /// The valid range, in words ("in (0, 180) degrees").
+        valid: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A farm plan was given no statistics files.
+    #[error("plan needs at least one statistics file")]
+    NoStatistics,
+    /// An output name without a frame number for a sequence of several frames.
+    #[error("output {output:?} has no frame number but the input has {frames} frames; use e.g. out/frame.%04d.png")]
+    OutputNotNumbered {
+        /// The output as given.
+        output: String,
+        /// The input's frame count.
+        frames: usize,
+    },
+    /// An output file that is one of the input's frames.
+    #[error("output {} would overwrite an input frame", .0.display())]
+    OutputIsInput(PathBuf),
+}
+
+/// A sequence that cannot be read as one: nothing matched, frames twice or
+/// missing, or two sequences that should match do not.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SequenceError {
+    /// A frame pattern matched no file.
+    #[error("{pattern}: no files match this pattern")]
+    NoMatch {
+        /// The pattern.
+        pattern: String,
+    },
+    /// The input is neither a file, a folder nor a pattern.
+    #[error("{input}: no such file or folder, and not a frame pattern (use %04d or ####)")]
+    NotFound {
+        /// The input as given.
+        input: String,
+    },
+    /// A frame range left no frame.
+    #[error("{input}: no frames inside the range {first}-{last}")]
+    EmptyRange {
+        /// The input.
+        input: String,
+        /// First frame of the range.
+        first: i64,
+        /// Last frame of the range.
+        last: i64,
+    },
+    /// Two files carry one frame number.
+    #[error("frame {frame} appears twice: {} and {}", first.display(), second.display())]
+    Duplicate {
+        /// The frame number.
+        frame: i64,
+        /// One file.
+        first: PathBuf,
+        /// The other.
+        second: PathBuf,
+    },
+    /// Frame numbers skip, and gaps were not allowed.
+    #[error("{input}: frame {first_missing} is missing ({missing} missing in all)")]
+    Gap {
+        /// The input.
+        input: String,
+        /// The first missing frame.
+        first_missing: i64,
+        /// How many are missing.
+        missing: usize,
+    },
+    /// A folder holds no numbered frames.
+    #[error("{}: folder holds no numbered {extensions} frames", dir.display())]
+    EmptyFolder {
+        /// The folder.
+        dir: PathBuf,
+        /// The extensions looked for, `/`-separated.
+        extensions: String,
+    },
+    /// A folder holds more than one numbered sequence.
+    #[error("{}: folder holds more than one sequence ({}); give a pattern instead", dir.display(), names.join(", "))]
+    SeveralSequences {
+        /// The folder.
+        dir: PathBuf,
+        /// The sequences, as `name.####.ext`.
+        names: Vec<String>,
+    },
+    /// Two sequences that must be frame for frame are not.
+    #[error("the input has {input} frames but the output {output}; give the same range")]
+    LengthMismatch {
+        /// Frames of the input.
+        input: usize,
+        /// Frames of the output.
+        output: usize,
+    },
+    /// The PNGs in a folder are not the frames a report measured.
+    #[error("{output}: the PNGs are not the frames that were measured")]
+    NotTheMeasuredFrames {
+        /// The output pattern.
+        output: String,
+    },
+    /// A frame is in more than one statistics file.
+    #[error("frame {frame} is in more than one statistics file")]
+    StatisticsTwice {
+        /// The frame.
+        frame: i64,
+    },
+    /// Frames are missing from the statistics, and gaps were not allowed.
+    #[error("frames {first}-{last} are missing from the statistics")]
+    StatisticsGap {
+        /// First missing frame.
+        first: i64,
+        /// Last missing frame.
+        last: i64,
+    },
+    /// Fewer frames were written than the sequence has (a stage stopped early).
+    #[error("only {written} of {total} frames were written")]
+    Incomplete {
+        /// Frames written.
+        written: usize,
+        /// Frames in the sequence.
+        total: usize,
+    },
 }
 
 /// The message of a caught panic (`catch_unwind`'s payload), or `fallback`.

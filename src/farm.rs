@@ -10,7 +10,7 @@
 //! different input, size or option set.
 
 use crate::config::{Config, EffectMode};
-use crate::error::{Error, Result};
+use crate::error::{Error, OptionError, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
 use crate::input::{probe_frame, FrameRange, Sequence};
 use crate::output::EncodeOptions;
@@ -125,9 +125,7 @@ fn analysis_options_match(a: &Config, b: &Config) -> bool {
 /// the pieces'.
 pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -> Result<StateFile> {
     config.validate()?;
-    let (first_name, first) = pieces
-        .first()
-        .ok_or_else(|| Error::InvalidOption("plan needs at least one statistics file".into()))?;
+    let (first_name, first) = pieces.first().ok_or(Error::InvalidOption(OptionError::NoStatistics))?;
     for (name, p) in pieces {
         let bad = |reason: String| Error::StateFile { path: name.into(), reason };
         if p.version != STATS_VERSION {
@@ -151,14 +149,10 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
     for w in frames.windows(2) {
         match (w[0].number, w[1].number) {
             (Some(a), Some(b)) if a == b => {
-                return Err(Error::Sequence(format!("frame {a} is in more than one statistics file")));
+                return Err(SequenceError::StatisticsTwice { frame: a }.into());
             }
             (Some(a), Some(b)) if b != a + 1 && !allow_gaps => {
-                return Err(Error::Sequence(format!(
-                    "frames {}-{} are missing from the statistics (pass --allow-gaps to plan across the gap)",
-                    a + 1,
-                    b - 1
-                )));
+                return Err(SequenceError::StatisticsGap { first: a + 1, last: b - 1 }.into());
             }
             _ => {}
         }

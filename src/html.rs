@@ -11,7 +11,7 @@
 //! pixels can show, and the filmstrip is capped, so a 10,000-frame page is a
 //! few MB (docs/bench.md).
 
-use crate::error::{Error, FrameLabel, Result};
+use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::Sequence;
 use crate::metrics::check::Thresholds;
 use crate::metrics::svg::{panels, time_panels};
@@ -108,7 +108,7 @@ pub fn shot_page(
 }
 
 fn frames_mismatch(output: &str) -> Error {
-    Error::Sequence(format!("{output}: the PNGs are not the frames that were measured"))
+    SequenceError::NotTheMeasuredFrames { output: output.into() }.into()
 }
 
 fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&Report>) {

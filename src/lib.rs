@@ -55,4 +55,4 @@ mod simd;
 pub mod stats;
 pub mod view;
 
-pub use error::{Error, Result};
+pub use error::{Error, OptionError, Result, RunDifference, SequenceError, Setting};

@@ -20,10 +20,11 @@ fn main() -> ExitCode {
     match cli::run(parsed) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("eyetone: error: {e}");
+            let said = cli::errors::message(&e);
+            eprintln!("eyetone: error: {said}");
             // A cause the message already quotes (an I/O error's text after
             // the file's name) is not said twice.
-            let mut said = e.to_string();
+            let mut said = said;
             for cause in e.chain().skip(1) {
                 let text = cause.to_string();
                 if !said.contains(&text) {

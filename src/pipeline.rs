@@ -16,7 +16,7 @@
 
 use crate::buffers::Recycler;
 use crate::config::Config;
-use crate::error::{Error, Result};
+use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
@@ -657,7 +657,7 @@ pub fn stream(
         return Err(e);
     }
     if reports.len() != n {
-        return Err(Error::Sequence(format!("only {} of {n} frames were written", reports.len())));
+        return Err(SequenceError::Incomplete { written: reports.len(), total: n }.into());
     }
     Ok(reports)
 }
@@ -804,7 +804,12 @@ fn plan_frames(
                 Decoded::Frame { frame, stats, times, .. } => (frame, *stats, times),
                 Decoded::Repeat { index } => {
                     let Some((frame, prev)) = &last else {
-                        let e = Error::Sequence("a repeated frame came before any decoded one".into());
+                        let e = Error::Stage {
+                            path: seq.frames[index].path.clone(),
+                            frame: FrameLabel(seq.frames[index].number),
+                            stage: "plan",
+                            reason: "a repeated frame came before any decoded one".into(),
+                        };
                         return failure.set(index, e);
                     };
                     let stats = FrameStats { number: seq.frames[index].number, ..prev.clone() };

@@ -4,7 +4,7 @@
 //! without decoding or rendering the frames already on disk.
 
 use crate::config::Config;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, RunDifference};
 use crate::input::Sequence;
 use crate::output::EncodeOptions;
 use crate::plan::PlanState;
@@ -66,15 +66,15 @@ impl Checkpoint {
     ) -> Result<()> {
         let frames: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
         let differs = if self.version != CHECKPOINT_VERSION {
-            Some(format!("format version {} (this eyetone writes {CHECKPOINT_VERSION})", self.version))
+            Some(RunDifference::Version { found: self.version, expected: CHECKPOINT_VERSION })
         } else if self.input != input {
-            Some(format!("input {:?}, not {input:?}", self.input))
+            Some(RunDifference::Input { was: self.input.clone(), now: input.into() })
         } else if self.output != output {
-            Some(format!("output {:?}, not {output:?}", self.output))
+            Some(RunDifference::Output { was: self.output.clone(), now: output.into() })
         } else if self.frames != frames {
-            Some(format!("{} frames, not these {}", self.frames.len(), frames.len()))
+            Some(RunDifference::Frames { was: self.frames.len(), now: frames.len() })
         } else if &self.encode != encode {
-            Some("other PNG options (--bit-depth or --png-compression)".into())
+            Some(RunDifference::Encoding)
         } else if &self.config != config {
             let (a, b) = (serde_json::to_value(&self.config).ok(), serde_json::to_value(config).ok());
             let names: Vec<String> = match (a, b) {
@@ -83,17 +83,12 @@ impl Checkpoint {
                 }
                 _ => vec![],
             };
-            Some(format!("other options ({})", names.join(", ")))
+            Some(RunDifference::Options(names))
         } else {
             None
         };
         match differs {
-            Some(what) => Err(Error::StateFile {
-                path: path.into(),
-                reason: format!(
-                    "this checkpoint was made for {what}; remove it to start again, or run without --resume"
-                ),
-            }),
+            Some(differs) => Err(Error::StaleCheckpoint { path: path.into(), differs }),
             None => Ok(()),
         }
     }

@@ -110,6 +110,12 @@ fn a_killed_run_resumes_where_it_stopped() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("checkpoint") && err.contains("operator"), "{err}");
+    assert!(err.contains("run without --resume"), "the CLI names the way past it: {err}");
+    // So is one made for another bit depth, by its flags.
+    let o = map(&input, &out, &["--resume", "--bit-depth", "16"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--bit-depth or --png-compression"), "{err}");
 
     // Without a checkpoint, the frames on disk are analysed, not rendered.
     std::fs::remove_file(part.join(".eyetone-checkpoint.json")).unwrap();

@@ -88,7 +88,8 @@ fn gaps_size_changes_and_unwritable_outputs_are_clear_errors() {
     let out = d.path().join("o/f.%04d.png");
     let r = eyetone(&["map", pat.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
     assert_eq!(r.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("frame 3 is missing"));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("frame 3 is missing") && e.contains("pass --allow-gaps"), "{e}");
     eyetone_ok(&["map", pat.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q", "--allow-gaps"]);
     assert_eq!(pngs(&d.path().join("o")).len(), 4);
     // A frame of another size.

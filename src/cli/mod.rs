@@ -2,6 +2,7 @@
 //! command, the progress bar and what the binary asks of the system.
 
 pub(crate) mod args;
+pub(crate) mod errors;
 mod farm;
 mod flicker;
 mod map;

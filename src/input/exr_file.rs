@@ -170,8 +170,8 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
         return Err(err("display window is empty".into()));
     }
     // The data window's planes are allocated too (then placed in the display window's).
-    super::check_budget(dw, dh, opts).map_err(err)?;
-    super::check_budget(data_size.x(), data_size.y(), opts).map_err(err)?;
+    super::check_budget(path, number, (dw, dh), opts)?;
+    super::check_budget(path, number, (data_size.x(), data_size.y()), opts)?;
     // Every chunk has an 8-byte offset and at least an 8-byte leader: a
     // file too short for them declares more than it holds (checked before
     // anything frame-sized is allocated).

@@ -95,7 +95,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     if w == 0 || h == 0 || w.checked_mul(h).is_none_or(|n| n > MAX_PIXELS) {
         return Err(err(format!("picture of {w} x {h} pixels is empty or too large")));
     }
-    super::check_budget(w, h, file.opts).map_err(err)?;
+    super::check_budget(path, number, (w, h), file.opts)?;
     Ok(Header { data_at: pos, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze })
 }
 

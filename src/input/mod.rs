@@ -14,7 +14,7 @@ pub use sequence::{FrameRange, Sequence, SequenceFrame};
 
 use crate::buffers::Recycler;
 use crate::colour::{self, Chromaticities};
-use crate::error::{Error, Result};
+use crate::error::{Error, FrameLabel, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -89,16 +89,23 @@ pub fn frame_bytes(pixels: u64) -> u64 {
     pixels.saturating_mul(20)
 }
 
-/// Refuses a frame of `w × h` over `opts.max_frame_bytes`, naming the size.
-pub(crate) fn check_budget(w: usize, h: usize, opts: &ReadOptions) -> std::result::Result<(), String> {
-    let need = frame_bytes((w as u64).saturating_mul(h as u64));
+/// Refuses a frame of `width × height` over `opts.max_frame_bytes`.
+pub(crate) fn check_budget(
+    path: &Path,
+    number: Option<i64>,
+    (width, height): (usize, usize),
+    opts: &ReadOptions,
+) -> Result<()> {
+    let need_bytes = frame_bytes((width as u64).saturating_mul(height as u64));
     match opts.max_frame_bytes {
-        Some(max) if need > max => Err(format!(
-            "a {w} x {h} frame needs about {} MB, over the memory limit of {} MB a frame; \
-             raise it with --memory-limit",
-            need >> 20,
-            max >> 20
-        )),
+        Some(limit_bytes) if need_bytes > limit_bytes => Err(Error::FrameTooLarge {
+            path: path.into(),
+            frame: FrameLabel(number),
+            width,
+            height,
+            need_bytes,
+            limit_bytes,
+        }),
         _ => Ok(()),
     }
 }

@@ -2,7 +2,7 @@
 //! of numbered frames, or one file. Frames are sorted by number, not by name,
 //! and a missing frame in the middle is an error unless gaps are allowed.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, OptionError, Result, SequenceError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -164,7 +164,7 @@ impl Sequence {
                 }
             }
             if out.is_empty() {
-                return Err(Error::Sequence(format!("{input}: no files match this pattern")));
+                return Err(SequenceError::NoMatch { pattern: input.into() }.into());
             }
             out
         } else if path.is_dir() {
@@ -173,39 +173,30 @@ impl Sequence {
             let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
             vec![SequenceFrame { number: split_number(&name).map(|s| s.2), path: path.to_path_buf() }]
         } else {
-            return Err(Error::Sequence(format!(
-                "{input}: no such file or folder, and not a frame pattern (use %04d or ####)"
-            )));
+            return Err(SequenceError::NotFound { input: input.into() }.into());
         };
         frames.sort_by_key(|f| f.number);
         if let Some(r) = range {
             frames.retain(|f| f.number.is_none_or(|n| n >= r.first && n <= r.last));
             if frames.is_empty() {
-                return Err(Error::Sequence(format!(
-                    "{input}: no frames inside the range {}-{}",
-                    r.first, r.last
-                )));
+                return Err(
+                    SequenceError::EmptyRange { input: input.into(), first: r.first, last: r.last }.into()
+                );
             }
         }
         let mut gaps = Vec::new();
         for w in frames.windows(2) {
             if let (Some(a), Some(b)) = (w[0].number, w[1].number) {
                 if a == b {
-                    return Err(Error::Sequence(format!(
-                        "frame {a} appears twice: {} and {}",
-                        w[0].path.display(),
-                        w[1].path.display()
-                    )));
+                    let (first, second) = (w[0].path.clone(), w[1].path.clone());
+                    return Err(SequenceError::Duplicate { frame: a, first, second }.into());
                 }
                 gaps.extend(a + 1..b);
             }
         }
         if !gaps.is_empty() && !allow_gaps {
-            let first = gaps[0];
-            return Err(Error::Sequence(format!(
-                "{input}: frame {first} is missing ({} missing in all); pass --allow-gaps to treat gaps as elapsed time",
-                gaps.len()
-            )));
+            let (first_missing, missing) = (gaps[0], gaps.len());
+            return Err(SequenceError::Gap { input: input.into(), first_missing, missing }.into());
         }
         Ok(Sequence { frames, gaps })
     }
@@ -228,19 +219,11 @@ impl Sequence {
             }
         }
         match groups.len() {
-            0 => Err(Error::Sequence(format!(
-                "{}: folder holds no numbered {} frames",
-                dir.display(),
-                extensions.join("/")
-            ))),
+            0 => Err(SequenceError::EmptyFolder { dir: dir.into(), extensions: extensions.join("/") }.into()),
             1 => Ok(groups.into_values().next().unwrap_or_default()),
             _ => {
                 let names: Vec<String> = groups.keys().map(|(a, b)| format!("{a}####{b}")).collect();
-                Err(Error::Sequence(format!(
-                    "{}: folder holds more than one sequence ({}); give a pattern instead",
-                    dir.display(),
-                    names.join(", ")
-                )))
+                Err(SequenceError::SeveralSequences { dir: dir.into(), names }.into())
             }
         }
     }
@@ -266,9 +249,7 @@ impl OutputPattern {
             return Ok(OutputPattern { pattern: Pattern::parse(&p), single: PathBuf::new() });
         }
         if frame_count > 1 {
-            return Err(Error::InvalidOption(format!(
-                "output {text:?} has no frame number but the input has {frame_count} frames; use e.g. out/frame.%04d.png"
-            )));
+            return Err(OptionError::OutputNotNumbered { output: text.into(), frames: frame_count }.into());
         }
         Ok(OutputPattern { pattern: None, single: path.to_path_buf() })
     }
@@ -289,10 +270,7 @@ impl OutputPattern {
             let out = self.path(f.number);
             if let Ok(c) = std::fs::canonicalize(&out) {
                 if inputs.contains(&c) {
-                    return Err(Error::InvalidOption(format!(
-                        "output {} would overwrite an input frame",
-                        out.display()
-                    )));
+                    return Err(OptionError::OutputIsInput(out).into());
                 }
             }
         }

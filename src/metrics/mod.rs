@@ -43,7 +43,7 @@ pub mod svg;
 
 use crate::colour::{lstar, srgb_eotf};
 use crate::curve::tvi::tvi_cd_m2;
-use crate::error::{Error, FrameLabel, Result};
+use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::{read_frame, ReadOptions, Sequence, SequenceFrame};
 use crate::report::Report;
 use serde::{Deserialize, Serialize};
@@ -444,7 +444,8 @@ fn next_loaded(
             loaded.push_back(l?);
         }
     }
-    loaded.pop_front().ok_or_else(|| Error::Sequence("frames went missing".into()))
+    let total = seq.frames.len();
+    loaded.pop_front().ok_or(Error::Sequence(SequenceError::Incomplete { written: i, total }))
 }
 
 /// What to measure against.
@@ -588,11 +589,9 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     };
     if let Some(inp) = &input {
         if inp.frames.len() != seq.frames.len() {
-            return Err(Error::Sequence(format!(
-                "input has {} frames but the output {}; give the same range",
-                inp.frames.len(),
-                seq.frames.len()
-            )));
+            return Err(
+                SequenceError::LengthMismatch { input: inp.frames.len(), output: seq.frames.len() }.into()
+            );
         }
     }
     let by_number: std::collections::HashMap<Option<i64>, &crate::report::FrameReport> =
