@@ -206,7 +206,8 @@ mod tests {
     #[test]
     fn an_option_out_of_range_names_the_setting_its_range_and_the_value() {
         assert!(Config::default().validate().is_ok());
-        let cases: [(fn(&mut Config), Setting, f64); 4] = [
+        type Case = (fn(&mut Config), Setting, f64);
+        let cases: [Case; 4] = [
             (|c| c.fov_deg = 180.0, Setting::FovDeg, 180.0),
             (|c| c.display.ld_range = 0.5, Setting::LdRange, 0.5),
             (|c| c.fps = Some(0.0), Setting::Fps, 0.0),
