@@ -24,7 +24,7 @@ use std::path::Path;
 /// Version of the statistics file format.
 pub const STATS_VERSION: u32 = 1;
 /// Version of the state file format.
-pub const STATE_VERSION: u32 = 2;
+pub const STATE_VERSION: u32 = 3;
 
 /// What an `analyze` run measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -4,7 +4,7 @@
 
 use crate::config::Config;
 use crate::input::BadPixels;
-use crate::plan::{EffectDecision, FramePlan};
+use crate::plan::{CurveMode, EffectDecision, FramePlan};
 use crate::stats::histogram::{grid_ln_max, grid_ln_min};
 use crate::stats::FrameStats;
 use serde::{Deserialize, Serialize};
@@ -56,8 +56,12 @@ pub struct FrameReport {
     pub lum_max_cd_m2: f32,
     /// Pixels sanitised on input.
     pub bad_pixels: BadPixels,
-    /// Curve mode (`histogram`, `linear_fits`, `linear_gave_up`, …).
+    /// Curve mode in words (`histogram`, `linear_fits`, `linear_gave_up`, …).
     pub mode: String,
+    /// The same as a value ([`CurveMode`]); absent in reports of eyetone 0.x
+    /// before the field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve_mode: Option<CurveMode>,
     /// Whether a linear fallback was used.
     pub fallback: bool,
     /// Combined adaptation luminance of the model, cd/m².
@@ -125,7 +129,8 @@ impl FrameReport {
             lum_max_cd_m2: stats.lum_max_cd_m2,
             bad_pixels: stats.bad,
             fallback: !plan.curve.is_histogram(),
-            mode: plan.mode.clone(),
+            mode: plan.mode.to_string(),
+            curve_mode: Some(plan.mode),
             adaptation_cd_m2: plan.eye.adaptation_cd_m2,
             display_adaptation_cd_m2: plan.display_adaptation_cd_m2,
             cone_cd_m2: plan.eye.cone_cd_m2,

@@ -102,12 +102,12 @@ fn scotopic_frames_go_grey_and_photopic_frames_keep_their_colours() {
     };
     let dark = scene(1e-3);
     let (p, img, _) = map_one(&dark, fx(Off, Auto, Off));
-    assert!(p.scotopic.ran, "{}", p.scotopic.reason);
+    assert!(p.scotopic.ran, "{}", p.scotopic);
     let c = chroma(&img);
     assert!(c < 0.02, "scotopic output keeps chroma {c}");
     let bright = scene(100.0);
     let (p, img_auto, _) = map_one(&bright, fx(Off, Auto, Off));
-    assert!(!p.scotopic.ran, "{}", p.scotopic.reason);
+    assert!(!p.scotopic.ran, "{}", p.scotopic);
     let (_, img_off, _) = map_one(&bright, fx(Off, Off, Off));
     assert_eq!(img_auto.rgb, img_off.rgb, "photopic colours are kept exactly");
     assert!(chroma(&img_auto) > 0.5);
@@ -133,11 +133,11 @@ fn a_fine_grating_blurs_in_the_dark_and_stays_sharp_in_the_light() {
     let (p, sharp_dark, _) = map_one(&grating(1e-3), fx(Off, Off, Off));
     assert!(!p.acuity.ran);
     let (p, blurred, _) = map_one(&grating(1e-3), fx(Off, Off, Auto));
-    assert!(p.acuity.ran, "{}", p.acuity.reason);
+    assert!(p.acuity.ran, "{}", p.acuity);
     let (e0, e1) = (hf_energy(&sharp_dark), hf_energy(&blurred));
     assert!(e1 < 0.1 * e0, "high frequencies survive in the dark: {e1} vs {e0}");
     let (p, light, _) = map_one(&grating(100.0), fx(Off, Off, Auto));
-    assert!(!p.acuity.ran, "{}", p.acuity.reason);
+    assert!(!p.acuity.ran, "{}", p.acuity);
     let (_, light_off, _) = map_one(&grating(100.0), fx(Off, Off, Off));
     assert_eq!(light.rgb, light_off.rgb);
 }
@@ -156,7 +156,11 @@ fn daylight_runs_none_of_the_effects() {
         p.scotopic,
         p.acuity
     );
-    assert!(p.glare.reason.contains("not needed"));
+    assert!(
+        matches!(p.glare.why, eyetone::plan::Why::NotNeeded(eyetone::plan::Rule::WorldRange { .. })),
+        "{}",
+        p.glare
+    );
 }
 
 #[test]

@@ -19,7 +19,7 @@ fn data() -> PathBuf {
 struct Outcome {
     mean: f64,
     p99: f64,
-    mode: String,
+    mode: eyetone::plan::CurveMode,
     applied: Vec<&'static str>,
 }
 
@@ -55,7 +55,7 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
     Outcome {
         mean: d.iter().sum::<f64>() / d.len() as f64,
         p99: d[(d.len() as f64 * 0.99) as usize],
-        mode: plan.mode.clone(),
+        mode: plan.mode,
         applied,
     }
 }
@@ -89,7 +89,7 @@ fn pcond_all_variants() {
             let want_mode = meta["mode"].as_str().unwrap();
             let want_applied: Vec<&str> =
                 meta["effects_applied"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
-            let mode_ok = (want_mode == "histogram") == (o.mode == "histogram");
+            let mode_ok = (want_mode == "histogram") == o.mode.is_histogram();
             // Colour loss leaves grey scenes unchanged, so pcond's "applied" there is moot.
             let grey = scene != "colour";
             let applied_ok =

@@ -39,7 +39,7 @@ fn tone_curves_agree_across_frame_rates() {
     // 0.5 s lit, then 1000× darker; compare at 0.5 + {1/6, 1/3, 1/2, 5/6} s.
     let (bright, dark) = (frame(1.0), frame(1e-3));
     for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed] {
-        type At = (f64, f64, bool, Vec<f64>);
+        type At = (f64, f64, Vec<f64>);
         let mut all: Vec<Vec<At>> = Vec::new();
         for fps in [24usize, 30, 60, 120] {
             let an = Analyser::new(bright.width, bright.height, 40.0);
@@ -58,8 +58,7 @@ fn tone_curves_agree_across_frame_rates() {
                     let probe: Vec<f64> = (0..40)
                         .map(|i| plan.curve.display_value(10f64.powf(-4.0 + i as f64 * 0.15)))
                         .collect();
-                    let fading = plan.mode.contains("fading");
-                    got.push((plan.eye.adaptation_cd_m2, plan.adaptation_ratio, fading, probe));
+                    got.push((plan.eye.adaptation_cd_m2, plan.adaptation_ratio, probe));
                 }
             }
             all.push(got);
@@ -71,20 +70,13 @@ fn tone_curves_agree_across_frame_rates() {
                 // The eye's state agrees to 1e-6 (relative) at every common instant.
                 assert!((a.0 / b.0 - 1.0).abs() <= 1e-6, "{model:?}: adaptation {} vs {}", a.0, b.0);
                 assert!((a.1 / b.1 - 1.0).abs() <= 1e-6, "{model:?}: ratio {} vs {}", a.1, b.1);
-                // A switch between histogram and linear mode is an event that
-                // lands on a frame, so the 0.5 s fade it starts can begin up to
-                // one frame apart; outside fades the curves agree to 2e-6 of
-                // the display range (5e-4 of an 8-bit step). Issue 3 asks for
-                // 1e-6: the spread depends on the content (0 to 1.9e-6 as the
-                // lamp moves over five rows; 1.5e-6 here). Not the pruning of
-                // decayed bins (without it: up to 6.9e-6); suspected: the
-                // ceiling loop's discrete trimming passes. Not isolated.
-                if a.2 || b.2 {
-                    continue;
-                }
+                // The curves agree to rounding: 6e-14 of the display range
+                // at most, measured (no instant here is in a histogram/linear
+                // blend, whose fade could start a frame apart). 1e-9 leaves
+                // room for another platform's libm.
                 compared += 1;
-                for (x, y) in a.3.iter().zip(&b.3) {
-                    assert!((x - y).abs() <= 2e-6, "{model:?}: {x} vs {y}");
+                for (x, y) in a.2.iter().zip(&b.2) {
+                    assert!((x - y).abs() <= 1e-9, "{model:?}: {x} vs {y}");
                 }
             }
         }

@@ -56,6 +56,18 @@ pub enum Ward97Mode {
     LinearEmpty,
 }
 
+impl Ward97Mode {
+    /// The mode's name in reports: `histogram`, `linear_fits`, …
+    pub fn name(self) -> &'static str {
+        match self {
+            Ward97Mode::Histogram => "histogram",
+            Ward97Mode::LinearFits => "linear_fits",
+            Ward97Mode::LinearGaveUp => "linear_gave_up",
+            Ward97Mode::LinearEmpty => "linear_empty",
+        }
+    }
+}
+
 /// The result of building a Ward 97 curve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ward97 {

@@ -33,6 +33,10 @@ use crate::stats::{FrameStats, HistPart};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+mod decision;
+use decision::{decide, fade, Tracks};
+pub use decision::{CurveMode, EffectDecision, Fade, Rule, Why};
+
 /// Seconds an effect takes to fade fully in or out.
 pub const EFFECT_FADE_S: f64 = 0.5;
 /// pcond's glare rule: veil off when the world range is under 4.5 ln units.
@@ -61,17 +65,6 @@ const RESPONSE_N: f64 = 0.73;
 /// light change the user came for.
 pub const CUT_SCORE: f64 = 0.7;
 
-/// Why an effect ran or not on a frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EffectDecision {
-    /// Strength applied, 0 (skipped) … 1.
-    pub strength: f64,
-    /// Whether the stage runs on this frame.
-    pub ran: bool,
-    /// Why, in words.
-    pub reason: String,
-}
-
 /// Everything rendering needs for one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FramePlan {
@@ -79,8 +72,8 @@ pub struct FramePlan {
     pub number: Option<i64>,
     /// The tone curve.
     pub curve: ToneCurve,
-    /// How the curve came about (`histogram`, `linear_fits`, …, or the operator).
-    pub mode: String,
+    /// How the curve came about.
+    pub mode: CurveMode,
     /// Veiling glare.
     pub glare: EffectDecision,
     /// Scotopic colour loss.
@@ -187,12 +180,6 @@ fn one() -> f64 {
     1.0
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-struct Track {
-    on: bool,
-    strength: f64,
-}
-
 /// The smoothed histogram with its exact range and log sums.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Smoothed {
@@ -208,7 +195,7 @@ struct Smoothed {
 pub struct PlanState {
     eye: Option<State>,
     hist: Option<Smoothed>,
-    tracks: [Track; 3],
+    tracks: Tracks,
     /// The previous frame's structure grid, for cut detection.
     prev_structure: Structure,
     frames: u64,
@@ -460,7 +447,7 @@ impl Planner {
             state: PlanState {
                 eye: None,
                 hist: None,
-                tracks: [Track::default(); 3],
+                tracks: Tracks::default(),
                 prev_structure: Structure::default(),
                 frames: 0,
                 prev_ln_display: 0.0,
@@ -656,7 +643,7 @@ impl Planner {
     /// Veiling glare's decision, on pcond's world-range rule with hysteresis.
     fn decide_glare(&mut self, range_ln: f64, reset: bool, dt_s: f64) -> EffectDecision {
         decide(
-            &mut self.state.tracks[0],
+            &mut self.state.tracks.glare,
             self.config.effects.glare,
             self.veil.is_some(),
             |on| {
@@ -668,7 +655,7 @@ impl Planner {
             },
             reset,
             dt_s,
-            format!("world range {range_ln:.2} ln units (veil needs ≥ {GLARE_MIN_RANGE_LN})"),
+            Rule::WorldRange { range_ln },
         )
     }
 
@@ -737,7 +724,7 @@ impl Planner {
         dt_s: f64,
     ) -> (EffectDecision, EffectDecision) {
         let scot = decide(
-            &mut self.state.tracks[1],
+            &mut self.state.tracks.scotopic,
             self.config.effects.scotopic,
             true,
             |on| {
@@ -747,14 +734,12 @@ impl Planner {
             },
             reset,
             dt_s,
-            format!(
-                "5th-percentile luminance {l5_colour:.3e} cd/m² as the cones see it (colour loss below 5.62)"
-            ),
+            Rule::ConeLuminance { l5_cd_m2: l5_colour },
         );
         let display_cpd = self.view.display_cycles_per_degree();
         let acuity_cpd = resolvable_cpd(l5_acuity);
         let acu = decide(
-            &mut self.state.tracks[2],
+            &mut self.state.tracks.acuity,
             self.config.effects.acuity,
             true,
             |on| {
@@ -763,7 +748,7 @@ impl Planner {
             },
             reset,
             dt_s,
-            format!("eye resolves {acuity_cpd:.1} cycles/degree, display shows {display_cpd:.1}"),
+            Rule::Resolution { eye_cpd: acuity_cpd, display_cpd },
         );
         (scot, acu)
     }
@@ -779,7 +764,7 @@ impl Planner {
         ratio: f64,
         reset: bool,
         dt_s: f64,
-    ) -> (ToneCurve, String) {
+    ) -> (ToneCurve, CurveMode) {
         let cfg = &self.config;
         match cfg.operator {
             Operator::Ward97 => {
@@ -835,12 +820,12 @@ impl Planner {
                     };
                     self.blended(w, remaining, a, reset, dt_s)
                 } else {
-                    (w.curve, mode_name(w.mode))
+                    (w.curve, CurveMode::Ward97(w.mode))
                 }
             }
-            Operator::Ward94 => (curve::ward94(a, &cfg.display), "ward94".into()),
-            Operator::Tumblin99 => (curve::tumblin99(a, &cfg.display), "tumblin99".into()),
-            Operator::Linear => (curve::log_mean_linear(a, &cfg.display), "linear".into()),
+            Operator::Ward94 => (curve::ward94(a, &cfg.display), CurveMode::Ward94),
+            Operator::Tumblin99 => (curve::tumblin99(a, &cfg.display), CurveMode::Tumblin99),
+            Operator::Linear => (curve::log_mean_linear(a, &cfg.display), CurveMode::Linear),
         }
     }
 
@@ -861,14 +846,11 @@ impl Planner {
         a: f64,
         reset: bool,
         dt_s: f64,
-    ) -> (ToneCurve, String) {
+    ) -> (ToneCurve, CurveMode) {
         let hist = w.mode == ward97::Ward97Mode::Histogram;
         let target = if hist { histogram_weight(remaining) } else { 0.0 };
-        let mut mode = if hist && remaining < ward97::TOLERANCE {
-            "linear_gave_up".to_string()
-        } else {
-            mode_name(w.mode)
-        };
+        let mode =
+            if hist && remaining < ward97::TOLERANCE { ward97::Ward97Mode::LinearGaveUp } else { w.mode };
         let st = &mut self.state;
         // The weight moves toward its target at most 1 per EFFECT_FADE_S: the
         // two curves can differ by tens of L*.
@@ -883,12 +865,12 @@ impl Planner {
             w.curve
         };
         match &st.last_histogram {
-            Some(h) if wt >= 1.0 => (h.clone(), mode),
-            Some(h) if wt > 0.0 => {
-                mode = format!("{mode} (blend, histogram weight {wt:.2})");
-                (ToneCurve::Blend { low: Box::new(linear), high: Box::new(h.clone()), weight: wt }, mode)
-            }
-            _ => (linear, mode),
+            Some(h) if wt >= 1.0 => (h.clone(), CurveMode::Ward97(mode)),
+            Some(h) if wt > 0.0 => (
+                ToneCurve::Blend { low: Box::new(linear), high: Box::new(h.clone()), weight: wt },
+                CurveMode::Ward97Blend { mode, histogram_weight: wt },
+            ),
+            _ => (linear, CurveMode::Ward97(mode)),
         }
     }
 }
@@ -901,60 +883,12 @@ pub fn histogram_weight(remaining: f64) -> f64 {
     x * x * (3.0 - 2.0 * x)
 }
 
-fn mode_name(mode: ward97::Ward97Mode) -> String {
-    serde_json::to_value(mode).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
-}
-
 fn add_into(acc: &mut Smoothed, h: &Smoothed) {
     acc.hist.add_scaled(&h.hist, 1.0);
     acc.ln_min = acc.ln_min.min(h.ln_min);
     acc.ln_max = acc.ln_max.max(h.ln_max);
     acc.sum_w_ln += h.sum_w_ln;
     acc.sum_w += h.sum_w;
-}
-
-/// Moves `value` linearly toward `target`, covering 0 → 1 in [`EFFECT_FADE_S`].
-fn fade(value: f64, target: f64, dt_s: f64) -> f64 {
-    let step = dt_s.max(0.0) / EFFECT_FADE_S;
-    if value < target {
-        (value + step).min(target)
-    } else {
-        (value - step).max(target)
-    }
-}
-
-/// One effect's decision with hysteresis and a linear fade of its strength.
-fn decide(
-    track: &mut Track,
-    mode: EffectMode,
-    available: bool,
-    wants: impl Fn(bool) -> bool,
-    reset: bool,
-    dt_s: f64,
-    why: String,
-) -> EffectDecision {
-    let (target_on, reason) = match mode {
-        EffectMode::Off => (false, "off by option".to_string()),
-        EffectMode::On if available => (true, "on by option".to_string()),
-        EffectMode::On => (false, "not analysed".to_string()),
-        EffectMode::Auto => {
-            let on = available && wants(track.on && !reset);
-            (on, if on { format!("needed: {why}") } else { format!("not needed: {why}") })
-        }
-    };
-    track.on = target_on;
-    let target = if target_on { 1.0 } else { 0.0 };
-    track.strength =
-        if reset || mode != EffectMode::Auto { target } else { fade(track.strength, target, dt_s) };
-    let ran = track.strength > 0.0;
-    let reason = if ran && !target_on {
-        format!("fading out; {reason}")
-    } else if ran && track.strength < 1.0 {
-        format!("fading in; {reason}")
-    } else {
-        reason
-    };
-    EffectDecision { strength: track.strength, ran, reason }
 }
 
 /// The frame time of a run: `--fps`, else the first frame's `framesPerSecond`, else 24.
