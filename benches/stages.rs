@@ -82,12 +82,8 @@ fn stages(c: &mut Criterion) {
                 let (codes, pyramid) = (Recycler::new(1), Recycler::new(36));
                 g.bench_function("render_codes_balanced_glare_acuity_in_order", |b| {
                     b.iter(|| {
-                        let target = CodesTarget {
-                            bit_depth: BitDepth::Eight,
-                            data: codes.take_overwritten(w * h * 3, 0),
-                            pyramid: &pyramid,
-                            rows: Rows::Sequential,
-                        };
+                        let data = codes.take_overwritten(w * h * 3, 0);
+                        let target = CodesTarget::reusing(BitDepth::Eight, data, &pyramid, Rows::Sequential);
                         let c = render_codes_into(black_box(&frame), &plan, target);
                         codes.give(c.data);
                     })

@@ -94,6 +94,68 @@ impl<T: Clone> Recycler<T> {
     }
 }
 
+/// Where a stage takes its buffers from: a [`Recycler`], or fresh
+/// allocations (a library caller with one frame). The caller that owns the
+/// pools (the pipeline) decides; kernels only take and give.
+#[derive(Debug)]
+pub struct Buffers<'a, T>(Option<&'a Recycler<T>>);
+
+impl<T> Clone for Buffers<'_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for Buffers<'_, T> {}
+
+impl<'a, T> Buffers<'a, T> {
+    /// Fresh allocations, nothing given back.
+    pub const FRESH: Buffers<'a, T> = Buffers(None);
+
+    /// Buffers from `pool`.
+    pub fn from(pool: &'a Recycler<T>) -> Buffers<'a, T> {
+        Buffers(Some(pool))
+    }
+
+    /// An empty vector ([`Recycler::take`]).
+    pub fn take(self) -> Vec<T> {
+        self.0.map(Recycler::take).unwrap_or_default()
+    }
+
+    /// Gives a vector back ([`Recycler::give`]); dropped without a pool.
+    pub fn give(self, v: Vec<T>) {
+        if let Some(p) = self.0 {
+            p.give(v);
+        }
+    }
+}
+
+impl<T: Clone> Buffers<'_, T> {
+    /// `len` copies of `value` ([`Recycler::take_filled`]).
+    pub fn take_filled(self, len: usize, value: T) -> Vec<T> {
+        match self.0 {
+            Some(p) => p.take_filled(len, value),
+            None => vec![value; len],
+        }
+    }
+
+    /// `len` elements the caller overwrites ([`Recycler::take_overwritten`]).
+    pub fn take_overwritten(self, len: usize, fill: T) -> Vec<T> {
+        match self.0 {
+            Some(p) => p.take_overwritten(len, fill),
+            None => vec![fill; len],
+        }
+    }
+
+    /// A copy of `src` ([`Recycler::take_copy`]).
+    pub fn take_copy(self, src: &[T]) -> Vec<T> {
+        match self.0 {
+            Some(p) => p.take_copy(src),
+            None => src.to_vec(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -51,6 +51,7 @@ pub mod quantise;
 pub mod render;
 pub mod report;
 pub mod resume;
+pub mod rows;
 mod simd;
 pub mod stats;
 pub mod view;

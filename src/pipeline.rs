@@ -287,12 +287,8 @@ impl Worker<'_> {
         let (size, encode) = (self.size, self.encode);
         let mut times = p.times;
         let t = Instant::now();
-        let target = CodesTarget {
-            bit_depth: encode.bit_depth,
-            data: self.pools.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0),
-            pyramid: &self.pools.pyramid,
-            rows: self.rows,
-        };
+        let data = self.pools.codes.take_overwritten(size.0 * size.1 * 3 * encode.bit_depth.bytes(), 0);
+        let target = CodesTarget::reusing(encode.bit_depth, data, &self.pools.pyramid, self.rows);
         let codes = render_codes_into(&p.frame, &p.plan, target);
         times.render_ms = ms(t);
         let (file_nits_per_unit, alpha_ignored) = (p.frame.file_nits_per_unit, p.frame.alpha_ignored);

@@ -3,7 +3,7 @@
 //! A pure function of the frame, its statistics and its plan, so any frame
 //! can be rendered alone and gives the same bytes (docs/architecture.md).
 
-use crate::buffers::Recycler;
+use crate::buffers::{Buffers, Recycler};
 use crate::config::Quality;
 use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
@@ -12,8 +12,8 @@ use crate::input::Frame;
 use crate::plan::FramePlan;
 pub use crate::quantise::DisplayImage;
 use crate::quantise::{quantise_clean_planar_into, BitDepth, Codes};
+pub use crate::rows::Rows;
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
-use rayon::prelude::*;
 
 /// The tone curve as rendering evaluates it: by formula (`exact`) or from a
 /// table indexed by the float's bits (`balanced`, `fast`); gives `display value / L`.
@@ -127,29 +127,22 @@ impl<'a> CurveEval<'a> {
 
 /// Renders `frame` with its `plan`, which carries everything needed.
 pub fn render(frame: &Frame, plan: &FramePlan) -> DisplayImage {
-    let r = Renderer::new(frame, plan, &Recycler::new(0), Rows::Parallel, crate::simd::avx2());
+    let r = Renderer::new(frame, plan, Buffers::FRESH, Rows::Parallel, crate::simd::avx2());
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
-    out.par_chunks_mut(w * 3).enumerate().for_each_init(RowScratch::default, |s, (y, row)| {
-        r.row(y, s);
-        let [pr, pg, pb] = &s.rgb;
-        for (((o, &r), &g), &b) in row.chunks_exact_mut(3).zip(pr).zip(pg).zip(pb) {
-            o.copy_from_slice(&[r, g, b]);
-        }
-    });
+    Rows::Parallel.for_each_init(
+        &mut out,
+        w * 3,
+        || r.scratch(),
+        |s, y, row| {
+            r.row(y, s);
+            let [pr, pg, pb] = &s.rgb;
+            for (((o, &r), &g), &b) in row.chunks_exact_mut(3).zip(pr).zip(pg).zip(pb) {
+                o.copy_from_slice(&[r, g, b]);
+            }
+        },
+    );
     DisplayImage { width: w, height: frame.height, rgb: out }
-}
-
-/// How a frame's rows are shared out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Rows {
-    /// Over rayon's pool, so one frame uses every core.
-    #[default]
-    Parallel,
-    /// In order on the calling thread: for a caller that already renders a
-    /// frame per core (the pipeline), where splitting the rows again only
-    /// adds scheduling (1080p ZIP, effects auto: 4 % less CPU, docs/bench.md).
-    Sequential,
 }
 
 /// Renders and quantises in one pass, row by row, so the display-linear
@@ -157,9 +150,7 @@ pub enum Rows {
 /// back: on a memory-bound machine that is most of the quantiser's cost).
 /// The bytes equal `quantise(&render(..))`.
 pub fn render_codes(frame: &Frame, plan: &FramePlan, bit_depth: BitDepth) -> Codes {
-    let target =
-        CodesTarget { bit_depth, data: Vec::new(), pyramid: &Recycler::new(0), rows: Rows::Parallel };
-    render_codes_into(frame, plan, target)
+    render_codes_into(frame, plan, CodesTarget::new(bit_depth))
 }
 
 /// What [`render_codes_into`] renders into, and with what.
@@ -170,9 +161,27 @@ pub struct CodesTarget<'a> {
     /// An allocation to reuse for the codes (whatever it holds is overwritten).
     pub data: Vec<u8>,
     /// Where the acuity pyramid's planes are taken from and given back to.
-    pub pyramid: &'a Recycler<f32>,
+    pub pyramid: Buffers<'a, f32>,
     /// How the rows are shared out.
     pub rows: Rows,
+}
+
+impl CodesTarget<'_> {
+    /// Fresh codes, rows over rayon's pool: one frame, every core.
+    pub fn new(bit_depth: BitDepth) -> CodesTarget<'static> {
+        CodesTarget { bit_depth, data: Vec::new(), pyramid: Buffers::FRESH, rows: Rows::Parallel }
+    }
+
+    /// The same, reusing `data`'s allocation and `pyramid`'s planes, with
+    /// rows shared out as `rows` (the pipeline's choice).
+    pub fn reusing<'a>(
+        bit_depth: BitDepth,
+        data: Vec<u8>,
+        pyramid: &'a Recycler<f32>,
+        rows: Rows,
+    ) -> CodesTarget<'a> {
+        CodesTarget { bit_depth, data, pyramid: Buffers::from(pyramid), rows }
+    }
 }
 
 /// [`render_codes`] into `target`'s allocation, with its pyramid pool and
@@ -190,17 +199,15 @@ fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, a
     // Every byte is written below, so a recycled buffer's old bytes are left.
     data.truncate(bytes * frame.height);
     data.resize(bytes * frame.height, 0);
-    let row = |scratch: &mut RowScratch, (y, out): (usize, &mut [u8])| {
-        r.row(y, scratch);
-        quantise_clean_planar_into(&scratch.rgb, bit_depth, out, avx2);
-    };
-    match rows {
-        Rows::Parallel => data.par_chunks_mut(bytes).enumerate().for_each_init(RowScratch::default, row),
-        Rows::Sequential => {
-            let mut scratch = RowScratch::default();
-            data.chunks_mut(bytes).enumerate().for_each(|job| row(&mut scratch, job));
-        }
-    }
+    rows.for_each_init(
+        &mut data,
+        bytes,
+        || r.scratch(),
+        |scratch, y, out| {
+            r.row(y, scratch);
+            quantise_clean_planar_into(&scratch.rgb, bit_depth, out, avx2);
+        },
+    );
     if let Some(blur) = r.blur {
         blur.recycle(pyramid);
     }
@@ -211,14 +218,16 @@ fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, a
     }
 }
 
-/// Per-thread working rows of [`Renderer::row`], reused from row to row.
+/// Per-thread working rows of [`Renderer::row`], reused from row to row
+/// ([`Renderer::scratch`]).
 #[derive(Default)]
-struct RowScratch {
+struct RowScratch<'r> {
     /// The row being rendered, planar.
     rgb: [Vec<f32>; 3],
     /// Luminance, then the curve's scale, per pixel.
     lum: Vec<f32>,
-    blur: acuity::BlurScratch,
+    /// The blur's working rows, when the frame is blurred.
+    blur: Option<acuity::BlurScratch<'r>>,
     cells: Vec<f32>,
     veil: Vec<f32>,
     /// `1/α` per pixel of an image with alpha (0 where α is 0).
@@ -250,7 +259,7 @@ impl<'a> Renderer<'a> {
     fn new(
         frame: &'a Frame,
         plan: &'a FramePlan,
-        pyramid: &Recycler<f32>,
+        pyramid: Buffers<'_, f32>,
         rows: Rows,
         avx2: bool,
     ) -> Renderer<'a> {
@@ -262,7 +271,7 @@ impl<'a> Renderer<'a> {
         // Acuity: blur at the plan's per-cell rates.
         let blur = match &plan.acuity_rate {
             Some(rate) if plan.acuity.ran => {
-                acuity::Blur::new(&frame.rgb, w, h, rate, (nx, ny), pyramid, rows == Rows::Parallel)
+                acuity::Blur::new(&frame.rgb, w, h, rate, (nx, ny), pyramid, rows)
             }
             _ => None,
         };
@@ -284,7 +293,12 @@ impl<'a> Renderer<'a> {
 
     /// Display-linear RGB of pixel row `y` into `scratch.rgb` (three planar
     /// rows), with AVX2 when the renderer was made with it.
-    fn row(&self, y: usize, scratch: &mut RowScratch) {
+    /// Working rows for [`Renderer::row`], one per thread.
+    fn scratch(&self) -> RowScratch<'_> {
+        RowScratch { blur: self.blur.as_ref().map(acuity::Blur::scratch), ..RowScratch::default() }
+    }
+
+    fn row(&self, y: usize, scratch: &mut RowScratch<'_>) {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is only true on a CPU that has AVX2 (Renderer::new).
@@ -302,7 +316,7 @@ impl<'a> Renderer<'a> {
     /// `#[inline(always)]` for this); docs/bench.md has what it saves.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn row_avx2(&self, y: usize, scratch: &mut RowScratch) {
+    fn row_avx2(&self, y: usize, scratch: &mut RowScratch<'_>) {
         self.row_any(y, scratch)
     }
 
@@ -310,7 +324,7 @@ impl<'a> Renderer<'a> {
     /// luminance, colour-loss and scaling loops vectorise; only the curve's
     /// table lookup goes pixel by pixel.
     #[inline(always)]
-    fn row_any(&self, y: usize, scratch: &mut RowScratch) {
+    fn row_any(&self, y: usize, scratch: &mut RowScratch<'_>) {
         let w = self.width;
         let s = scratch;
         for p in s.rgb.iter_mut() {
@@ -318,9 +332,9 @@ impl<'a> Renderer<'a> {
         }
         let [r, g, b] = &mut s.rgb;
         let (r, g, b) = (&mut r[..w], &mut g[..w], &mut b[..w]);
-        match &self.blur {
-            Some(blur) => blur.row(self.planes, y, [&mut *r, &mut *g, &mut *b], &mut s.blur),
-            None => {
+        match (&self.blur, &mut s.blur) {
+            (Some(blur), Some(bs)) => blur.row(self.planes, y, [&mut *r, &mut *g, &mut *b], bs),
+            _ => {
                 let at = y * w..(y + 1) * w;
                 r.copy_from_slice(&self.planes[0][at.clone()]);
                 g.copy_from_slice(&self.planes[1][at.clone()]);
@@ -435,12 +449,7 @@ mod tests {
                 for bit_depth in [BitDepth::Eight, BitDepth::Sixteen] {
                     let codes = |avx2| {
                         let pyramid = Recycler::new(8);
-                        let target = CodesTarget {
-                            bit_depth,
-                            data: vec![7; 5],
-                            pyramid: &pyramid,
-                            rows: Rows::Sequential,
-                        };
+                        let target = CodesTarget::reusing(bit_depth, vec![7; 5], &pyramid, Rows::Sequential);
                         render_codes_simd(&frame, &plan, target, avx2)
                     };
                     let base = codes(false);

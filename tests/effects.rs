@@ -199,12 +199,7 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
                 assert!(fused.data.iter().any(|&b| b != 0));
                 // Rows in order (as the pipeline renders), into a dirty buffer.
                 let pyramid = eyetone::buffers::Recycler::new(8);
-                let target = CodesTarget {
-                    bit_depth: bits,
-                    data: vec![7; 99],
-                    pyramid: &pyramid,
-                    rows: Rows::Sequential,
-                };
+                let target = CodesTarget::reusing(bits, vec![7; 99], &pyramid, Rows::Sequential);
                 let in_order = render_codes_into(frame, &plan, target);
                 assert_eq!(in_order, fused, "{quality:?} {bits:?} at {fov_deg}°, rows in order");
             }

@@ -14,8 +14,8 @@
 //! takes the rates of its inner neighbours ([`copy_perimeter`]).
 
 use super::cells::CellUpsampler;
-use crate::buffers::Recycler;
-use rayon::prelude::*;
+use crate::buffers::Buffers;
+use crate::rows::Rows;
 
 /// Highest resolvable spatial frequency, cycles/degree, at adaptation `la_cd_m2`
 /// (Shaler 1937 fit): `a = 17.25 atan(1.4 log10 La + 0.35) + 25.72`.
@@ -54,18 +54,13 @@ struct Level {
 /// The next pyramid level of planar `src` (`sw × sh`): 2×2 box means
 /// (`⌊sw/2⌋ × ⌊sh/2⌋`, an odd last row or column dropped, a side of 1 repeated). Level 1 comes straight
 /// from the frame's planes (level 0 is never sampled off a pixel centre, so
-/// it is not built). Its planes come from `pool` (every sample is written);
-/// its rows are split over rayon's pool when `parallel`.
-fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: &Recycler<f32>, parallel: bool) -> Level {
+/// it is not built). Its planes come from `pool` (every sample is written).
+fn halve(src: &[Vec<f32>; 3], sw: usize, sh: usize, pool: Buffers<'_, f32>, rows: Rows) -> Level {
     let (w, h) = ((sw / 2).max(1), (sh / 2).max(1));
     let px = std::array::from_fn(|k| {
         let p = &src[k];
         let mut out = pool.take_overwritten(w * h, 0.0);
-        if parallel {
-            out.par_chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
-        } else {
-            out.chunks_mut(w).enumerate().for_each(|(y, row)| halve_row(p, sw, sh, y, row));
-        }
+        rows.for_each(&mut out, w, |y, row| halve_row(p, sw, sh, y, row));
         out
     });
     Level { w, h, px }
@@ -85,8 +80,6 @@ fn halve_row(p: &[f32], sw: usize, sh: usize, y: usize, row: &mut [f32]) {
     }
 }
 
-static NEXT_BLUR_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-
 /// The acuity blur of one frame, prepared: the pyramid and where each level
 /// is tapped. Rows are produced on demand ([`Blur::row`]), so rendering can
 /// blur, veil and tone map a row while it is in cache instead of writing and
@@ -99,8 +92,6 @@ pub struct Blur {
     /// are made from the planes as rendering reaches them ([`Level1Rows`]),
     /// which saves a pass over the frame and a quarter frame of memory.
     banded: bool,
-    /// Tells one blur's made rows from another's in a reused [`BlurScratch`].
-    id: u64,
     top: usize,
     col_taps: Vec<Vec<Tap>>,
     row_taps: Vec<Vec<Tap>>,
@@ -113,18 +104,17 @@ impl Blur {
     /// sampling rates `rate` (`nx × ny`, input pixels per resolvable cycle);
     /// `None` when no pixel needs it. The pyramid's planes come from `pool`
     /// and go back with [`Blur::recycle`]: fresh pages are slow to fault in
-    /// every frame (docs/bench.md).
-    /// `parallel`: build the levels over rayon's pool (see `render::Rows`).
+    /// every frame (docs/bench.md). The levels' rows are shared out as `rows`.
     pub fn new(
         rgb: &[Vec<f32>; 3],
         width: usize,
         height: usize,
         rate: &[f32],
         cells: (usize, usize),
-        pool: &Recycler<f32>,
-        parallel: bool,
+        pool: Buffers<'_, f32>,
+        rows: Rows,
     ) -> Option<Blur> {
-        Blur::build(rgb, width, height, rate, cells, (pool, parallel), true)
+        Blur::build(rgb, width, height, rate, cells, (pool, rows), true)
     }
 
     /// [`Blur::new`]; `may_band`: level 1 may be left unbuilt when it is the
@@ -135,7 +125,7 @@ impl Blur {
         height: usize,
         rate: &[f32],
         (nx, ny): (usize, usize),
-        (pool, parallel): (&Recycler<f32>, bool),
+        (pool, rows): (Buffers<'_, f32>, Rows),
         may_band: bool,
     ) -> Option<Blur> {
         let max_rate = rate.iter().cloned().fold(0.0f32, f32::max);
@@ -147,7 +137,7 @@ impl Blur {
         let level1 = if banded {
             Level { w: (width / 2).max(1), h: (height / 2).max(1), px: Default::default() }
         } else {
-            halve(rgb, width, height, pool, parallel)
+            halve(rgb, width, height, pool, rows)
         };
         let mut levels = vec![placeholder, level1];
         while !banded && (1usize << (levels.len() - 1)) as f32 <= max_rate {
@@ -155,7 +145,7 @@ impl Blur {
             if last.w < 2 && last.h < 2 {
                 break;
             }
-            let next = halve(&last.px, last.w, last.h, pool, parallel);
+            let next = halve(&last.px, last.w, last.h, pool, rows);
             levels.push(next);
         }
         // Where each level is tapped for a full-resolution column and row.
@@ -176,7 +166,6 @@ impl Blur {
             top: levels.len() - 1,
             levels,
             banded,
-            id: NEXT_BLUR_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             col_taps,
             row_taps,
             up: CellUpsampler::new(nx, ny, width, height),
@@ -184,8 +173,22 @@ impl Blur {
         })
     }
 
+    /// Working rows for [`Blur::row`], one per thread.
+    pub fn scratch(&self) -> BlurScratch<'_> {
+        BlurScratch {
+            blur: self,
+            made: Level1Rows::default(),
+            cells: Vec::new(),
+            rate: Vec::new(),
+            level: Vec::new(),
+            levels: Vec::new(),
+            up1: Default::default(),
+            weight: Vec::new(),
+        }
+    }
+
     /// Hands the pyramid's planes back to `pool`.
-    pub fn recycle(self, pool: &Recycler<f32>) {
+    pub fn recycle(self, pool: Buffers<'_, f32>) {
         for plane in self.levels.into_iter().flat_map(|l| l.px) {
             pool.give(plane);
         }
@@ -199,7 +202,8 @@ impl Blur {
     /// horizontal lerp per level instead of a four-tap gather (4× fewer loads;
     /// the same bilinear value up to rounding).
     #[inline(always)] // into the AVX2 render too (src/simd.rs)
-    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: [&mut [f32]; 3], scratch: &mut BlurScratch) {
+    pub fn row(&self, rgb: &[Vec<f32>; 3], y: usize, out: [&mut [f32]; 3], scratch: &mut BlurScratch<'_>) {
+        assert!(std::ptr::eq(scratch.blur, self), "a BlurScratch serves the Blur that made it");
         let (w, top) = (self.width, self.top);
         let (pr, pg, pb) =
             (&rgb[0][y * w..(y + 1) * w], &rgb[1][y * w..(y + 1) * w], &rgb[2][y * w..(y + 1) * w]);
@@ -272,9 +276,6 @@ impl Blur {
                     d.extend(a.iter().zip(b).map(|(&a, &b)| a + (b - a) * tap.t));
                 };
                 if self.banded {
-                    if made.blur != Some(self.id) {
-                        *made = Level1Rows { blur: Some(self.id), ..Default::default() };
-                    }
                     // Made here, not by a closure handed to `claim`: a closure
                     // is compiled for the baseline even inside the AVX2 render.
                     let ([s0, s1], to_make) = made.claim([i0, i1]);
@@ -438,8 +439,6 @@ fn blend_level1(out: &mut [f32], lo: &[f32], src: &[f32], taps: &[Tap], d: &[f32
 /// both, so each is made about once per thread's run of rows.
 #[derive(Debug, Default)]
 struct Level1Rows {
-    /// The [`Blur`] the rows belong to.
-    blur: Option<u64>,
     /// (level-1 row index, its planar samples) per slot; `None`: empty.
     rows: [(Option<usize>, [Vec<f32>; 3]); 2],
 }
@@ -468,9 +467,12 @@ impl Level1Rows {
     }
 }
 
-/// Working rows of [`Blur::row`], one per rendering thread, reused across rows.
-#[derive(Debug, Default)]
-pub struct BlurScratch {
+/// Working rows of [`Blur::row`], one per rendering thread, reused across
+/// rows. Made by its blur ([`Blur::scratch`]) and only used with it: the
+/// level-1 rows it holds are that blur's.
+pub struct BlurScratch<'b> {
+    /// The blur the scratch belongs to.
+    blur: &'b Blur,
     /// Level 1's rows when the blur is banded.
     made: Level1Rows,
     cells: Vec<f32>,
@@ -532,11 +534,11 @@ mod tests {
 
     /// The blurred image's planes (the input itself when no pixel needs blurring).
     fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
-        let Some(blur) = Blur::new(rgb, width, height, rate, (nx, ny), &Recycler::new(0), true) else {
+        let Some(blur) = Blur::new(rgb, width, height, rate, (nx, ny), Buffers::FRESH, Rows::Parallel) else {
             return;
         };
         let mut out = [vec![0.0; width * height], vec![0.0; width * height], vec![0.0; width * height]];
-        let mut scratch = BlurScratch::default();
+        let mut scratch = blur.scratch();
         for y in 0..height {
             let [r, g, b] = &mut out;
             let at = y * width..(y + 1) * width;
@@ -556,14 +558,14 @@ mod tests {
             let rgb = [plane(0), plane(1), plane(2)];
             let (nx, ny) = (4, 3);
             let rate: Vec<f32> = (0..nx * ny).map(|i| 0.8 + 0.1 * i as f32).collect(); // 0.8 … 1.9
-            let pool = Recycler::new(0);
-            let banded = Blur::build(&rgb, w, h, &rate, (nx, ny), (&pool, true), true).expect("rates ≥ 1");
-            let built = Blur::build(&rgb, w, h, &rate, (nx, ny), (&pool, true), false).expect("rates ≥ 1");
+            let pool = (Buffers::FRESH, Rows::Parallel);
+            let banded = Blur::build(&rgb, w, h, &rate, (nx, ny), pool, true).expect("rates ≥ 1");
+            let built = Blur::build(&rgb, w, h, &rate, (nx, ny), pool, false).expect("rates ≥ 1");
             assert!(banded.banded && !built.banded);
             let mut order: Vec<usize> = (0..h).collect();
             order.extend((0..h).rev());
             order.extend((0..h).map(|i| (i * 7) % h));
-            let (mut sa, mut sb) = (BlurScratch::default(), BlurScratch::default());
+            let (mut sa, mut sb) = (banded.scratch(), built.scratch());
             for y in order {
                 let mut a = [vec![0.0; w], vec![0.0; w], vec![0.0; w]];
                 let mut b = a.clone();

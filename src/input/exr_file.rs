@@ -10,7 +10,7 @@
 //! frames, and the crate's parallel reader would build a thread pool per file.
 
 use super::{FileBytes, Pixels, MAX_PIXELS};
-use crate::buffers::Recycler;
+use crate::buffers::Buffers;
 use crate::colour::Chromaticities;
 use crate::error::{Error, Result};
 use exr::prelude::*;
@@ -442,7 +442,7 @@ fn read_image(
     bytes: &[u8],
     cand: &Candidate,
     chroma: &Chromaticities,
-    pool: &Recycler<f32>,
+    pool: Buffers<'_, f32>,
     want_alpha: bool,
 ) -> std::result::Result<DataWindow, String> {
     let image = exr::prelude::read()
@@ -526,7 +526,7 @@ fn read_blocks(
     bytes: &[u8],
     cand: &Candidate,
     header: &exr::meta::header::Header,
-    pool: &Recycler<f32>,
+    pool: Buffers<'_, f32>,
     want_alpha: bool,
 ) -> Option<std::result::Result<Planes, String>> {
     let colour: &[&str] = match cand.kind {
@@ -694,12 +694,12 @@ mod tests {
                 .ok()?;
         let cand = choose(&candidates(&meta), None)?;
         let header = &meta.headers[cand.part];
-        let pool = Recycler::new(0);
+        let pool = Buffers::FRESH;
         let panicked = || "decoder panicked".to_string();
-        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, &pool, true)))
+        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, pool, true)))
             .unwrap_or_else(|_| Some(Err(panicked())))?;
         let general =
-            catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, &pool, true)))
+            catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, pool, true)))
                 .unwrap_or_else(|_| Err(panicked()));
         Some(match (fast, general) {
             (Ok((a, aa)), Ok((b, ba, size, origin))) => {
@@ -867,17 +867,17 @@ mod tests {
             .expect("offset table");
         let first = bytes[table..table + 8].to_vec();
         bytes[table + 8..table + 16].copy_from_slice(&first);
-        let decode = |pool: &Recycler<f32>| {
+        let decode = |pool: Buffers<'_, f32>| {
             let meta =
                 exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false).unwrap();
             let cand = choose(&candidates(&meta), None).unwrap();
             read_blocks(&bytes, &cand, &meta.headers[cand.part], pool, true).unwrap().unwrap().0
         };
-        let dirty = Recycler::new(8);
+        let dirty = crate::buffers::Recycler::new(8);
         for _ in 0..8 {
             dirty.give(vec![f32::NAN; w * h]);
         }
-        let (fresh, recycled) = (decode(&Recycler::new(0)), decode(&dirty));
+        let (fresh, recycled) = (decode(Buffers::FRESH), decode(Buffers::from(&dirty)));
         assert!(fresh[0][w..2 * w].iter().all(|&v| v == 0.0), "the missing row is black");
         assert!(fresh[0][..w].iter().any(|&v| v != 0.0), "the other rows are the file's");
         for (a, b) in fresh.iter().zip(&recycled) {

@@ -12,7 +12,7 @@ pub mod sequence;
 
 pub use sequence::{FrameRange, Sequence, SequenceFrame};
 
-use crate::buffers::Recycler;
+use crate::buffers::{Buffers, Recycler};
 use crate::colour::{self, Chromaticities};
 use crate::error::{Error, FrameLabel, Result};
 use serde::{Deserialize, Serialize};
@@ -186,17 +186,7 @@ impl Frame {
         primaries: &Chromaticities,
         nits_per_unit: f64,
     ) -> Frame {
-        Frame::from_rgb_in(
-            number,
-            path,
-            width,
-            height,
-            rgb,
-            primaries,
-            nits_per_unit,
-            &Recycler::new(0),
-            None,
-        )
+        Frame::from_rgb_in(number, path, width, height, rgb, primaries, nits_per_unit, Buffers::FRESH, None)
     }
 
     /// [`Frame::from_rgb`], taking the luminance plane's memory from `pool`,
@@ -210,7 +200,7 @@ impl Frame {
         mut rgb: [Vec<f32>; 3],
         primaries: &Chromaticities,
         nits_per_unit: f64,
-        pool: &Recycler<f32>,
+        pool: Buffers<'_, f32>,
         mut rows: Option<RowSink<'_>>,
     ) -> Frame {
         let n = width * height;
@@ -346,7 +336,7 @@ pub fn read_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resul
 /// Decodes one frame file already in memory (`path` and `number` name it in
 /// errors); see [`read_frame`].
 pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<Frame> {
-    decode(bytes, path, number, opts, &Recycler::new(0), None)
+    decode(bytes, path, number, opts, Buffers::FRESH, None)
 }
 
 /// A frame file in memory as the decoders take it: `path` and `number` name
@@ -357,7 +347,7 @@ struct FileBytes<'a> {
     path: &'a Path,
     number: Option<i64>,
     opts: &'a ReadOptions,
-    pool: &'a Recycler<f32>,
+    pool: Buffers<'a, f32>,
 }
 
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
@@ -374,7 +364,7 @@ pub fn decode_frame_streamed(
     pool: &Recycler<f32>,
     rows: RowSink<'_>,
 ) -> Result<Frame> {
-    decode(bytes, path, number, opts, pool, Some(rows))
+    decode(bytes, path, number, opts, Buffers::from(pool), Some(rows))
 }
 
 fn decode(
@@ -382,7 +372,7 @@ fn decode(
     path: &Path,
     number: Option<i64>,
     opts: &ReadOptions,
-    pool: &Recycler<f32>,
+    pool: Buffers<'_, f32>,
     rows: Option<RowSink<'_>>,
 ) -> Result<Frame> {
     let file = FileBytes { bytes, path, number, opts, pool };
@@ -461,9 +451,8 @@ pub struct FrameInfo {
 pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<FrameInfo> {
     use std::io::Read as _;
     const HEAD_BYTES: u64 = 1 << 20;
-    let pool = Recycler::new(0);
     let probe = |bytes: &[u8]| {
-        by_format(&FileBytes { bytes, path, number, opts, pool: &pool }, exr_file::probe, hdr::probe)
+        by_format(&FileBytes { bytes, path, number, opts, pool: Buffers::FRESH }, exr_file::probe, hdr::probe)
     };
     let mut head = Vec::new();
     std::fs::File::open(path)
