@@ -13,7 +13,10 @@
 //! skips the error columns and the plot: for a quick look at one change;
 //! `EYETONE_BENCH_ROUNDS`, default 3: rounds of the floor and every run,
 //! interleaved, of which the medians are reported; `EYETONE_BENCH_KEEP=dir`
-//! keeps a copy of the frames in `dir/WxH-ZIP` and `dir/WxH-PIZ`).
+//! keeps a copy of the frames in `dir/WxH-ZIP` and `dir/WxH-PIZ`;
+//! `EYETONE_BENCH_AB=path/to/eyetone` also runs that binary in every round,
+//! interleaved, and prints the same-run A/B of frames per second: for a
+//! change that must not cost speed).
 
 mod common;
 
@@ -61,15 +64,15 @@ fn median(v: &mut [f64]) -> f64 {
 /// creates its files, as the floor does); frames per second from start to
 /// exit, and the run's report (stage times).
 fn run_map(
+    exe: &Path,
     input: &str,
     dir: &Path,
-    effects: Effects,
-    quality: Quality,
+    (effects, quality): (Effects, Quality),
     n: usize,
 ) -> (f64, eyetone::report::Report) {
     let report_path = dir.with_extension("json");
     let t = Instant::now();
-    let status = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+    let status = std::process::Command::new(exe)
         .arg("map")
         .arg(input)
         .arg("-o")
@@ -204,6 +207,9 @@ fn main() {
         .map(|v| v.split(',').map(str::to_owned).collect())
         .unwrap_or_default();
     let keep = |name: &str| only.is_empty() || only.iter().any(|w| name.contains(w.as_str()));
+    let this = Path::new(env!("CARGO_BIN_EXE_eyetone"));
+    let other = std::env::var_os("EYETONE_BENCH_AB").map(std::path::PathBuf::from);
+    let mut ab_rows: Vec<String> = Vec::new();
     println!("| size | input | run | frames/s | vs I/O floor | max ΔL* | mean ΔL* | 8-bit identical | decode | analyse | plan | render | encode | write (ms/frame, one core) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // (label, ms per frame, max ΔL*) of each preset for the plot.
@@ -256,14 +262,25 @@ fn main() {
             // of this shared machine hits all of them; medians are reported.
             let mut floor_fps = Vec::new();
             let mut run_fps = vec![Vec::new(); runs.len()];
+            let mut other_fps = vec![Vec::new(); runs.len()];
             let mut reports = vec![None; runs.len()];
             for round in 0..rounds {
                 floor_fps.push(floor_process(&input, &out.path().join(format!("floor{round}")), n));
                 for (k, (_, effects, quality)) in runs.iter().enumerate() {
-                    let (fps, report) =
-                        run_map(&input, &out.path().join(format!("run{round}.{k}")), *effects, *quality, n);
+                    let dir = out.path().join(format!("run{round}.{k}"));
+                    let (fps, report) = run_map(this, &input, &dir, (*effects, *quality), n);
                     run_fps[k].push(fps);
                     reports[k] = Some(report);
+                    if let Some(b) = &other {
+                        let dir = out.path().join(format!("other{round}.{k}"));
+                        other_fps[k].push(run_map(b, &input, &dir, (*effects, *quality), n).0);
+                    }
+                }
+            }
+            if other.is_some() {
+                for (k, (name, _, _)) in runs.iter().enumerate() {
+                    let (a, b) = (median(&mut run_fps[k].clone()), median(&mut other_fps[k]));
+                    ab_rows.push(format!("| {size} | {cname} | {name} | {a:.1} | {b:.1} | {:.3} |", a / b));
                 }
             }
             let floor = median(&mut floor_fps);
@@ -293,6 +310,13 @@ fn main() {
                     avg(&|t| t.write_ms),
                 );
             }
+        }
+    }
+    if let Some(b) = &other {
+        println!("\nSame-run A/B against {} (medians of {rounds} interleaved rounds):\n", b.display());
+        println!("| size | input | run | this, frames/s | other, frames/s | this / other |\n|---|---|---|---|---|---|");
+        for r in &ab_rows {
+            println!("{r}");
         }
     }
     // Time against error: one line per size and effects setting, exact → balanced → fast.

@@ -48,7 +48,8 @@ pub struct FrameReport {
     pub output: String,
     /// Geometric mean of the foveal image, cd/m².
     pub log_mean_cd_m2: f64,
-    /// The adaptation target (histogram log-mean), cd/m².
+    /// The adaptation target `G`, cd/m²: the trimmed histogram log-mean the
+    /// eye steps toward (the untrimmed one for `--adaptation none` and `shot`).
     pub target_cd_m2: f64,
     /// Smallest pixel luminance, cd/m².
     pub lum_min_cd_m2: f32,

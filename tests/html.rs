@@ -106,3 +106,23 @@ fn report_measures_against_its_input() {
     assert!(o.status.success());
     assert!(!String::from_utf8_lossy(&o.stderr).contains("cannot be measured"), "the input folder was used");
 }
+
+#[test]
+fn a_report_from_before_the_decision_values_still_reads() {
+    // Written by eyetone at 80b101f, whose decisions had only `reason` and
+    // whose frames had no `curve_mode`: the words are read back into values,
+    // and written out again unchanged.
+    let text = std::fs::read_to_string(root().join("tests/data/report-before-why.json")).unwrap();
+    let old: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(old["frames"][0]["glare"].get("why").is_none(), "the fixture is from before `why`");
+    let report: eyetone::report::Report = serde_json::from_str(&text).unwrap();
+    assert_eq!(report.frames.len(), 4);
+    let again = serde_json::to_value(&report).unwrap();
+    for (a, b) in old["frames"].as_array().unwrap().iter().zip(again["frames"].as_array().unwrap()) {
+        for effect in ["glare", "scotopic", "acuity"] {
+            assert_eq!(a[effect]["reason"], b[effect]["reason"], "{effect}");
+            assert!(b[effect]["why"].is_object() || b[effect]["why"].is_string(), "{}", b[effect]);
+        }
+        assert_eq!(a["mode"], b["mode"]);
+    }
+}

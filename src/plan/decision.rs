@@ -119,27 +119,82 @@ impl fmt::Display for EffectDecision {
 }
 
 /// How an effect decision is written: its values and, for people and for
-/// scripts written against earlier reports, `reason` in words.
+/// scripts written against earlier reports, `reason` in words. A report of
+/// an eyetone from before `why` and `fade` has only the words, which are
+/// read back ([`parse_reason`]).
 #[derive(Serialize, Deserialize)]
 struct DecisionRecord {
     strength: f64,
     ran: bool,
     reason: String,
-    why: Why,
-    #[serde(default)]
-    fade: Fade,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    why: Option<Why>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    fade: Option<Fade>,
+}
+
+/// The fade and the decision of `reason` as [`EffectDecision`]'s
+/// `Display` writes it (numbers at the precision written).
+fn parse_reason(reason: &str) -> Option<(Fade, Why)> {
+    let (fade, rest) = if let Some(r) = reason.strip_prefix("fading in; ") {
+        (Fade::In, r)
+    } else if let Some(r) = reason.strip_prefix("fading out; ") {
+        (Fade::Out, r)
+    } else {
+        (Fade::Settled, reason)
+    };
+    let num = |text: &str, after: &str, until: &str| -> Option<f64> {
+        let from = text.find(after)? + after.len();
+        let to = from + text[from..].find(until)?;
+        text[from..to].trim().parse().ok()
+    };
+    let rule = |text: &str| -> Option<Rule> {
+        if text.starts_with("world range") {
+            Some(Rule::WorldRange { range_ln: num(text, "world range", "ln units")? })
+        } else if text.starts_with("5th-percentile") {
+            Some(Rule::ConeLuminance { l5_cd_m2: num(text, "luminance", "cd/m²")? })
+        } else if text.starts_with("eye resolves") {
+            let eye_cpd = num(text, "eye resolves", "cycles/degree")?;
+            let display_cpd = text.rsplit("display shows").next()?.trim().parse().ok()?;
+            Some(Rule::Resolution { eye_cpd, display_cpd })
+        } else {
+            None
+        }
+    };
+    let why = match rest {
+        "off by option" => Why::OffByOption,
+        "on by option" => Why::OnByOption,
+        "not analysed" => Why::NotAnalysed,
+        _ => match rest.strip_prefix("not needed: ") {
+            Some(r) => Why::NotNeeded(rule(r)?),
+            None => Why::Needed(rule(rest.strip_prefix("needed: ")?)?),
+        },
+    };
+    Some((fade, why))
 }
 
 impl From<EffectDecision> for DecisionRecord {
     fn from(d: EffectDecision) -> DecisionRecord {
-        DecisionRecord { reason: d.to_string(), strength: d.strength, ran: d.ran, why: d.why, fade: d.fade }
+        DecisionRecord {
+            reason: d.to_string(),
+            strength: d.strength,
+            ran: d.ran,
+            why: Some(d.why),
+            fade: Some(d.fade),
+        }
     }
 }
 
 impl TryFrom<DecisionRecord> for EffectDecision {
     type Error = String;
     fn try_from(r: DecisionRecord) -> Result<EffectDecision, String> {
-        Ok(EffectDecision { strength: r.strength, ran: r.ran, why: r.why, fade: r.fade })
+        let (fade, why) = match (r.fade, r.why) {
+            (Some(fade), Some(why)) => (fade, why),
+            _ => {
+                parse_reason(&r.reason).ok_or_else(|| format!("unrecognised effect reason {:?}", r.reason))?
+            }
+        };
+        Ok(EffectDecision { strength: r.strength, ran: r.ran, why, fade })
     }
 }
 
@@ -287,6 +342,36 @@ mod tests {
             c.to_string(),
             "5th-percentile luminance 5.000e-1 cd/m² as the cones see it (colour loss below 5.62)"
         );
+    }
+
+    #[test]
+    fn reasons_of_earlier_reports_are_read_back() {
+        for (text, fade, why) in [
+            ("off by option", Fade::Settled, Why::OffByOption),
+            ("fading in; on by option", Fade::In, Why::OnByOption),
+            (
+                "fading out; not needed: world range 4.10 ln units (veil needs ≥ 4.5)",
+                Fade::Out,
+                Why::NotNeeded(Rule::WorldRange { range_ln: 4.1 }),
+            ),
+            (
+                "needed: 5th-percentile luminance 1.234e-1 cd/m² as the cones see it (colour loss below 5.62)",
+                Fade::Settled,
+                Why::Needed(Rule::ConeLuminance { l5_cd_m2: 0.1234 }),
+            ),
+            (
+                "needed: eye resolves 12.5 cycles/degree, display shows 24.0",
+                Fade::Settled,
+                Why::Needed(Rule::Resolution { eye_cpd: 12.5, display_cpd: 24.0 }),
+            ),
+        ] {
+            let old = serde_json::json!({ "strength": 1.0, "ran": true, "reason": text });
+            let d: EffectDecision = serde_json::from_value(old).unwrap();
+            assert_eq!((d.fade, d.why), (fade, why), "{text}");
+            assert_eq!(d.to_string(), text);
+        }
+        let bad = serde_json::json!({ "strength": 1.0, "ran": true, "reason": "because" });
+        assert!(serde_json::from_value::<EffectDecision>(bad).is_err());
     }
 
     #[test]
