@@ -158,3 +158,27 @@ fn lights_off_is_not_a_cut_but_a_new_scene_is() {
     assert!(!p.plan(&b, 0.04).cut, "a 1000× light change is not a cut");
     assert!(p.plan(&c, 0.04).cut, "a new composition is a cut");
 }
+
+#[test]
+fn the_reported_target_is_what_the_eye_settles_on() {
+    // The room with its 2e4 lamp: the lamp pulls the plain log-mean up, the
+    // trimmed target leaves it out. Held for 30 s, the eye settles on the
+    // target the plan reports, not on the frame's log-mean.
+    let an = Analyser::new(96, 54, 40.0);
+    let s = an.analyse(&frame(1.0));
+    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed] {
+        let mut p = Planner::new(&config(model), an.view.clone());
+        let mut last = None;
+        for _ in 0..30 * 24 {
+            last = Some(p.plan(&s, 1.0 / 24.0));
+        }
+        let plan = last.unwrap();
+        let (a, g) = (plan.eye.adaptation_cd_m2, plan.target_cd_m2);
+        assert!((a / g - 1.0).abs() < 1e-3, "{model:?}: the eye at {a}, the reported target {g}");
+        assert!((plan.display_adaptation_cd_m2 / (plan.adaptation_ratio * g) - 1.0).abs() < 1e-12);
+        // The untrimmed log-mean of the frame is elsewhere, so a report
+        // of it would fail the first assertion.
+        let untrimmed = s.fovea_log_mean_cd_m2;
+        assert!((untrimmed / g - 1.0).abs() > 0.02, "{model:?}: trimmed {g} vs log-mean {untrimmed}");
+    }
+}
