@@ -65,8 +65,13 @@ pub struct MadeFrom {
 pub struct StateFrame {
     /// Everything rendering needs.
     pub plan: FramePlan,
-    /// Foveal log-mean of the analysed frame, cd/m² (for the record).
+    /// Foveal log-mean of the analysed frame, cd/m² (for the record, and
+    /// for `render`'s reports).
     pub fingerprint_cd_m2: f64,
+    /// Smallest and largest pixel luminance of the analysed frame, cd/m²
+    /// (for `render`'s reports).
+    #[serde(default)]
+    pub lum_range_cd_m2: [f32; 2],
     /// XXH3-64 of the frame's file when it was analysed: `render` hashes the
     /// bytes it reads and refuses a changed file.
     pub content_hash: u64,
@@ -178,6 +183,7 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
         out.push(StateFrame {
             plan: planner.plan(s, dt),
             fingerprint_cd_m2: s.fovea_log_mean_cd_m2,
+            lum_range_cd_m2: [s.lum_min_cd_m2, s.lum_max_cd_m2],
             content_hash: s.content_hash,
         });
     }
@@ -197,7 +203,7 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
 
 /// Renders frames of `input` (optionally a range) with the plans of `state`.
 /// Frames are decoded and not analysed (the plans carry what rendering
-/// needs), so the reports' statistics fields are empty.
+/// needs); the reports' statistics come from the state.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
     input: &str,
@@ -249,5 +255,11 @@ pub fn render(
         }
         Ok(sf.plan.clone())
     };
-    stream(&seq, &out, config, encode, threads, None, (w, h), &mut plan_fn, progress)
+    let mut reports = stream(&seq, &out, config, encode, threads, None, (w, h), &mut plan_fn, progress)?;
+    for r in &mut reports {
+        let sf = plans[&r.frame];
+        r.log_mean_cd_m2 = sf.fingerprint_cd_m2;
+        [r.lum_min_cd_m2, r.lum_max_cd_m2] = sf.lum_range_cd_m2;
+    }
+    Ok(reports)
 }

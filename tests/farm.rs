@@ -181,3 +181,27 @@ fn render_decodes_without_analysing() {
     eyetone_ok(&["map", &input, "-o", &p("ok/f.%04d.png"), "-q", "--glare", "on", "--acuity", "on"]);
     same_tree(&d.path().join("farm"), &d.path().join("ok"));
 }
+
+#[test]
+fn a_farm_render_reports_the_statistics_it_was_planned_from() {
+    use eyetone::config::Config;
+    use eyetone::farm;
+    use eyetone::output::EncodeOptions;
+    let d = tempfile::tempdir().unwrap();
+    let input = seq("lights-off");
+    let config = Config::default();
+    let stats = farm::analyze(&input, None, false, &config).unwrap();
+    let state = farm::plan(&[("s.json".into(), stats.clone())], &config, false).unwrap();
+    let out = d.path().join("f.%04d.png").to_string_lossy().to_string();
+    let progress = eyetone::pipeline::NoProgress;
+    let reports =
+        farm::render(&input, &out, &state, Path::new("state.json"), None, EncodeOptions::default(), None, &progress)
+            .unwrap();
+    assert_eq!(reports.len(), stats.frames.len());
+    for (r, s) in reports.iter().zip(&stats.frames) {
+        assert_eq!(r.frame, s.number);
+        assert_eq!(r.log_mean_cd_m2, s.fovea_log_mean_cd_m2, "frame {:?}", r.frame);
+        assert_eq!((r.lum_min_cd_m2, r.lum_max_cd_m2), (s.lum_min_cd_m2, s.lum_max_cd_m2));
+        assert!(r.log_mean_cd_m2 > 0.0 && r.lum_max_cd_m2 > 0.0);
+    }
+}
