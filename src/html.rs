@@ -17,6 +17,7 @@ use crate::metrics::check::Thresholds;
 use crate::metrics::svg::{panels, time_panels};
 use crate::metrics::{FlickerReport, ShotMetrics};
 use crate::report::Report;
+use base64::Engine as _;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -236,7 +237,7 @@ fn figure(
         "<figure class=\"{class}\"><a href=\"{}\"><img alt=\"frame {}\" src=\"data:image/png;base64,{}\"></a><figcaption>{}</figcaption></figure>",
         escape(&relative_to(png, page)),
         FrameLabel(number),
-        base64(&thumb),
+        base64::engine::general_purpose::STANDARD.encode(&thumb),
         escape(&caption)
     );
     Ok(())
@@ -299,40 +300,9 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// Standard base64 with padding (RFC 4648), for data URIs.
-pub fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
-        for k in 0..4 {
-            if k <= c.len() {
-                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                s.push('=');
-            }
-        }
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_matches_rfc_4648_vectors() {
-        for (input, want) in [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foob", "Zm9vYg=="),
-            ("foobar", "Zm9vYmFy"),
-        ] {
-            assert_eq!(base64(input.as_bytes()), want);
-        }
-    }
 
     #[test]
     fn escape_leaves_no_markup() {

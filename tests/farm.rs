@@ -194,9 +194,17 @@ fn a_farm_render_reports_the_statistics_it_was_planned_from() {
     let state = farm::plan(&[("s.json".into(), stats.clone())], &config, false).unwrap();
     let out = d.path().join("f.%04d.png").to_string_lossy().to_string();
     let progress = eyetone::pipeline::NoProgress;
-    let reports =
-        farm::render(&input, &out, &state, Path::new("state.json"), None, EncodeOptions::default(), None, &progress)
-            .unwrap();
+    let reports = farm::render(
+        &input,
+        &out,
+        &state,
+        Path::new("state.json"),
+        None,
+        EncodeOptions::default(),
+        None,
+        &progress,
+    )
+    .unwrap();
     assert_eq!(reports.len(), stats.frames.len());
     for (r, s) in reports.iter().zip(&stats.frames) {
         assert_eq!(r.frame, s.number);

@@ -115,13 +115,41 @@ pub struct FramePlan {
     #[serde(default)]
     pub cells: [usize; 2],
     /// The veil on each cell, cd/m², when glare runs (docs/science.md §4).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "cells_base64")]
     pub veil_cd_m2: Option<Vec<f32>>,
     /// Acuity's sampling rate on each cell, pixels per resolvable cycle
     /// over the effect's strength (perimeter cells copied inward), when
     /// acuity runs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "cells_base64")]
     pub acuity_rate: Option<Vec<f32>>,
+}
+
+/// Per-cell values in state files as base64 of their little-endian bytes:
+/// exact, smaller and faster to read than JSON decimals (docs/bench.md).
+mod cells_base64 {
+    use base64::{engine::general_purpose::STANDARD, Engine as _};
+    use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(cells: &Option<Vec<f32>>, s: S) -> Result<S::Ok, S::Error> {
+        match cells {
+            Some(v) => {
+                let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+                s.serialize_some(&STANDARD.encode(bytes))
+            }
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f32>>, D::Error> {
+        let Some(text) = Option::<String>::deserialize(d)? else {
+            return Ok(None);
+        };
+        let bytes = STANDARD.decode(text).map_err(D::Error::custom)?;
+        if bytes.len() % 4 != 0 {
+            return Err(D::Error::custom("cell values are not whole f32s"));
+        }
+        Ok(Some(bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()))
+    }
 }
 
 impl FramePlan {
