@@ -319,30 +319,37 @@ fn main() {
             println!("{r}");
         }
     }
-    // Time against error: one line per size and effects setting, exact → balanced → fast.
+    // Time against error: one labelled point per preset, one colour per size
+    // and effects setting.
     let colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e"];
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (label, ms, max) in &plot_points {
-        let key = label.replace("Exact, ", "").replace("Balanced, ", "").replace("Fast, ", "");
-        match series.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, pts)) => pts.push((*ms, *max)),
-            None => series.push((key, vec![(*ms, *max)])),
-        }
-    }
-    let series: Vec<eyetone::metrics::svg::Series> = series
+    let mut groups: Vec<String> = Vec::new();
+    let labelled: Vec<(String, String, f64, f64)> = plot_points
         .iter()
-        .enumerate()
-        .map(|(i, (name, pts))| eyetone::metrics::svg::Series {
-            name,
-            colour: colours[i % colours.len()],
-            points: pts.clone(),
+        .map(|(label, ms, max)| {
+            let (size, run) = label.split_once(' ').unwrap_or((label, ""));
+            let (preset, effects) = run.split_once(", ").unwrap_or((run, ""));
+            let group = format!("{size}, {effects}");
+            if !groups.contains(&group) {
+                groups.push(group.clone());
+            }
+            (preset.to_lowercase(), group, *ms, *max)
         })
         .collect();
-    let svg = eyetone::metrics::svg::panels(
-        "eyetone presets: time against error (ZIP input; points exact, balanced, fast)",
-        "wall time per frame, ms (2 cores)",
-        &[eyetone::metrics::svg::Panel { y_label: "max ΔL* against exact", y_range: None, series }],
-        &[],
+    let points: Vec<eyetone::metrics::svg::LabelledPoint> = labelled
+        .iter()
+        .map(|(preset, group, ms, max)| eyetone::metrics::svg::LabelledPoint {
+            label: preset,
+            group,
+            colour: colours[groups.iter().position(|g| g == group).unwrap_or(0) % colours.len()],
+            x: *ms,
+            y: *max,
+        })
+        .collect();
+    let svg = eyetone::metrics::svg::labelled_points(
+        "eyetone presets: time against error (ZIP input, 2 cores)",
+        "wall time per frame, ms",
+        "max ΔL* against exact",
+        &points,
     );
     if !only.is_empty() {
         return;

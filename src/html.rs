@@ -171,7 +171,7 @@ fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [(String, bool); 5] {
 fn plots(m: &FlickerReport, run: Option<&Report>) -> String {
     let (list, cuts) = time_panels(m, run, (2 * m.frames.len()).div_ceil(MAX_POINTS).max(1));
     // Inline SVG in HTML needs no namespace: the page names no URL at all.
-    panels("", "time (s)", &list, &cuts).replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
+    panels("", "time (s)", &list, &cuts).replace(" xmlns=\"http://www.w3.org/2000/svg\"", "")
 }
 
 /// Frame indices for the filmstrip: `n` evenly spaced, then each metric's

@@ -1,10 +1,11 @@
-//! SVG time plots: panels stacked on one shared time axis, each with its own
-//! labelled y axis and round-numbered ticks, and cuts drawn across all of
-//! them. Hand-written: a few polylines do not justify a plotting crate's
-//! compile time in CI.
+//! Time plots: panels stacked on one shared time axis, each with its own
+//! labelled y axis, cuts drawn across all of them; and labelled points (the
+//! presets' time against error). Drawn with `plotters` into SVG; each panel
+//! is a `<g class="panel">` so pages and tests can find it.
 
+use plotters::coord::Shift;
+use plotters::prelude::*;
 use std::fmt::Write;
-
 /// One series: a name, a colour and `(x, y)` points.
 pub struct Series<'a> {
     /// Legend text.
@@ -25,22 +26,27 @@ pub struct Panel<'a> {
     pub series: Vec<Series<'a>>,
 }
 
-/// Round tick values covering `[a, b]` (1, 2 or 5 times a power of ten apart).
-pub fn ticks(a: f64, b: f64, at_most: usize) -> Vec<f64> {
-    if !(b > a) || !a.is_finite() || !b.is_finite() {
-        return vec![a];
-    }
-    let raw = (b - a) / at_most.max(1) as f64;
-    let p = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|s| *s >= raw).unwrap_or(10.0 * p);
-    let first = (a / step).ceil() as i64;
-    let last = (b / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
+/// Width of a plot, pixels.
+const WIDTH: u32 = 820;
+/// Height of one panel, pixels.
+const PANEL_HEIGHT: u32 = 200;
+/// Room right of a panel for its legend, pixels.
+const LEGEND_WIDTH: u32 = 160;
+
+/// A CSS `#rrggbb` colour (grey for anything else).
+fn rgb(css: &str) -> RGBColor {
+    let hex = css.strip_prefix('#').filter(|h| h.len() == 6);
+    let byte = |k: usize| hex.and_then(|h| u8::from_str_radix(&h[k..k + 2], 16).ok()).unwrap_or(128);
+    RGBColor(byte(0), byte(2), byte(4))
 }
 
-fn tick_label(v: f64, step: f64) -> String {
-    let digits = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
-    format!("{v:.digits$}")
+/// Digits after the point for tick labels on a range of `span`.
+fn digits(span: f64) -> usize {
+    if span > 0.0 && span.is_finite() {
+        (1.0 - span.log10().floor()).clamp(0.0, 6.0) as usize
+    } else {
+        1
+    }
 }
 
 /// The range of a panel's values with a 5 % margin (±1 around a constant).
@@ -54,104 +60,203 @@ fn data_range(p: &Panel<'_>) -> (f64, f64) {
     }
 }
 
-/// Renders `panels` stacked on one time axis, with a vertical line at each
-/// of `marks` (cuts, in x units).
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Renders `panels` stacked on one time axis, with a dashed vertical line
+/// at each of `marks` (cuts, in x units) across every panel.
 pub fn panels(title: &str, x_label: &str, panels: &[Panel<'_>], marks: &[f64]) -> String {
-    let (w, ph, left, right, top, gap) = (820.0, 180.0, 70.0, 20.0, 48.0, 40.0);
-    let height = top + panels.len() as f64 * (ph + gap) + 30.0;
     let xs = panels.iter().flat_map(|p| p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
     let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
-    let px = |x: f64| left + (x - x0) / (x1 - x0) * (w - left - right);
+    let x = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
+    let top = if title.is_empty() { 0 } else { 28 };
+    let height = top + panels.len() as u32 * PANEL_HEIGHT + 20;
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{height}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="20" text-anchor="middle" font-size="14">{title}</text>"#,
-        w / 2.0
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{height}" viewBox="0 0 {WIDTH} {height}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"#
     );
-    let xt = ticks(x0, x1, 10);
-    let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
+    if !title.is_empty() {
+        let _ =
+            write!(s, r#"<text x="{}" y="19" text-anchor="middle" font-size="15">{title}</text>"#, WIDTH / 2);
+    }
     for (k, p) in panels.iter().enumerate() {
-        let y_top = top + k as f64 * (ph + gap);
-        let (y0, y1) = p.y_range.unwrap_or_else(|| data_range(p));
-        let py = |y: f64| y_top + ph - (y - y0) / (y1 - y0) * ph;
-        let _ = write!(
-            s,
-            r##"<g class="panel"><rect x="{left}" y="{y_top}" width="{}" height="{ph}" fill="none" stroke="#444"/>"##,
-            w - left - right
+        let last = k + 1 == panels.len();
+        let svg = panel(p, x, marks, if last { x_label } else { "" });
+        let y = top + k as u32 * PANEL_HEIGHT;
+        let _ =
+            write!(s, r#"<g class="panel">{}</g>"#, svg.replacen("<svg ", &format!(r#"<svg y="{y}" "#), 1));
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// One panel as its own SVG (`x_label` under it when not empty).
+fn panel(p: &Panel<'_>, (x0, x1): (f64, f64), marks: &[f64], x_label: &str) -> String {
+    let mut s = String::new();
+    let mut extra = String::new();
+    let drawn = {
+        let root = SVGBackend::with_string(&mut s, (WIDTH, PANEL_HEIGHT + 20 * !x_label.is_empty() as u32))
+            .into_drawing_area();
+        draw_panel(&root, p, (x0, x1), marks, x_label, &mut extra).and_then(|()| Ok(root.present()?))
+    };
+    if let Err(e) = drawn {
+        return format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><text y="20">plot failed: {e}</text></svg>"#
         );
-        let yt = ticks(y0, y1, 5);
-        let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
-        for &v in &yt {
-            let _ = write!(
-                s,
-                r##"<line x1="{left}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
-                w - right,
-                left - 5.0,
-                py(v) + 4.0,
-                tick_label(v, ystep),
-                y = py(v)
-            );
-        }
-        for &v in &xt {
-            let _ = write!(
-                s,
-                r##"<line x1="{x:.1}" x2="{x:.1}" y1="{y_top}" y2="{}" stroke="#eee"/>"##,
-                y_top + ph,
-                x = px(v)
-            );
-        }
-        for &m in marks {
-            let _ = write!(
-                s,
-                r##"<line x1="{x:.1}" x2="{x:.1}" y1="{y_top}" y2="{}" stroke="#999" stroke-dasharray="4 3"/>"##,
-                y_top + ph,
-                x = px(m)
-            );
-        }
+    }
+    // The cuts as dashed lines of their own (plotters dashes by segments),
+    // and the legend.
+    match s.rfind("</svg>") {
+        Some(end) => s.insert_str(end, &extra),
+        None => s.push_str(&extra),
+    }
+    s
+}
+
+fn draw_panel(
+    root: &DrawingArea<SVGBackend<'_>, Shift>,
+    p: &Panel<'_>,
+    (x0, x1): (f64, f64),
+    marks: &[f64],
+    x_label: &str,
+    extra: &mut String,
+) -> DrawResult {
+    root.fill(&WHITE)?;
+    let (y0, y1) = p.y_range.unwrap_or_else(|| data_range(p));
+    let mut chart = ChartBuilder::on(root)
+        .margin_top(16)
+        .margin_right(LEGEND_WIDTH)
+        .x_label_area_size(if x_label.is_empty() { 22 } else { 42 })
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let (xd, yd) = (digits(x1 - x0), digits(y1 - y0));
+    chart
+        .configure_mesh()
+        .x_labels(10)
+        .y_labels(6)
+        .x_desc(x_label)
+        .y_desc(p.y_label)
+        .x_label_formatter(&|v| format!("{v:.xd$}"))
+        .y_label_formatter(&|v| format!("{v:.yd$}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(246, 246, 246))
+        .bold_line_style(RGBColor(221, 221, 221))
+        .draw()?;
+    for se in &p.series {
+        let c = rgb(se.colour);
+        let pts = se.points.iter().filter(|q| q.1.is_finite()).map(|&(x, y)| (x, y.clamp(y0, y1)));
+        chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
+    }
+    // The legend beside the plot, not over its lines (drawn here: plotters
+    // keeps a legend inside the plotting area).
+    let x = WIDTH - LEGEND_WIDTH + 12;
+    for (k, se) in p.series.iter().enumerate() {
+        let y = 26 + 18 * k as u32;
         let _ = write!(
-            s,
-            r#"<text x="16" y="{c}" transform="rotate(-90 16 {c})" text-anchor="middle">{}</text>"#,
-            p.y_label,
-            c = y_top + ph / 2.0
+            extra,
+            r#"<line x1="{x}" x2="{}" y1="{y}" y2="{y}" stroke="{}" stroke-width="3"/><text x="{}" y="{}" font-family="sans-serif" font-size="12">{}</text>"#,
+            x + 18,
+            se.colour,
+            x + 24,
+            y + 4,
+            se.name
         );
-        let mut legend_x = left + 8.0;
-        for se in &p.series {
-            let pts: Vec<String> = se
-                .points
-                .iter()
-                .filter(|q| q.1.is_finite())
-                .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y.clamp(y0, y1))))
-                .collect();
-            let _ = write!(
-                s,
-                r#"<polyline fill="none" stroke="{}" stroke-width="2" points="{}"/><rect x="{legend_x}" y="{}" width="14" height="3" fill="{}"/><text x="{}" y="{}">{}</text>"#,
-                se.colour,
-                pts.join(" "),
-                y_top - 9.0,
-                se.colour,
-                legend_x + 18.0,
-                y_top - 5.0,
-                se.name
-            );
-            legend_x += 26.0 + 7.0 * se.name.len() as f64;
-        }
-        s.push_str("</g>");
-        // Time ticks under every panel: they share the axis.
-        for &v in &xt {
-            let _ = write!(
-                s,
-                r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
-                px(v),
-                y_top + ph + 14.0,
-                tick_label(v, xstep)
-            );
+    }
+    for &m in marks {
+        let ((ax, ay), (_, by)) = (chart.backend_coord(&(m, y1)), chart.backend_coord(&(m, y0)));
+        let _ = write!(
+            extra,
+            r##"<line class="cut" x1="{ax}" x2="{ax}" y1="{ay}" y2="{by}" stroke="#888" stroke-dasharray="4 3"/>"##
+        );
+    }
+    Ok(())
+}
+
+/// One labelled point of [`labelled_points`].
+pub struct LabelledPoint<'a> {
+    /// Text beside the point.
+    pub label: &'a str,
+    /// Legend entry of its group (its colour).
+    pub group: &'a str,
+    /// CSS `#rrggbb` colour.
+    pub colour: &'a str,
+    /// Position.
+    pub x: f64,
+    /// Position.
+    pub y: f64,
+}
+
+/// A scatter of labelled points on axes from 0, one legend entry a group:
+/// for the presets' time against error (`docs/plots/time-vs-error.svg`).
+pub fn labelled_points(title: &str, x_label: &str, y_label: &str, points: &[LabelledPoint<'_>]) -> String {
+    let mut s = String::new();
+    let drawn = {
+        let root = SVGBackend::with_string(&mut s, (WIDTH, 520)).into_drawing_area();
+        draw_points(&root, title, (x_label, y_label), points).and_then(|()| Ok(root.present()?))
+    };
+    match drawn {
+        Ok(()) => s,
+        Err(e) => {
+            format!(r#"<svg xmlns="http://www.w3.org/2000/svg"><text y="20">plot failed: {e}</text></svg>"#)
         }
     }
-    let centre = (left + w - right) / 2.0;
-    let _ =
-        writeln!(s, r#"<text x="{centre}" y="{}" text-anchor="middle">{x_label}</text></svg>"#, height - 6.0);
-    s
+}
+
+fn draw_points(
+    root: &DrawingArea<SVGBackend<'_>, Shift>,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    points: &[LabelledPoint<'_>],
+) -> DrawResult {
+    root.fill(&WHITE)?;
+    let max =
+        |f: fn(&LabelledPoint<'_>) -> f64| points.iter().map(f).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    let (x1, y1) = (max(|p| p.x) * 1.25, max(|p| p.y) * 1.15);
+    let (x1, y1) = (if x1 > 0.0 { x1 } else { 1.0 }, if y1 > 0.0 { y1 } else { 1.0 });
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 19))
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..x1, 0.0..y1)?;
+    let (xd, yd) = (digits(x1), digits(y1));
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_label_formatter(&|v| format!("{v:.xd$}"))
+        .y_label_formatter(&|v| format!("{v:.yd$}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(246, 246, 246))
+        .bold_line_style(RGBColor(221, 221, 221))
+        .draw()?;
+    let mut groups: Vec<&str> = Vec::new();
+    for p in points {
+        if !groups.contains(&p.group) {
+            groups.push(p.group);
+        }
+    }
+    for g in groups {
+        let members: Vec<&LabelledPoint<'_>> = points.iter().filter(|p| p.group == g).collect();
+        let c = rgb(members[0].colour);
+        chart
+            .draw_series(members.iter().map(|p| Circle::new((p.x, p.y), 5, c.filled())))?
+            .label(g)
+            .legend(move |(x, y)| Circle::new((x + 8, y), 5, c.filled()));
+        chart.draw_series(members.iter().map(|p| {
+            Text::new(format!(" {}", p.label), (p.x, p.y), ("sans-serif", 15).into_font().color(&c))
+        }))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    Ok(())
 }
 
 /// The time panels of a measured sequence, on one axis: input level and
@@ -248,12 +353,16 @@ mod tests {
         assert!(thinned.windows(2).all(|w| w[0].0 < w[1].0), "time order");
     }
 
+    /// Whether `svg` has a text element reading `t` (plotters puts the
+    /// text on a line of its own).
+    fn has_text(svg: &str, t: &str) -> bool {
+        svg.contains(&format!(">{t}<")) || svg.contains(&format!(">\n{t}\n<"))
+    }
+
     #[test]
-    fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(ticks(0.0, 3.0, 6), vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
-        assert_eq!(ticks(-7.3, 2.1, 5), vec![-6.0, -4.0, -2.0, 0.0, 2.0]);
-        assert_eq!(tick_label(0.5, 0.5), "0.5");
-        assert_eq!(tick_label(20.0, 20.0), "20");
+    fn tick_labels_carry_the_digits_their_range_needs() {
+        assert_eq!((digits(100.0), digits(3.0), digits(0.08), digits(0.002)), (0, 1, 3, 4));
+        assert_eq!(rgb("#1f77b4"), RGBColor(0x1f, 0x77, 0xb4));
     }
 
     #[test]
@@ -265,6 +374,28 @@ mod tests {
         };
         let svg = panels("t", "time (s)", &[p("x"), p("y")], &[0.5]);
         assert_eq!(svg.matches(r#"<g class="panel">"#).count(), 2);
-        assert_eq!(svg.matches("stroke-dasharray").count(), 2);
+        assert_eq!(svg.matches(r#"class="cut""#).count(), 2);
+        // Both y labels and the one time label are there, and the cut sits
+        // mid-axis: between the panel's left and right edge.
+        assert!(has_text(&svg, "x") && has_text(&svg, "y") && svg.matches("\ntime (s)\n").count() == 1);
+        let at: f64 =
+            svg.split(r#"class="cut" x1=""#).nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+        assert!(at > 250.0 && at < 450.0, "{at}");
+    }
+
+    #[test]
+    fn labelled_points_name_every_point_on_readable_axes() {
+        let pts = [
+            LabelledPoint { label: "exact", group: "1080p", colour: "#1f77b4", x: 95.0, y: 0.0 },
+            LabelledPoint { label: "balanced", group: "1080p", colour: "#1f77b4", x: 48.0, y: 0.021 },
+            LabelledPoint { label: "fast", group: "4K", colour: "#d62728", x: 150.0, y: 0.08 },
+        ];
+        let svg = labelled_points("t", "ms per frame", "max ΔL*", &pts);
+        for l in [" exact", " balanced", " fast", "1080p", "4K", "ms per frame", "max ΔL*"] {
+            assert!(has_text(&svg, l), "{l}");
+        }
+        assert_eq!(svg.matches("<circle").count(), 3 + 2, "a marker a point and a legend entry a group");
+        // Error ticks are distinct numbers, not "0.0, 0.0, …".
+        assert!(has_text(&svg, "0.020") && has_text(&svg, "0.040"), "{svg}");
     }
 }
