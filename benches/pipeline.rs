@@ -90,6 +90,19 @@ fn run_map(
     (fps, report)
 }
 
+/// `ffmpeg -i f.%04d.exr -pix_fmt rgb24 out.%04d.png` (decode and PNG, no
+/// tone mapping) from start to exit, frames per second; `None` without ffmpeg.
+fn ffmpeg_process(input: &str, out: &Path, n: usize) -> Option<f64> {
+    std::fs::create_dir_all(out).ok()?;
+    let t = Instant::now();
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-i", input, "-pix_fmt", "rgb24"])
+        .arg(out.join("out.%04d.png"))
+        .status()
+        .ok()?;
+    status.success().then(|| n as f64 / t.elapsed().as_secs_f64())
+}
+
 /// Decode every frame and encode a PNG of its clipped values (a plain
 /// `v/100 · 255` to 8 bits, no transfer curve), in parallel over frames,
 /// with the I/O that `map` has: file bytes, planes, codes and PNG buffers
@@ -210,6 +223,9 @@ fn main() {
     let this = Path::new(env!("CARGO_BIN_EXE_eyetone"));
     let other = std::env::var_os("EYETONE_BENCH_AB").map(std::path::PathBuf::from);
     let mut ab_rows: Vec<String> = Vec::new();
+    // (size and codec, ffmpeg's frames per second), then map's default run against it.
+    let mut ffmpeg_rows: Vec<(String, f64)> = Vec::new();
+    let mut default_fps: Vec<(String, f64)> = Vec::new();
     println!("| size | input | run | frames/s | vs I/O floor | max ΔL* | mean ΔL* | 8-bit identical | decode | analyse | plan | render | encode | write (ms/frame, one core) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // (label, ms per frame, max ΔL*) of each preset for the plot.
@@ -261,11 +277,13 @@ fn main() {
             // Rounds of the floor and every run, interleaved, so a slow spell
             // of this shared machine hits all of them; medians are reported.
             let mut floor_fps = Vec::new();
+            let mut ffmpeg_fps = Vec::new();
             let mut run_fps = vec![Vec::new(); runs.len()];
             let mut other_fps = vec![Vec::new(); runs.len()];
             let mut reports = vec![None; runs.len()];
             for round in 0..rounds {
                 floor_fps.push(floor_process(&input, &out.path().join(format!("floor{round}")), n));
+                ffmpeg_fps.extend(ffmpeg_process(&input, &out.path().join(format!("ffmpeg{round}")), n));
                 for (k, (_, effects, quality)) in runs.iter().enumerate() {
                     let dir = out.path().join(format!("run{round}.{k}"));
                     let (fps, report) = run_map(this, &input, &dir, (*effects, *quality), n);
@@ -285,8 +303,21 @@ fn main() {
             }
             let floor = median(&mut floor_fps);
             println!("| {size} | {cname} | I/O floor | {floor:.1} | 100 % | | | | | | | | | |");
+            if ffmpeg_fps.is_empty() {
+                eprintln!("ffmpeg skipped: not installed (apt-get install ffmpeg)");
+            } else {
+                let f = median(&mut ffmpeg_fps);
+                println!(
+                    "| {size} | {cname} | ffmpeg, decode + PNG only | {f:.1} | {:.0} % | | | | | | | | | |",
+                    100.0 * f / floor
+                );
+                ffmpeg_rows.push((format!("{size} {cname}"), f));
+            }
             for (k, (name, _, _)) in runs.iter().enumerate() {
                 let fps = median(&mut run_fps[k]);
+                if name == "Balanced, effects auto" {
+                    default_fps.push((format!("{size} {cname}"), fps));
+                }
                 let report = reports[k].take().expect("at least one round");
                 let avg = |f: &dyn Fn(&eyetone::report::StageTimes) -> f64| {
                     report.frames.iter().map(|r| f(&r.times)).sum::<f64>() / n as f64
@@ -309,6 +340,15 @@ fn main() {
                     avg(&|t| t.encode_ms),
                     avg(&|t| t.write_ms),
                 );
+            }
+        }
+    }
+    if !ffmpeg_rows.is_empty() {
+        println!("\nThe default `map` (balanced, effects auto) against ffmpeg, same run:\n");
+        println!("| input | map, frames/s | ffmpeg, frames/s | map / ffmpeg |\n|---|---|---|---|");
+        for (key, f) in &ffmpeg_rows {
+            if let Some((_, m)) = default_fps.iter().find(|(k, _)| k == key) {
+                println!("| {key} | {m:.1} | {f:.1} | {:.2} |", m / f);
             }
         }
     }

@@ -170,7 +170,7 @@ pub enum RunDifference {
     Options(Vec<String>),
 }
 
-/// A setting of [`crate::Config`] or of a run that an error can name. The
+/// A setting of [`crate::config::Config`] or of a run that an error can name. The
 /// library names it by its field; a front end maps it to its own spelling
 /// (the CLI's flags).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -1,4 +1,5 @@
 //! What the benchmarks share: a deterministic, render-like HDR test sequence.
+#![allow(dead_code)] // each bench uses a part of it
 
 use exr::prelude::*;
 use rayon::prelude::*;
@@ -15,12 +16,25 @@ fn hash(a: u64, b: u64) -> f32 {
 /// lighting, texture, a 2·10⁴ cd/m² lamp, light noise, brightening 1 % a
 /// frame), half-float RGB scanlines with `compression`.
 pub fn make_frames(dir: &Path, w: usize, h: usize, n: usize, compression: Compression) {
+    make_frames_with_noise(dir, w, h, n, compression, 0.1)
+}
+
+/// [`make_frames`] with render noise of `noise` (relative, peak to peak;
+/// 0 for smooth frames).
+pub fn make_frames_with_noise(
+    dir: &Path,
+    w: usize,
+    h: usize,
+    n: usize,
+    compression: Compression,
+    noise: f32,
+) {
     (0..n).into_par_iter().for_each(|t| {
         let px = |p: Vec2<usize>| {
             let (fx, fy) = (p.x() as f32 / w as f32, p.y() as f32 / h as f32);
             let light = 80.0 / (1.0 + 10.0 * ((fx - 0.3).powi(2) + (fy - 0.4).powi(2)));
             let tex = 0.8 + 0.2 * (fx * 90.0).sin() * (fy * 60.0).cos();
-            let noise = 1.0 + 0.1 * (hash((p.y() * w + p.x()) as u64, t as u64) - 0.5);
+            let noise = 1.0 + noise * (hash((p.y() * w + p.x()) as u64, t as u64) - 0.5);
             let mut v = light * tex * noise;
             if (fx - 0.3).powi(2) + (fy - 0.4).powi(2) < 0.0004 {
                 v = 2e4;

@@ -588,6 +588,8 @@ fn read_blocks(
 /// Decodes part `part`'s full-resolution blocks into `planes` (channel `i`
 /// of the part goes to plane `target[i].0`, half if `target[i].1`), marking
 /// in `written` (plane-major, one flag a row) the scanline rows it wrote.
+/// Returns how many chunks eyetone's decoders took and how many the `exr`
+/// crate's.
 fn decode_blocks(
     bytes: &[u8],
     part: usize,
@@ -595,45 +597,106 @@ fn decode_blocks(
     target: &[Option<(usize, bool)>],
     planes: &mut [Vec<f32>],
     written: &mut [bool],
-) -> std::result::Result<(), String> {
+) -> std::result::Result<(usize, usize), String> {
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
     let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
-    use exr::block::reader::ChunksReader as _;
-    let reader = exr::block::read(std::io::Cursor::new(bytes), false)
-        .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
+    let reader = exr::block::read(std::io::Cursor::new(bytes), false).map_err(|e| e.to_string())?;
+    let meta = reader.meta_data().clone();
+    let chunks = reader
+        .filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0))
         .map_err(|e| e.to_string())?;
-    let table = half_table();
-    let mut blocks = reader.sequential_decompressor(false);
-    while let Some(block) = blocks.decompress_next_block() {
-        let block = block.map_err(|e| e.to_string())?;
-        for line in block.lines(&header.channels) {
-            let Some((k, half)) = target.get(line.location.channel).copied().flatten() else {
+    let mut put = Lines { target, planes, written, size: (w, h), scanlines };
+    // Ours where it reads the block exactly, else the `exr` crate's.
+    let fast = super::exr_codec::handles(header);
+    let u16s = super::exr_codec::words_per_sample(header);
+    let mut scratch = super::exr_codec::BlockScratch::default();
+    let (mut ours, mut theirs) = (0, 0);
+    for chunk in chunks {
+        let chunk = chunk.map_err(|e| e.to_string())?;
+        if fast {
+            if let Ok(b) = super::exr_codec::decompress(header, &chunk, &mut scratch) {
+                let (x, w) = (b.position.x(), b.size.x());
+                b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                ours += 1;
                 continue;
-            };
-            let (x, y, n) =
-                (line.location.position.x(), line.location.position.y(), line.location.sample_count);
-            let dst = (x + n <= w && y < h).then(|| &mut planes[k][y * w + x..y * w + x + n]);
-            let Some(dst) = dst else {
-                return Err("a block lies outside the data window".into());
-            };
-            if scanlines {
-                if x != 0 || n != w {
-                    return Err("a scanline block holds a partial row".into());
-                }
-                written[k * h + y] = true;
             }
-            if half {
-                for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(2)) {
+        }
+        theirs += 1;
+        let block = exr::block::UncompressedBlock::decompress_chunk(chunk, &meta, false)
+            .map_err(|e| e.to_string())?;
+        for line in block.lines(&header.channels) {
+            let (x, y) = (line.location.position.x(), line.location.position.y());
+            put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
+        }
+    }
+    Ok((ours, theirs))
+}
+
+use super::exr_codec::Line;
+
+/// Where decoded lines go: channel `c` of the part to plane
+/// `target[c].0` (half samples if `target[c].1`), marking scanline rows.
+struct Lines<'a> {
+    target: &'a [Option<(usize, bool)>],
+    planes: &'a mut [Vec<f32>],
+    written: &'a mut [bool],
+    size: (usize, usize),
+    scanlines: bool,
+}
+
+impl Lines<'_> {
+    /// `n` samples of channel `c` at pixel `(x, y)` of the data window
+    /// (bytes native-endian: the `exr` crate's, or eyetone's on the
+    /// little-endian hosts it decodes on).
+    fn line(
+        &mut self,
+        c: usize,
+        (x, y): (usize, usize),
+        n: usize,
+        value: Line<'_>,
+    ) -> std::result::Result<(), String> {
+        let Some((k, half)) = self.target.get(c).copied().flatten() else {
+            return Ok(());
+        };
+        let (w, h) = self.size;
+        let dst = (x + n <= w && y < h).then(|| &mut self.planes[k][y * w + x..y * w + x + n]);
+        let Some(dst) = dst else {
+            return Err("a block lies outside the data window".into());
+        };
+        if self.scanlines {
+            if x != 0 || n != w {
+                return Err("a scanline block holds a partial row".into());
+            }
+            self.written[k * h + y] = true;
+        }
+        use super::exr_codec::convert::{split_to_f32, words_to_f32};
+        let table = half_table();
+        match (value, half) {
+            (Line::Bytes(b), true) => {
+                for (d, b) in dst.iter_mut().zip(b.chunks_exact(2)) {
                     *d = table[u16::from_ne_bytes([b[0], b[1]]) as usize];
                 }
-            } else {
-                for (d, b) in dst.iter_mut().zip(line.value.chunks_exact(4)) {
+            }
+            (Line::Bytes(b), false) => {
+                for (d, b) in dst.iter_mut().zip(b.chunks_exact(4)) {
                     *d = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
                 }
             }
+            (Line::Split(lo, hi), true) => split_to_f32(lo, hi, dst, table),
+            (Line::Split(lo, hi), false) => {
+                for ((d, l), h) in dst.iter_mut().zip(lo.chunks_exact(2)).zip(hi.chunks_exact(2)) {
+                    *d = f32::from_le_bytes([l[0], h[0], l[1], h[1]]);
+                }
+            }
+            (Line::Words(v), true) => words_to_f32(v, dst, table),
+            (Line::Words(v), false) => {
+                for (d, w) in dst.iter_mut().zip(v.chunks_exact(2)) {
+                    *d = f32::from_bits(w[0] as u32 | (w[1] as u32) << 16);
+                }
+            }
         }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Every half value as f32 (256 KB, built once): exact, and several times
@@ -914,5 +977,145 @@ mod tests {
         }
         eprintln!("{taken} of {compared} files took the block decoder and matched");
         assert!(taken >= 6 && taken * 2 > compared, "{taken} of {compared} files took the block decoder");
+    }
+
+    /// Chunks of `bytes`' chosen part decoded by eyetone's decoders and by
+    /// the `exr` crate's (None: not a file of the block decoder).
+    fn decoders_taken(bytes: &[u8]) -> Option<(usize, usize, exr::compression::Compression)> {
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).ok()?;
+        let cand = choose(&candidates(&meta), None)?;
+        let header = &meta.headers[cand.part];
+        let n = header.channels.list.len();
+        let (w, h) = (header.layer_size.x(), header.layer_size.y());
+        let target: Vec<Option<(usize, bool)>> =
+            (0..n).map(|i| Some((i, header.channels.list[i].sample_type == SampleType::F16))).collect();
+        let mut planes = vec![vec![0.0f32; w * h]; n];
+        let mut written = vec![false; n * h];
+        let got = decode_blocks(bytes, cand.part, header, &target, &mut planes, &mut written).ok()?;
+        Some((got.0, got.1, header.compression))
+    }
+
+    #[test]
+    fn every_codec_s_blocks_take_eyetone_s_decoder_and_match_the_exr_crate() {
+        // Each shipped sequence's first and last frame, re-encoded with each
+        // codec the block decoder handles, half and float.
+        use exr::prelude::*;
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences");
+        let mut firsts: Vec<std::path::PathBuf> = Vec::new();
+        for e in std::fs::read_dir(&root).unwrap().flatten() {
+            let mut frames: Vec<_> =
+                std::fs::read_dir(e.path()).unwrap().flatten().map(|f| f.path()).collect();
+            frames.retain(|p| p.extension().is_some_and(|x| x == "exr"));
+            frames.sort();
+            firsts.extend(frames.first().cloned());
+            firsts.extend(frames.last().cloned());
+        }
+        assert!(firsts.len() >= 16, "{} frames", firsts.len());
+        let codecs = [
+            Compression::Uncompressed,
+            Compression::RLE,
+            Compression::ZIP1,
+            Compression::ZIP16,
+            Compression::PIZ,
+        ];
+        let mut seen = 0;
+        for f in &firsts {
+            let frame = crate::input::read_frame(f, None, &ReadOptions::default()).unwrap();
+            let (w, h) = (frame.width, frame.height);
+            for compression in codecs {
+                for float in [false, true] {
+                    let rgb = &frame.rgb;
+                    let px = |p: Vec2<usize>| {
+                        let i = p.y() * w + p.x();
+                        (rgb[0][i] / 100.0, rgb[1][i] / 100.0, rgb[2][i] / 100.0)
+                    };
+                    let enc = Encoding {
+                        compression,
+                        blocks: Blocks::ScanLines,
+                        line_order: LineOrder::Increasing,
+                    };
+                    let mut buf = std::io::Cursor::new(Vec::new());
+                    if float {
+                        let layer =
+                            Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(px));
+                        Image::from_layer(layer).write().to_buffered(&mut buf).unwrap();
+                    } else {
+                        let half = |p| {
+                            let (r, g, b) = px(p);
+                            (f16::from_f32(r), f16::from_f32(g), f16::from_f32(b))
+                        };
+                        let layer =
+                            Layer::new((w, h), LayerAttributes::named(""), enc, SpecificChannels::rgb(half));
+                        Image::from_layer(layer).write().to_buffered(&mut buf).unwrap();
+                    }
+                    let bytes = buf.into_inner();
+                    let (ours, theirs, _) = decoders_taken(&bytes).expect("a block decoder file");
+                    assert!(
+                        ours > 0 && theirs == 0,
+                        "{} {compression:?} float {float}: {ours} ours, {theirs} exr",
+                        f.display()
+                    );
+                    assert_eq!(compare(&bytes), Some(true), "{} {compression:?} float {float}", f.display());
+                    seen += 1;
+                }
+            }
+        }
+        eprintln!("{seen} re-encoded frames decoded by eyetone's block decoders, bit-identical");
+    }
+
+    #[test]
+    fn corpus_files_of_these_codecs_take_eyetone_s_decoder() {
+        // Undamaged corpus files of the codecs: every chunk ours. (Damaged
+        // ones may fall back to the exr crate chunk by chunk; the block
+        // decoder's equality test above covers them.)
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
+        if !root.is_dir() {
+            eprintln!("skipped: ../shared/corpus is not here");
+            return;
+        }
+        let mut walk = vec![root];
+        let mut by_codec: std::collections::BTreeMap<String, (usize, usize, usize)> = Default::default();
+        while let Some(dir) = walk.pop() {
+            for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    walk.push(p);
+                    continue;
+                }
+                if p.extension().is_none_or(|x| x != "exr") {
+                    continue;
+                }
+                let bytes = std::fs::read(&p).unwrap();
+                let Ok(meta) = std::panic::catch_unwind(|| {
+                    exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false)
+                }) else {
+                    continue;
+                };
+                let Some(header) = meta.ok().and_then(|m| {
+                    let c = choose(&candidates(&m), None)?;
+                    Some(m.headers[c.part].clone())
+                }) else {
+                    continue;
+                };
+                if !super::super::exr_codec::handles(&header) {
+                    continue;
+                }
+                if let Ok(Some((ours, theirs, codec))) =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| decoders_taken(&bytes)))
+                {
+                    let e = by_codec.entry(format!("{codec:?}")).or_default();
+                    e.0 += 1;
+                    e.1 += ours;
+                    e.2 += theirs;
+                }
+            }
+        }
+        eprintln!("corpus files, chunks ours, chunks exr's, by codec: {by_codec:?}");
+        for codec in ["ZIP16", "PIZ"] {
+            let (files, ours, _) = by_codec.get(codec).copied().unwrap_or_default();
+            assert!(files >= 1 && ours > 0, "{codec}: {files} files, {ours} chunks ours");
+        }
+        let (ours, theirs) = by_codec.values().fold((0, 0), |a, v| (a.0 + v.1, a.1 + v.2));
+        assert!(theirs * 50 < ours, "{theirs} chunks fell back to the exr crate, {ours} ours");
     }
 }

@@ -6,6 +6,7 @@
 //! pixels that had to be sanitised (NaN, ±Inf and negatives become 0, as
 //! docs/science.md §0 asks, before any statistic sees them).
 
+mod exr_codec;
 mod exr_file;
 mod hdr;
 pub mod sequence;

@@ -1,0 +1,152 @@
+//! eyetone's own EXR block decompression for the codecs that matter
+//! (uncompressed, RLE, ZIPS, ZIP, PIZ) on flat images whose channels are
+//! all full resolution: the `exr` crate reads the headers and chunk table,
+//! these decoders turn a chunk into the bytes the `exr` crate's would
+//! (OpenEXR's line-by-line, channel-by-channel layout), faster. Anything
+//! else (PXR24, B44, DWA, deep, subsampled channels, a big-endian host) is
+//! the `exr` crate's, as is any chunk these decoders cannot read exactly:
+//! the caller falls back, so a damaged file gets the `exr` crate's verdict.
+
+pub(crate) mod convert;
+mod piz;
+mod zip;
+
+use exr::block::chunk::{Chunk, CompressedBlock};
+use exr::compression::Compression;
+use exr::math::Vec2;
+use exr::meta::attribute::SampleType;
+use exr::meta::header::Header;
+
+/// Working memory for the blocks of a frame.
+#[derive(Default)]
+pub(crate) struct BlockScratch {
+    zip: zip::ZipScratch,
+    piz: piz::PizScratch,
+}
+
+/// A decompressed block: where it lies in the data window (pixels, from
+/// the window's corner) and its samples.
+pub(crate) struct Block<'a> {
+    /// Top-left pixel.
+    pub position: Vec2<usize>,
+    /// Width and height in pixels.
+    pub size: Vec2<usize>,
+    samples: Samples<'a>,
+}
+
+/// A block's samples, in the form its decoder leaves them (so none is
+/// copied into OpenEXR's layout only to be read once more).
+enum Samples<'a> {
+    /// OpenEXR's layout (line by line, channel by channel), little-endian.
+    Interleaved(&'a [u8]),
+    /// ZIP and RLE before the bytes are interleaved: byte 2k of the layout
+    /// is `lo[k]`, byte 2k + 1 is `hi[k]`.
+    Halves { lo: &'a [u8], hi: &'a [u8] },
+    /// PIZ: channel by channel, each all its lines of 16-bit words.
+    Planar(&'a [u16]),
+}
+
+/// One line of one channel's samples.
+pub(crate) enum Line<'a> {
+    /// Little-endian bytes.
+    Bytes(&'a [u8]),
+    /// 16-bit words split into low and high bytes.
+    Split(&'a [u8], &'a [u8]),
+    /// 16-bit words (a half each, or two a float, low word first).
+    Words(&'a [u16]),
+}
+
+impl Block<'_> {
+    /// `f(channel, y, line)` for each line of each channel, `y` in the data
+    /// window; `u16s[c]` is channel c's 16-bit words a sample.
+    pub(crate) fn lines<E>(
+        &self,
+        u16s: &[usize],
+        mut f: impl FnMut(usize, usize, Line<'_>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(), E> {
+        let (w, h) = (self.size.x(), self.size.y());
+        let mut at = 0; // in 16-bit words of the layout
+        let mut plane_start = 0;
+        for y in 0..h {
+            for (c, &n) in u16s.iter().enumerate() {
+                let len = w * n;
+                let line = match self.samples {
+                    Samples::Interleaved(b) => Line::Bytes(&b[2 * at..2 * (at + len)]),
+                    Samples::Halves { lo, hi } => Line::Split(&lo[at..at + len], &hi[at..at + len]),
+                    Samples::Planar(v) => {
+                        let start = plane_start + y * len;
+                        plane_start += w * h * n;
+                        Line::Words(&v[start..start + len])
+                    }
+                };
+                at += len;
+                f(c, self.position.y() + y, line)?;
+            }
+            plane_start = 0;
+        }
+        Ok(())
+    }
+}
+
+/// 16-bit words a sample of each of `header`'s channels.
+pub(crate) fn words_per_sample(header: &Header) -> Vec<usize> {
+    header.channels.list.iter().map(|c| if c.sample_type == SampleType::F16 { 1 } else { 2 }).collect()
+}
+
+/// Whether this module decodes `header`'s blocks (else the `exr` crate does).
+pub(crate) fn handles(header: &Header) -> bool {
+    cfg!(target_endian = "little")
+        && !header.deep
+        && matches!(
+            header.compression,
+            Compression::Uncompressed
+                | Compression::RLE
+                | Compression::ZIP1
+                | Compression::ZIP16
+                | Compression::PIZ
+        )
+        && header.channels.list.iter().all(|c| c.sampling == Vec2(1, 1))
+}
+
+/// Decompresses `chunk` of a part that [`handles`] into `out`; `Err` when
+/// the chunk is not one it reads exactly (the caller lets the `exr` crate try).
+pub(crate) fn decompress<'a>(
+    header: &Header,
+    chunk: &'a Chunk,
+    s: &'a mut BlockScratch,
+) -> std::result::Result<Block<'a>, &'static str> {
+    let indices = header.get_block_data_indices(&chunk.compressed_block).map_err(|_| "block index")?;
+    let bounds = header.get_absolute_block_pixel_coordinates(indices).map_err(|_| "block bounds")?;
+    bounds.validate(Some(header.layer_size)).map_err(|_| "block bounds")?;
+    let position = bounds.position.to_usize("block position").map_err(|_| "block position")?;
+    let size = bounds.size;
+    let data = match &chunk.compressed_block {
+        CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
+        CompressedBlock::Tile(t) => &t.compressed_pixels_le,
+        _ => return Err("deep block"),
+    };
+    let expected = size.area() * header.channels.bytes_per_pixel;
+    // A block that would not compress is stored as it is (OpenEXR, and the
+    // `exr` crate's reading of it).
+    if data.len() == expected {
+        return Ok(Block { position, size, samples: Samples::Interleaved(data) });
+    }
+    let samples = match header.compression {
+        Compression::ZIP1 | Compression::ZIP16 | Compression::RLE => {
+            let bytes = if header.compression == Compression::RLE {
+                zip::decompress_rle(data, expected, &mut s.zip)?
+            } else {
+                zip::decompress_zip(data, expected, &mut s.zip)?
+            };
+            // Every sample has an even number of bytes: the halves are equal.
+            let (lo, hi) = bytes.split_at(expected / 2);
+            Samples::Halves { lo, hi }
+        }
+        Compression::PIZ => {
+            let u16s = words_per_sample(header);
+            Samples::Planar(piz::decompress(data, &u16s, (size.x(), size.y()), &mut s.piz)?)
+        }
+        _ => return Err("stored block of the wrong size"),
+    };
+    Ok(Block { position, size, samples })
+}
