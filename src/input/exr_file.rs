@@ -1064,6 +1064,27 @@ mod tests {
     }
 
     #[test]
+    fn files_written_by_openexr_itself_take_eyetone_s_decoder_and_match() {
+        // tests/data/codecs: 61 × 37 frames written by OpenEXR 3.5 (PyPI),
+        // every codec the block decoder handles, half (PIZ with alpha) and
+        // float (incompressible noise: stored blocks).
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/codecs");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let bytes = std::fs::read(e.path()).unwrap();
+            let (ours, theirs, codec) = decoders_taken(&bytes).expect("a block decoder file");
+            assert!(
+                ours > 0 && theirs == 0,
+                "{}: {codec:?}, {ours} ours, {theirs} the exr crate's",
+                e.path().display()
+            );
+            assert_eq!(compare(&bytes), Some(true), "{}", e.path().display());
+            n += 1;
+        }
+        assert_eq!(n, 10);
+    }
+
+    #[test]
     fn corpus_files_of_these_codecs_take_eyetone_s_decoder() {
         // Undamaged corpus files of the codecs: every chunk ours. (Damaged
         // ones may fall back to the exr crate chunk by chunk; the block

@@ -129,20 +129,7 @@ fn draw_panel(
         .x_label_area_size(if x_label.is_empty() { 22 } else { 42 })
         .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    let (xd, yd) = (digits(x1 - x0), digits(y1 - y0));
-    chart
-        .configure_mesh()
-        .x_labels(10)
-        .y_labels(6)
-        .x_desc(x_label)
-        .y_desc(p.y_label)
-        .x_label_formatter(&|v| format!("{v:.xd$}"))
-        .y_label_formatter(&|v| format!("{v:.yd$}"))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(246, 246, 246))
-        .bold_line_style(RGBColor(221, 221, 221))
-        .draw()?;
+    draw_mesh(&mut chart, (x_label, p.y_label), (digits(x1 - x0), digits(y1 - y0)), (10, 6))?;
     for se in &p.series {
         let c = rgb(se.colour);
         let pts = se.points.iter().filter(|q| q.1.is_finite()).map(|&(x, y)| (x, y.clamp(y0, y1)));
@@ -170,6 +157,37 @@ fn draw_panel(
             r##"<line class="cut" x1="{ax}" x2="{ax}" y1="{ay}" y2="{by}" stroke="#888" stroke-dasharray="4 3"/>"##
         );
     }
+    Ok(())
+}
+
+/// A chart of this module: f64 on both axes, into SVG.
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The grid, ticks and axis names of a chart, in this module's style:
+/// `digits` after the point on each axis, about `labels` ticks on each.
+fn draw_mesh(
+    chart: &mut Chart<'_, '_>,
+    (x_desc, y_desc): (&str, &str),
+    (xd, yd): (usize, usize),
+    (nx, ny): (usize, usize),
+) -> DrawResult {
+    chart
+        .configure_mesh()
+        .x_labels(nx)
+        .y_labels(ny)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&|v| format!("{v:.xd$}"))
+        .y_label_formatter(&|v| format!("{v:.yd$}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(246, 246, 246))
+        .bold_line_style(RGBColor(221, 221, 221))
+        .draw()?;
     Ok(())
 }
 
@@ -220,33 +238,43 @@ fn draw_points(
         .x_label_area_size(44)
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..x1, 0.0..y1)?;
-    let (xd, yd) = (digits(x1), digits(y1));
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .x_label_formatter(&|v| format!("{v:.xd$}"))
-        .y_label_formatter(&|v| format!("{v:.yd$}"))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(246, 246, 246))
-        .bold_line_style(RGBColor(221, 221, 221))
-        .draw()?;
+    draw_mesh(&mut chart, (x_label, y_label), (digits(x1), digits(y1)), (10, 10))?;
     let mut groups: Vec<&str> = Vec::new();
     for p in points {
         if !groups.contains(&p.group) {
             groups.push(p.group);
         }
     }
+    // Each label beside its point, moved to the first of a few places where
+    // it covers no label already placed (points of two presets can lie close).
+    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let mut offsets = Vec::with_capacity(points.len());
+    for p in points {
+        let (px, py) = chart.backend_coord(&(p.x, p.y));
+        let width = 8 * (p.label.chars().count() as i32 + 1);
+        let spot = [(8, -18), (8, 4), (8, -36), (8, 22), (-width - 8, -18), (-width - 8, 4)]
+            .into_iter()
+            .find(|&(dx, dy)| {
+                let (x0, y0) = (px + dx, py + dy);
+                placed
+                    .iter()
+                    .all(|&(a, b, w, h)| x0 + width <= a || a + w <= x0 || y0 + 14 <= b || b + h <= y0)
+            })
+            .unwrap_or((8, -18));
+        placed.push((px + spot.0, py + spot.1, width, 14));
+        offsets.push(spot);
+    }
     for g in groups {
-        let members: Vec<&LabelledPoint<'_>> = points.iter().filter(|p| p.group == g).collect();
-        let c = rgb(members[0].colour);
+        let members: Vec<(usize, &LabelledPoint<'_>)> =
+            points.iter().enumerate().filter(|(_, p)| p.group == g).collect();
+        let c = rgb(members[0].1.colour);
         chart
-            .draw_series(members.iter().map(|p| Circle::new((p.x, p.y), 5, c.filled())))?
+            .draw_series(members.iter().map(|(_, p)| Circle::new((p.x, p.y), 5, c.filled())))?
             .label(g)
             .legend(move |(x, y)| Circle::new((x + 8, y), 5, c.filled()));
-        chart.draw_series(members.iter().map(|p| {
-            Text::new(format!(" {}", p.label), (p.x, p.y), ("sans-serif", 15).into_font().color(&c))
+        chart.draw_series(members.iter().map(|&(k, p)| {
+            EmptyElement::at((p.x, p.y))
+                + Text::new(p.label.to_string(), offsets[k], ("sans-serif", 15).into_font().color(&c))
         }))?;
     }
     chart
@@ -391,7 +419,7 @@ mod tests {
             LabelledPoint { label: "fast", group: "4K", colour: "#d62728", x: 150.0, y: 0.08 },
         ];
         let svg = labelled_points("t", "ms per frame", "max ΔL*", &pts);
-        for l in [" exact", " balanced", " fast", "1080p", "4K", "ms per frame", "max ΔL*"] {
+        for l in ["exact", "balanced", "fast", "1080p", "4K", "ms per frame", "max ΔL*"] {
             assert!(has_text(&svg, l), "{l}");
         }
         assert_eq!(svg.matches("<circle").count(), 3 + 2, "a marker a point and a legend entry a group");
