@@ -189,3 +189,18 @@ fn exit_codes_and_messages() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("--nits-per-unit"));
 }
+
+#[test]
+fn flicker_says_which_flags_supply_what_it_could_not_measure() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("f.%04d.png").to_string_lossy().to_string();
+    eyetone_ok(&["map", &seq("blink"), "-o", &out, "-q"]);
+    let r = eyetone(&["flicker", &out]);
+    assert!(r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("light level is unknown (give --input or --report)"), "{err}");
+    assert!(err.contains("without --input, static pixels"), "{err}");
+    // With the input, neither note.
+    let r = eyetone(&["flicker", &out, "--input", &seq("blink")]);
+    assert!(!String::from_utf8_lossy(&r.stderr).contains("note:"), "{}", String::from_utf8_lossy(&r.stderr));
+}

@@ -1,6 +1,7 @@
 //! The library's errors in the command line's terms: settings by their
 //! flags, and the flag that gets past a refusal.
 
+use eyetone::metrics::check::Note;
 use eyetone::{Error, OptionError, RunDifference, SequenceError, Setting};
 
 /// The flag that sets `setting`.
@@ -44,6 +45,21 @@ pub(crate) fn message(e: &anyhow::Error) -> String {
         ),
         Error::StaleCheckpoint { .. } => format!("{lib}, or run without --resume"),
         _ => lib.to_string(),
+    }
+}
+
+/// A metrics note in the command line's words (the flags that supply what
+/// was missing).
+pub(crate) fn note(n: Note) -> String {
+    match n {
+        Note::LevelUnknown => {
+            "the input's light level is unknown (give --input or --report), so light changes count as flicker"
+                .into()
+        }
+        Note::M2OverAllPixels => {
+            "M2 is over all pixels: without --input, static pixels cannot be told".into()
+        }
+        _ => n.to_string(),
     }
 }
 

@@ -21,7 +21,7 @@ pub(crate) fn flicker(a: &FlickerArgs) -> anyhow::Result<FlickerReport> {
     let r = metrics::measure(&a.output, &opts)?;
     print!("{}", check::markdown_table(&r));
     for note in check::notes(&r) {
-        eprintln!("note: {note}");
+        eprintln!("note: {}", super::errors::note(note));
     }
     if let Some(p) = &a.json {
         pipeline::write_json(p, &r)?;

@@ -90,16 +90,37 @@ pub fn markdown_table(r: &FlickerReport) -> String {
     out
 }
 
-/// What the metrics could not do on this run, for the user to read.
-pub fn notes(r: &FlickerReport) -> Vec<&'static str> {
+/// What the metrics could not do on a run, for the user to read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Note {
+    /// The input's light level is unknown (no input sequence, no run
+    /// report), so light changes count as flicker.
+    LevelUnknown,
+    /// M2 is over every pixel: without the input sequence, the pixels
+    /// that hold still in it cannot be told.
+    M2OverAllPixels,
+}
+
+impl std::fmt::Display for Note {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Note::LevelUnknown => {
+                "the input's light level is unknown (no input sequence or run report), so light changes count as flicker"
+            }
+            Note::M2OverAllPixels => "M2 is over all pixels: without the input sequence, static pixels cannot be told",
+        })
+    }
+}
+
+/// What the metrics could not do on the run `r` measured.
+pub fn notes(r: &FlickerReport) -> Vec<Note> {
     let mut notes = Vec::new();
     if !r.gated {
-        notes.push(
-            "the input's light level is unknown (give --input or --report), so light changes count as flicker",
-        );
+        notes.push(Note::LevelUnknown);
     }
     if r.shots.iter().any(|s| s.m2.is_some() && s.m2_scope == M2Scope::AllPixels) {
-        notes.push("M2 is over all pixels: without --input, static pixels cannot be told");
+        notes.push(Note::M2OverAllPixels);
     }
     notes
 }
