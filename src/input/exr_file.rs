@@ -600,35 +600,40 @@ fn decode_blocks(
 ) -> std::result::Result<(usize, usize), String> {
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
     let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
-    let reader = exr::block::read(std::io::Cursor::new(bytes), false).map_err(|e| e.to_string())?;
-    let meta = reader.meta_data().clone();
-    let chunks = reader
-        .filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0))
+    use exr::block::reader::ChunksReader as _;
+    let mut chunks = exr::block::read(std::io::Cursor::new(bytes), false)
+        .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
         .map_err(|e| e.to_string())?;
     let mut put = Lines { target, planes, written, size: (w, h), scanlines };
     // Ours where it reads the block exactly, else the `exr` crate's.
     let fast = super::exr_codec::handles(header);
     let u16s = super::exr_codec::words_per_sample(header);
-    let mut scratch = super::exr_codec::BlockScratch::default();
     let (mut ours, mut theirs) = (0, 0);
-    for chunk in chunks {
-        let chunk = chunk.map_err(|e| e.to_string())?;
-        if fast {
-            if let Ok(b) = super::exr_codec::decompress(header, &chunk, &mut scratch) {
-                let (x, w) = (b.position.x(), b.size.x());
-                b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
-                ours += 1;
-                continue;
+    // The decoders' working memory stays with the thread, frame to frame.
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<super::exr_codec::BlockScratch> = Default::default();
+    }
+    SCRATCH.with_borrow_mut(|scratch| {
+        while let Some(chunk) = chunks.next() {
+            let chunk = chunk.map_err(|e| e.to_string())?;
+            if fast {
+                if let Ok(b) = super::exr_codec::decompress(header, &u16s, &chunk, scratch) {
+                    let (x, w) = (b.position.x(), b.size.x());
+                    b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                    ours += 1;
+                    continue;
+                }
+            }
+            theirs += 1;
+            let block = exr::block::UncompressedBlock::decompress_chunk(chunk, chunks.meta_data(), false)
+                .map_err(|e| e.to_string())?;
+            for line in block.lines(&header.channels) {
+                let (x, y) = (line.location.position.x(), line.location.position.y());
+                put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
             }
         }
-        theirs += 1;
-        let block = exr::block::UncompressedBlock::decompress_chunk(chunk, &meta, false)
-            .map_err(|e| e.to_string())?;
-        for line in block.lines(&header.channels) {
-            let (x, y) = (line.location.position.x(), line.location.position.y());
-            put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
-        }
-    }
+        Ok::<(), String>(())
+    })?;
     Ok((ours, theirs))
 }
 

@@ -1,8 +1,9 @@
 //! eyetone's own EXR block decompression for the codecs that matter
 //! (uncompressed, RLE, ZIPS, ZIP, PIZ) on flat images whose channels are
 //! all full resolution: the `exr` crate reads the headers and chunk table,
-//! these decoders turn a chunk into the bytes the `exr` crate's would
-//! (OpenEXR's line-by-line, channel-by-channel layout), faster. Anything
+//! these decoders turn a chunk into the samples the `exr` crate's would,
+//! faster, each left in the form its codec ends in ([`Block::lines`] reads
+//! them in OpenEXR's line-by-line, channel-by-channel order). Anything
 //! else (PXR24, B44, DWA, deep, subsampled channels, a big-endian host) is
 //! the `exr` crate's, as is any chunk these decoders cannot read exactly:
 //! the caller falls back, so a damaged file gets the `exr` crate's verdict.
@@ -17,7 +18,8 @@ use exr::math::Vec2;
 use exr::meta::attribute::SampleType;
 use exr::meta::header::Header;
 
-/// Working memory for the blocks of a frame.
+/// Working memory of the decoders, reused from block to block and frame
+/// to frame (one per decoding thread).
 #[derive(Default)]
 pub(crate) struct BlockScratch {
     zip: zip::ZipScratch,
@@ -108,10 +110,12 @@ pub(crate) fn handles(header: &Header) -> bool {
         && header.channels.list.iter().all(|c| c.sampling == Vec2(1, 1))
 }
 
-/// Decompresses `chunk` of a part that [`handles`] into `out`; `Err` when
-/// the chunk is not one it reads exactly (the caller lets the `exr` crate try).
+/// Decompresses `chunk` of a part that [`handles`], whose channels have
+/// `u16s` ([`words_per_sample`]); `Err` when the chunk is not one it reads
+/// exactly (the caller lets the `exr` crate try).
 pub(crate) fn decompress<'a>(
     header: &Header,
+    u16s: &[usize],
     chunk: &'a Chunk,
     s: &'a mut BlockScratch,
 ) -> std::result::Result<Block<'a>, &'static str> {
@@ -142,10 +146,7 @@ pub(crate) fn decompress<'a>(
             let (lo, hi) = bytes.split_at(expected / 2);
             Samples::Halves { lo, hi }
         }
-        Compression::PIZ => {
-            let u16s = words_per_sample(header);
-            Samples::Planar(piz::decompress(data, &u16s, (size.x(), size.y()), &mut s.piz)?)
-        }
+        Compression::PIZ => Samples::Planar(piz::decompress(data, u16s, (size.x(), size.y()), &mut s.piz)?),
         _ => return Err("stored block of the wrong size"),
     };
     Ok(Block { position, size, samples })

@@ -28,6 +28,8 @@ pub(crate) struct PizScratch {
     values: Vec<u16>,
     /// Bitmap index → value; a fixed size, so a u16 index needs no check.
     lut: Box<[u16; 1 << 16]>,
+    /// Entries of `lut` the last block set (the rest are 0).
+    lut_len: usize,
     /// (symbol, code length) of the symbols that have a code, in symbol order.
     coded: Vec<(u32, u8)>,
     table: Box<[u32; 1 << TABLE_BITS]>,
@@ -42,6 +44,7 @@ impl Default for PizScratch {
         PizScratch {
             values: Vec::new(),
             lut: Box::new([0; 1 << 16]),
+            lut_len: 0,
             coded: Vec::new(),
             table: Box::new([0; 1 << TABLE_BITS]),
             long_syms: Vec::new(),
@@ -72,7 +75,7 @@ pub(crate) fn decompress<'a>(
         bitmap[min_nz..=max_nz].copy_from_slice(input.get(at..at + n).ok_or("short bitmap")?);
         at += n;
     }
-    let max_value = reverse_lut(&bitmap, &mut s.lut);
+    let max_value = reverse_lut(&bitmap, &mut s.lut, &mut s.lut_len);
     // The Huffman data's length (the `exr` crate reads to the block's end;
     // a block whose length disagrees is left to it).
     let length =
@@ -81,7 +84,8 @@ pub(crate) fn decompress<'a>(
     if length < 0 || at + length as usize != input.len() {
         return Err("length");
     }
-    s.values.clear();
+    // Every value is written by a successful decode (it checks the count),
+    // so the old ones are not cleared.
     s.values.resize(total, 0);
     huffman(&input[at..], s)?;
     let mut start = 0;
@@ -100,7 +104,7 @@ pub(crate) fn decompress<'a>(
 }
 
 /// The table from bitmap index to value (`lut`), and the largest index.
-fn reverse_lut(bitmap: &[u8; BITMAP_SIZE], lut: &mut [u16; 1 << 16]) -> u16 {
+fn reverse_lut(bitmap: &[u8; BITMAP_SIZE], lut: &mut [u16; 1 << 16], len: &mut usize) -> u16 {
     let mut k = 0;
     for i in 0..=u16::MAX {
         if i == 0 || bitmap[i as usize >> 3] & (1 << (i & 7)) != 0 {
@@ -108,7 +112,12 @@ fn reverse_lut(bitmap: &[u8; BITMAP_SIZE], lut: &mut [u16; 1 << 16]) -> u16 {
             k += 1;
         }
     }
-    lut[k..].fill(0);
+    // Entries past the values are 0, as OpenEXR's: only those the last
+    // block's table set are cleared.
+    if *len > k {
+        lut[k..*len].fill(0);
+    }
+    *len = k;
     (k - 1) as u16
 }
 
