@@ -9,17 +9,13 @@
 //! case; `EYETONE_BENCH_ROUNDS`, default 5).
 
 mod common;
+use common::median;
 
 use exr::prelude::*;
 use eyetone::buffers::Recycler;
 use eyetone::input::{decode_frame_streamed, ReadOptions};
 use std::path::PathBuf;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 /// OpenEXR C++'s median ms per file, or why it was skipped.
 fn openexr_cpp(files: &[PathBuf], rounds: usize) -> std::result::Result<f64, String> {
@@ -76,7 +72,7 @@ fn main() {
                     drop(image);
                 }
             }
-            let (ours, theirs) = (median(ours), median(theirs));
+            let (ours, theirs) = (median(&mut ours), median(&mut theirs));
             let cpp = openexr_cpp(&files, rounds);
             let (cpp_cell, ratio) = match &cpp {
                 Ok(ms) => (format!("{ms:.1}"), format!("{:.2}", ours / ms)),

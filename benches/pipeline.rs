@@ -19,6 +19,7 @@
 //! change that must not cost speed).
 
 mod common;
+use common::median;
 
 use exr::prelude::*;
 use eyetone::config::{Config, EffectMode, Effects, Quality};
@@ -46,17 +47,6 @@ fn mode_arg(m: EffectMode) -> &'static str {
         EffectMode::Auto => "auto",
         EffectMode::On => "on",
         EffectMode::Off => "off",
-    }
-}
-
-/// The median of `v` (sorted in place).
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
     }
 }
 
