@@ -63,7 +63,7 @@ fn tone_curves_agree_across_frame_rates() {
             }
             all.push(got);
         }
-        let mut compared = 0;
+        let (mut compared, mut largest) = (0, 0.0f64);
         for other in &all[1..] {
             assert_eq!(other.len(), all[0].len());
             for (a, b) in other.iter().zip(&all[0]) {
@@ -71,16 +71,18 @@ fn tone_curves_agree_across_frame_rates() {
                 assert!((a.0 / b.0 - 1.0).abs() <= 1e-6, "{model:?}: adaptation {} vs {}", a.0, b.0);
                 assert!((a.1 / b.1 - 1.0).abs() <= 1e-6, "{model:?}: ratio {} vs {}", a.1, b.1);
                 // The curves agree to rounding: 6e-14 of the display range
-                // at most, measured (no instant here is in a histogram/linear
+                // at most, measured (printed below; no instant here is in a histogram/linear
                 // blend, whose fade could start a frame apart). 1e-9 leaves
                 // room for another platform's libm.
                 compared += 1;
                 for (x, y) in a.2.iter().zip(&b.2) {
                     assert!((x - y).abs() <= 1e-9, "{model:?}: {x} vs {y}");
+                    largest = largest.max((x - y).abs());
                 }
             }
         }
         assert!(compared >= 6, "{model:?}: only {compared} instants compared");
+        eprintln!("{model:?}: curves across frame rates differ by {largest:e} at most");
     }
 }
 
