@@ -255,83 +255,18 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
 
 /// [`quantise_planar_into`] of samples that are all +0 or positive, none
 /// NaN (as the renderer's scaling leaves them): the same codes, with a
-/// compare and select less per 8-bit sample; with `avx2` (and a CPU that
-/// has it), eight samples a time by gathers.
-pub(crate) fn quantise_clean_planar_into(
-    rgb: &[Vec<f32>; 3],
-    bit_depth: BitDepth,
-    out: &mut [u8],
-    avx2: bool,
-) {
+/// compare and select less per 8-bit sample. Scalar: one 8-byte table load
+/// and one compare a sample. An AVX2 version by gathers was 2.8× slower
+/// than this on a CPU with Intel's gather (GDS) mitigation (docs/bench.md).
+pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
     match bit_depth {
         BitDepth::Eight => {
             let buckets = quantiser(bit_depth).buckets8();
-            #[cfg(target_arch = "x86_64")]
-            if avx2 && crate::simd::avx2() {
-                // SAFETY: the CPU has AVX2 (checked on the line above).
-                #[allow(unsafe_code)]
-                unsafe {
-                    planar8_clean_avx2(rgb, out, buckets)
-                };
-                return;
-            }
-            let _ = avx2;
             let [r, g, b] = rgb;
             planar8([r, g, b], out, |v| code8_clean(buckets, v))
         }
         BitDepth::Sixteen => quantise_planar_into(rgb, bit_depth, out),
     }
-}
-
-/// [`code8_clean`] eight samples at a time with AVX2: the bucket's edge and
-/// code by two gathers, the compare as signed integers (a clean sample's
-/// bits and every edge's, NaN included, are below 2³¹), and the three
-/// planes' codes interleaved by one byte shuffle. The same codes, faster
-/// (docs/bench.md). Any input is memory-safe: an index is at most 0xFFFF.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(unsafe_code)]
-fn planar8_clean_avx2(rgb: &[Vec<f32>; 3], out: &mut [u8], buckets: &[Bucket; Q8_BUCKETS]) {
-    use std::arch::x86_64::*;
-    let [r, g, b] = rgb;
-    let n = r.len().min(g.len()).min(b.len()).min(out.len() / 3);
-    // Bucket is repr(C) { edge, code }: i32 units 2k and 2k + 1.
-    let base = buckets.as_ptr() as *const i32;
-    let (mask, one) = (_mm256_set1_epi32(0xFFFF), _mm256_set1_epi32(1));
-    let codes = |p: &[f32], x: usize| {
-        // SAFETY: x + 8 < n <= p.len() (the loop's bound); the gathers read
-        // entries 2k and 2k + 1 with k <= 0xFFFF < Q8_BUCKETS.
-        let v = unsafe { _mm256_loadu_si256(p.as_ptr().add(x) as *const __m256i) };
-        let k2 = _mm256_slli_epi32(_mm256_and_si256(_mm256_srli_epi32(v, 15), mask), 1);
-        let edge = unsafe { _mm256_i32gather_epi32::<4>(base, k2) };
-        let code = unsafe { _mm256_i32gather_epi32::<4>(base.add(1), k2) };
-        // code + (v >= edge) = code + 1 − (edge > v).
-        _mm256_add_epi32(_mm256_add_epi32(code, one), _mm256_cmpgt_epi32(edge, v))
-    };
-    // Per 128-bit lane, the low three bytes of each of four words.
-    #[rustfmt::skip]
-    let shuffle = _mm256_setr_epi8(
-        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
-        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
-    );
-    let mut x = 0;
-    // Each step stores 28 bytes: 24 codes, then 4 that the next step or the
-    // tail overwrites (so the loop stops short of the row's last 4 bytes).
-    while 3 * x + 28 <= 3 * n {
-        let rgb = _mm256_or_si256(
-            _mm256_or_si256(codes(r, x), _mm256_slli_epi32(codes(g, x), 8)),
-            _mm256_slli_epi32(codes(b, x), 16),
-        );
-        let packed = _mm256_shuffle_epi8(rgb, shuffle);
-        // SAFETY: 3x + 28 <= 3n <= out.len() (the loop's bound).
-        unsafe {
-            let o = out.as_mut_ptr().add(3 * x);
-            _mm_storeu_si128(o as *mut __m128i, _mm256_castsi256_si128(packed));
-            _mm_storeu_si128(o.add(12) as *mut __m128i, _mm256_extracti128_si256::<1>(packed));
-        }
-        x += 8;
-    }
-    planar8([&r[x..n], &g[x..n], &b[x..n]], &mut out[3 * x..3 * n], |v| code8_clean(buckets, v));
 }
 
 /// Quantises a display-linear image (in parallel).
@@ -361,22 +296,19 @@ mod tests {
         let rgb = [v.clone(), v.iter().rev().cloned().collect(), v.iter().map(|x| x * 0.5).collect()];
         let mut full = vec![0u8; 3 * n];
         quantise_planar_into(&rgb, BitDepth::Eight, &mut full);
-        // Without and (on a CPU that has it) with AVX2, whose vector loop
-        // stops before a row's last bytes: every row length from 0 to 40.
-        for avx2 in [false, true] {
-            let mut clean = vec![1u8; 3 * n];
-            quantise_clean_planar_into(&rgb, BitDepth::Eight, &mut clean, avx2);
-            assert_eq!(full, clean, "avx2 {avx2}");
-            for len in 0..=40 {
-                let short = rgb.clone().map(|mut p| {
-                    p.truncate(len);
-                    p
-                });
-                let mut clean = vec![1u8; 3 * len + 5];
-                quantise_clean_planar_into(&short, BitDepth::Eight, &mut clean[..3 * len], avx2);
-                assert_eq!(clean[..3 * len], full[..3 * len], "{len} samples, avx2 {avx2}");
-                assert_eq!(clean[3 * len..], [1; 5], "nothing written past the row");
-            }
+        let mut clean = vec![1u8; 3 * n];
+        quantise_clean_planar_into(&rgb, BitDepth::Eight, &mut clean);
+        assert_eq!(full, clean);
+        // Every row length from 0 to 40, and nothing written past the row.
+        for len in 0..=40 {
+            let short = rgb.clone().map(|mut p| {
+                p.truncate(len);
+                p
+            });
+            let mut clean = vec![1u8; 3 * len + 5];
+            quantise_clean_planar_into(&short, BitDepth::Eight, &mut clean[..3 * len]);
+            assert_eq!(clean[..3 * len], full[..3 * len], "{len} samples");
+            assert_eq!(clean[3 * len..], [1; 5], "nothing written past the row");
         }
     }
 

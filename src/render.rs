@@ -205,7 +205,7 @@ fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, a
         || r.scratch(),
         |scratch, y, out| {
             r.row(y, scratch);
-            quantise_clean_planar_into(&scratch.rgb, bit_depth, out, avx2);
+            quantise_clean_planar_into(&scratch.rgb, bit_depth, out);
         },
     );
     if let Some(blur) = r.blur {
