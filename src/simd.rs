@@ -2,12 +2,14 @@
 //!
 //! The crate is built for baseline x86-64 (SSE2, four floats a vector, no
 //! gather), so it runs on any x86-64 machine. A few measured hot loops are
-//! compiled a second time with AVX2 enabled and called when the CPU has it
-//! (`is_x86_feature_detected!`, a cached load): the row loops of rendering
-//! (eight floats a vector) and the 8-bit quantiser (whose table lookups
-//! become gathers). Both versions run the same operations in the same order
-//! (AVX2 alone enables no fused multiply-add, and nothing is reassociated),
-//! so they give the same bits; tests compare them. Calling a function
+//! compiled a second time with a wider instruction set and called when the
+//! CPU has it (`is_x86_feature_detected!`, a cached load): the row loops of
+//! rendering (AVX2: eight floats a vector) and the PNG deflate's bit writer
+//! (BMI2: shifts by any register). Both versions run the same operations in
+//! the same order (AVX2 alone enables no fused multiply-add, and nothing is
+//! reassociated), so they give the same bits; tests compare them. The 8-bit
+//! quantiser had an AVX2 version by gathers until it measured 2.8× slower
+//! than the scalar one on a CPU with Intel's gather (GDS) mitigation. Calling a function
 //! compiled for a feature the caller was not compiled for is the crate's
 //! only `unsafe`: each call sits behind the detection, with its reason.
 
@@ -17,6 +19,21 @@ pub(crate) fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether this CPU has BMI1, BMI2 and LZCNT (always false off x86-64).
+#[inline]
+pub(crate) fn bmi2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("bmi1")
+            && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("lzcnt")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

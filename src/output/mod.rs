@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
+mod literal_deflate;
+
 /// Deflate effort.
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -104,33 +106,51 @@ fn png_encoder<'a>(codes: &Codes, buf: &'a mut Vec<u8>) -> png::Encoder<'a, &'a 
 const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
 
 /// Appends the image data of `codes` to `buf` as one IDAT chunk, Up-filtered
-/// and deflated by `fdeflate` at its one level, as the `png` crate's fast
-/// setting does (the same bytes: a test checks), but into `buf` itself. The
-/// crate deflates into a vector of its own that grows by doubling and is
-/// then copied into `buf`: a frame-sized allocation faulted in fresh every
-/// frame, and a copy (docs/bench.md).
+/// and deflated with `fdeflate`'s code, as the `png` crate's fast setting
+/// does (the same bytes: a test checks), but into `buf` itself and by our
+/// own writer of that code ([`literal_deflate`]). The crate deflates into a
+/// vector of its own that grows by doubling and is then copied into `buf`:
+/// a frame-sized allocation faulted in fresh every frame, and a copy
+/// (docs/bench.md).
 fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
     const UP: u8 = 2;
     let row_bytes = codes.width * codes.channels * codes.bit_depth.bytes();
     let start = buf.len();
     buf.extend_from_slice(&[0, 0, 0, 0]);
     buf.extend_from_slice(b"IDAT");
-    let mut filtered = vec![0u8; row_bytes + 1];
-    let mut deflate = fdeflate::Compressor::new(&mut *buf)?;
-    let mut above: &[u8] = &[];
-    for row in codes.data.chunks_exact(row_bytes.max(1)) {
-        filtered[0] = UP;
-        if above.is_empty() {
-            filtered[1..].copy_from_slice(row);
+    // Row y of the filtered image, into f.
+    let filtered = |y: usize, f: &mut [u8]| {
+        let row = &codes.data[y * row_bytes..(y + 1) * row_bytes];
+        f[0] = UP;
+        if y == 0 {
+            f[1..].copy_from_slice(row);
         } else {
-            for ((f, &a), &b) in filtered[1..].iter_mut().zip(row).zip(above) {
+            let above = &codes.data[(y - 1) * row_bytes..y * row_bytes];
+            for ((f, &a), &b) in f[1..].iter_mut().zip(row).zip(above) {
                 *f = a.wrapping_sub(b);
             }
         }
-        deflate.write_data(&filtered)?;
-        above = row;
+    };
+    let rows = if row_bytes == 0 { 0 } else { codes.height };
+    let mut f = vec![0u8; row_bytes + 1];
+    match literal_deflate::Code::get() {
+        Some(code) => {
+            let mut stream = code.stream(buf);
+            for y in 0..rows {
+                filtered(y, &mut f);
+                stream.row(&f, buf);
+            }
+            stream.finish(buf);
+        }
+        None => {
+            let mut deflate = fdeflate::Compressor::new(&mut *buf)?;
+            for y in 0..rows {
+                filtered(y, &mut f);
+                deflate.write_data(&f)?;
+            }
+            deflate.finish()?;
+        }
     }
-    deflate.finish()?;
     // Data that does not compress is stored unfiltered, as the crate does.
     let raw = (row_bytes + 1) * codes.height;
     if buf.len() - start - 8 > fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) {
