@@ -215,36 +215,24 @@ impl Frame {
         // or into one row handed to `rows`.
         let mut lum = if rows.is_some() { vec![0.0; width] } else { pool.take_overwritten(n, 0.0) };
         let [r, g, b] = &mut rgb;
-        // Row by row. Most rows hold only finite, non-negative values that
-        // stay finite when calibrated: those take a branch-free loop the
-        // compiler vectorises; the rest go pixel by pixel.
+        let avx2 = crate::simd::avx2();
         for y in 0..height {
             let (start, end) = (y * width, (y + 1) * width);
             let lum_row = if rows.is_some() { &mut lum[..] } else { &mut lum[start..end] };
-            let (r, g, b) = (&mut r[start..end], &mut g[start..end], &mut b[start..end]);
-            let max_bits = [&*r, &*g, &*b]
-                .iter()
-                .map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits())))
-                .max()
-                .unwrap_or(0);
-            // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
-            let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
-            if clean && to709.is_none() && scale == 1.0 {
-                // Nothing to write back: a pass over the planes saved.
-                for i in 0..width {
-                    lum_row[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
-                }
-            } else if clean && to709.is_none() {
-                for i in 0..width {
-                    let px = [r[i] * scale, g[i] * scale, b[i] * scale];
-                    lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-                    r[i] = px[0];
-                    g[i] = px[1];
-                    b[i] = px[2];
-                }
+            let row = [&mut r[start..end], &mut g[start..end], &mut b[start..end]];
+            let calibrate = Calibrate { wy, scale, to709: to709.as_ref() };
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: `avx2` is only true on a CPU that has AVX2 (above the loop).
+                #[allow(unsafe_code)]
+                unsafe {
+                    calibrate.row_avx2(row, lum_row, &mut bad)
+                };
             } else {
-                sanitise_row([r, g, b], lum_row, wy, scale, to709.as_ref(), &mut bad);
+                calibrate.row(row, lum_row, &mut bad);
             }
+            #[cfg(not(target_arch = "x86_64"))]
+            calibrate.row(row, lum_row, &mut bad);
             if let Some(sink) = rows.as_mut() {
                 sink(y, lum_row);
             }
@@ -268,6 +256,58 @@ impl Frame {
             content_hash: 0,
             file_nits_per_unit: None,
         }
+    }
+}
+
+/// How [`Frame::from_rgb_in`] calibrates a row and takes its luminance.
+struct Calibrate<'a> {
+    /// Photopic luminance weights of the file's primaries.
+    wy: [f32; 3],
+    /// cd/m² per unit.
+    scale: f32,
+    /// To Rec.709 from the file's primaries, when they differ.
+    to709: Option<&'a [[f64; 3]; 3]>,
+}
+
+impl Calibrate<'_> {
+    /// Calibrates one row in place and writes its luminance. Most rows hold
+    /// only finite, non-negative values that stay finite when calibrated:
+    /// those take a branch-free loop the compiler vectorises; the rest go
+    /// pixel by pixel ([`sanitise_row`]).
+    #[inline(always)]
+    fn row(&self, [r, g, b]: [&mut [f32]; 3], lum_row: &mut [f32], bad: &mut BadPixels) {
+        let (wy, scale) = (self.wy, self.scale);
+        let max_bits = [&*r, &*g, &*b]
+            .iter()
+            .map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits())))
+            .max()
+            .unwrap_or(0);
+        // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
+        let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
+        if clean && self.to709.is_none() && scale == 1.0 {
+            // Nothing to write back: a pass over the planes saved.
+            for i in 0..lum_row.len() {
+                lum_row[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
+            }
+        } else if clean && self.to709.is_none() {
+            for i in 0..lum_row.len() {
+                let px = [r[i] * scale, g[i] * scale, b[i] * scale];
+                lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
+                r[i] = px[0];
+                g[i] = px[1];
+                b[i] = px[2];
+            }
+        } else {
+            sanitise_row([r, g, b], lum_row, wy, scale, self.to709, bad);
+        }
+    }
+
+    /// [`Calibrate::row`] compiled with AVX2: eight lanes, and an unsigned
+    /// maximum in one instruction (baseline SSE2 has none); the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn row_avx2(&self, row: [&mut [f32]; 3], lum_row: &mut [f32], bad: &mut BadPixels) {
+        self.row(row, lum_row, bad)
     }
 }
 
@@ -496,6 +536,59 @@ fn by_format<T>(
         Err(panic) => {
             let msg = crate::error::panic_message(&*panic, "unknown panic");
             Err(Error::decode(path, number, format!("decoder failed: {msg}")))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn avx2_calibration_gives_the_baseline_bits() {
+        // Clean rows, and rows with NaN, ±∞, negatives and −0; with no
+        // calibration, a factor, one that overflows, and other primaries.
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let odd = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, -0.0, 3e38, 1e-42];
+        let p3 = Chromaticities { red: [0.68, 0.32], green: [0.265, 0.69], blue: [0.15, 0.06], white: [0.3127, 0.329] };
+        for dirty in [false, true] {
+            for (scale, primaries) in [(1.0, Chromaticities::REC709), (179.0, Chromaticities::REC709), (1e36, p3)] {
+                let to709 = primaries.to_rec709();
+                let to_xyz = primaries.rgb_to_xyz();
+                let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
+                let c = Calibrate { wy, scale, to709: (!primaries.is_rec709()).then_some(&to709) };
+                let w = 77;
+                let mut planes: [Vec<f32>; 3] = [(); 3].map(|_| (0..w).map(|_| next() * 1e3).collect());
+                if dirty {
+                    for (k, v) in odd.iter().enumerate() {
+                        planes[k % 3][k * 9] = *v;
+                    }
+                }
+                let run = |avx2: bool| {
+                    let (mut p, mut lum, mut bad) = (planes.clone(), vec![7.0f32; w], BadPixels::default());
+                    let [r, g, b] = &mut p;
+                    if avx2 && crate::simd::avx2() {
+                        // SAFETY: the CPU has AVX2 (checked on the line above).
+                        #[allow(unsafe_code)]
+                        unsafe {
+                            c.row_avx2([r, g, b], &mut lum, &mut bad)
+                        };
+                    } else {
+                        c.row([r, g, b], &mut lum, &mut bad);
+                    }
+                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    (p.map(|p| bits(&p)), bits(&lum), (bad.nan, bad.inf, bad.negative))
+                };
+                let base = run(false);
+                assert_eq!(base.2 != (0, 0, 0), dirty || scale > 1e35, "bad pixels counted");
+                assert_eq!(base, run(true), "dirty {dirty}, scale {scale}");
+            }
         }
     }
 }
