@@ -277,11 +277,8 @@ impl Calibrate<'_> {
     #[inline(always)]
     fn row(&self, [r, g, b]: [&mut [f32]; 3], lum_row: &mut [f32], bad: &mut BadPixels) {
         let (wy, scale) = (self.wy, self.scale);
-        let max_bits = [&*r, &*g, &*b]
-            .iter()
-            .map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits())))
-            .max()
-            .unwrap_or(0);
+        let max_bits =
+            [&*r, &*g, &*b].iter().map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits()))).max().unwrap_or(0);
         // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
         let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
         if clean && self.to709.is_none() && scale == 1.0 {
@@ -556,9 +553,16 @@ mod tests {
             (seed >> 40) as f32 / (1u64 << 24) as f32
         };
         let odd = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, -0.0, 3e38, 1e-42];
-        let p3 = Chromaticities { red: [0.68, 0.32], green: [0.265, 0.69], blue: [0.15, 0.06], white: [0.3127, 0.329] };
+        let p3 = Chromaticities {
+            red: [0.68, 0.32],
+            green: [0.265, 0.69],
+            blue: [0.15, 0.06],
+            white: [0.3127, 0.329],
+        };
         for dirty in [false, true] {
-            for (scale, primaries) in [(1.0, Chromaticities::REC709), (179.0, Chromaticities::REC709), (1e36, p3)] {
+            for (scale, primaries) in
+                [(1.0, Chromaticities::REC709), (179.0, Chromaticities::REC709), (1e36, p3)]
+            {
                 let to709 = primaries.to_rec709();
                 let to_xyz = primaries.rgb_to_xyz();
                 let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];

@@ -28,8 +28,9 @@ pub(super) struct Code {
     pairs: Box<[u32; 1 << 16]>,
     /// The code of distance 1 (symbol 0), likewise.
     dist1: u32,
-    /// Per match length 3..=258: its length symbol and extra bits' count.
-    length: [(u16, u8); 259],
+    /// Per run of 1..=258 zeros: its symbols' bits (a literal zero, then a
+    /// match of distance 1 or literal zeros) and their count.
+    runs: Box<[(u64, u32); 259]>,
 }
 
 /// The longest run of zeros [`Code::write_row`] writes without a branch. A
@@ -63,17 +64,33 @@ impl Code {
         // byte's code must be zero bits, and a word's first write (bits
         // pending, a short run's zeros, four literals) fit 64 bits.
         let longest = lit[..256].iter().copied().max().unwrap_or(0) as u32;
-        if lit[..=256].contains(&0) || sym_codes[0] != 0 || 7 + SHORT_RUN * lit[0] as u32 + 4 * longest >= 64
+        if lit[..=256].contains(&0)
+            || lit[285] == 0
+            || sym_codes[0] != 0
+            || 7 + SHORT_RUN * lit[0] as u32 + 4 * longest >= 64
         {
             return None;
         }
-        let mut length = [(0u16, 0u8); 259];
-        for (len, entry) in length.iter_mut().enumerate().skip(3) {
-            let i = LENGTH_BASE.partition_point(|&b| b as usize <= len) - 1;
-            *entry = (257 + i as u16, LENGTH_EXTRA[i]);
-            if lit[257 + i] == 0 {
-                return None;
+        // A run of `k`: a zero, then `k − 1` as a match when more than 4.
+        let mut runs: Box<[(u64, u32); 259]> = vec![(0u64, 0u32); 259].try_into().ok()?;
+        let code = |e: u32| ((e & 0xFFFF) as u64, e >> 16);
+        for (k, entry) in runs.iter_mut().enumerate().skip(1) {
+            let rest = k - 1;
+            let mut parts = vec![code(sym[0])];
+            if rest > 4 {
+                let i = LENGTH_BASE.partition_point(|&b| b as usize <= rest) - 1;
+                if lit[257 + i] == 0 {
+                    return None;
+                }
+                parts.extend([
+                    code(sym[257 + i]),
+                    ((rest - LENGTH_BASE[i] as usize) as u64, LENGTH_EXTRA[i] as u32),
+                ]);
+                parts.push(code(dist_codes[0] as u32 | (dist[0] as u32) << 16));
+            } else {
+                parts.extend(std::iter::repeat_n(code(sym[0]), rest));
             }
+            *entry = parts.iter().fold((0, 0), |(bits, len), &(b, l)| (bits | b << len, len + l));
         }
         let mut pairs: Box<[u32; 1 << 16]> = vec![0u32; 1 << 16].try_into().ok()?;
         for (k, p) in pairs.iter_mut().enumerate() {
@@ -91,7 +108,7 @@ impl Code {
             sym,
             pairs,
             dist1: dist_codes[0] as u32 | (dist[0] as u32) << 16,
-            length,
+            runs,
         })
     }
 
@@ -140,20 +157,30 @@ impl Code {
             }
             let high = x.leading_zeros() / 8;
             let low = if run > 0 { x.trailing_zeros() / 8 } else { 0 };
-            if run + low > SHORT_RUN {
-                self.run(run + low, w);
-                self.literals(&word[low as usize..8 - high as usize], w);
-            } else {
-                let p = [0, 16, 32, 48].map(|s| self.pairs[((x >> s) & 0xFFFF) as usize]);
-                let (c, l) = (p.map(|p| (p & 0xFF_FFFF) as u64), p.map(|p| p >> 24));
-                let (lo, lo_len) = (c[0] | c[1] << l[0], l[0] + l[1]);
-                let (hi, hi_len) = (c[2] | c[3] << l[2], l[2] + l[3]);
-                // The high zeros' bits come off the top half, then (when
-                // there are more than 4) off the low half.
-                let cut = high * len0;
+            let p = [0, 16, 32, 48].map(|s| self.pairs[((x >> s) & 0xFFFF) as usize]);
+            let (c, l) = (p.map(|p| (p & 0xFF_FFFF) as u64), p.map(|p| p >> 24));
+            let (lo, hi) = (c[0] | c[1] << l[0], c[2] | c[3] << l[2]);
+            // The high zeros' bits come off the top half, then (when there
+            // are more than 4) off the low half.
+            let cut = high * len0;
+            let (lo_len, hi_len) = (l[0] + l[1], l[2] + l[3]);
+            let (lo_len, hi_len) = (lo_len - cut.saturating_sub(hi_len), hi_len.saturating_sub(cut));
+            if run + low <= SHORT_RUN {
                 w.skip(run * len0);
-                w.put(lo, lo_len - cut.saturating_sub(hi_len));
-                w.put(hi, hi_len.saturating_sub(cut));
+                w.put(lo, lo_len);
+                w.put(hi, hi_len);
+            } else {
+                // The run, then the word without its low zeros (all in the
+                // low half, or the whole low half and some of the high).
+                self.run(run + low, w);
+                let drop = low * len0;
+                if low < 4 {
+                    w.put(lo >> drop, lo_len - drop);
+                    w.put(hi, hi_len);
+                } else {
+                    let drop = drop - lo_len;
+                    w.put(hi >> drop, hi_len - drop);
+                }
             }
             run = high;
         }
@@ -173,23 +200,22 @@ impl Code {
     /// `run` zero bytes: a literal zero, then the rest as matches of
     /// distance 1 (258 at a time), or as literal zeros when 4 or fewer.
     fn run(&self, run: u32, w: &mut BitWriter<'_>) {
-        w.put_code(self.sym[0]);
         let mut rest = run - 1;
-        while rest >= 258 {
-            w.put_code(self.sym[285]);
-            w.put_code(self.dist1);
-            rest -= 258;
-        }
-        if rest > 4 {
-            let (sym, extra) = self.length[rest as usize];
-            w.put_code(self.sym[sym as usize]);
-            let base = LENGTH_BASE[(sym - 257) as usize] as u32;
-            w.put((rest - base) as u64, extra as u32);
-            w.put_code(self.dist1);
-        } else {
-            for _ in 0..rest {
-                w.put_code(self.sym[0]);
+        if rest >= 258 {
+            w.put_code(self.sym[0]);
+            while rest >= 258 {
+                w.put_code(self.sym[285]);
+                w.put_code(self.dist1);
+                rest -= 258;
             }
+            // The rest as a run of `rest + 1` without its first zero (whose
+            // code is zero bits, at the bottom).
+            let (bits, len) = self.runs[rest as usize + 1];
+            let len0 = self.sym[0] >> 16;
+            w.put(bits >> len0, len - len0);
+        } else {
+            let (bits, len) = self.runs[run as usize];
+            w.put(bits, len);
         }
     }
 }
