@@ -355,7 +355,7 @@ fn check_dwa_chunks(bytes: &[u8], meta: &exr::meta::MetaData) -> std::result::Re
 
 /// Decodes an OpenEXR file.
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
-    let FileBytes { bytes, path, number, opts, pool } = *file;
+    let FileBytes { bytes, path, number, opts, pool, early } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance, headers_end } = header(file)?;
     check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
@@ -367,7 +367,21 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     // block by block straight into the planes; the rest by the crate's
     // image reader.
     let want_alpha = opts.alpha == super::AlphaMode::Keep;
-    let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha) {
+    let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
+    // RGB blocks whose data window is the display window are the frame's
+    // planes as they are decoded: their rows can be calibrated as they come.
+    // Not PIZ's: between its 32-row blocks, whose decoder's working memory
+    // the calibration would push out of cache, it cost more than it saved
+    // (docs/bench.md).
+    let as_is = header.own_attributes.layer_position == display.position && header.layer_size == Vec2(dw, dh);
+    let early = early
+        .filter(|_| {
+            as_is
+                && matches!(cand.kind, Kind::Rgb)
+                && header.compression != exr::compression::Compression::PIZ
+        })
+        .map(|rows| EarlyStart { rows, chroma: &chroma, nits_per_unit: calibration.nits_per_unit });
+    let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha, early) {
         Some(planes) => {
             let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
             (rgb, alpha, header.layer_size, header.own_attributes.layer_position)
@@ -417,7 +431,6 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             out
         }
     });
-    let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
     Ok(Pixels {
         width: dw,
         height: dh,
@@ -528,6 +541,7 @@ fn read_blocks(
     header: &exr::meta::header::Header,
     pool: Buffers<'_, f32>,
     want_alpha: bool,
+    early: Option<EarlyStart<'_>>,
 ) -> Option<std::result::Result<Planes, String>> {
     let colour: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],
@@ -562,7 +576,11 @@ fn read_blocks(
         .map(|_| if scanlines { pool.take_overwritten(w * h, 0.0) } else { pool.take_filled(w * h, 0.0) })
         .collect();
     let mut written = vec![false; if scanlines { bases.len() * h } else { 0 }];
-    let decoded = decode_blocks(bytes, cand.part, header, &target, &mut planes, &mut written);
+    // Scanline blocks of three colour planes: rows calibrated as they come.
+    let early = early
+        .filter(|e| scanlines && colour.len() == 3 && e.rows.start(w, h, e.chroma, e.nits_per_unit))
+        .map(|e| e.rows);
+    let decoded = decode_blocks(bytes, cand.part, header, &target, (&mut planes, &mut written), early);
     if let Err(e) = decoded {
         for p in planes {
             pool.give(p);
@@ -595,8 +613,8 @@ fn decode_blocks(
     part: usize,
     header: &exr::meta::header::Header,
     target: &[Option<(usize, bool)>],
-    planes: &mut [Vec<f32>],
-    written: &mut [bool],
+    (planes, written): (&mut [Vec<f32>], &mut [bool]),
+    early: Option<&dyn super::EarlyRows>,
 ) -> std::result::Result<(usize, usize), String> {
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
     let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
@@ -604,7 +622,7 @@ fn decode_blocks(
     let mut chunks = exr::block::read(std::io::Cursor::new(bytes), false)
         .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
         .map_err(|e| e.to_string())?;
-    let mut put = Lines { target, planes, written, size: (w, h), scanlines };
+    let mut put = Lines { target, planes, written, size: (w, h), scanlines, calibrated: 0 };
     // Ours where it reads the block exactly, else the `exr` crate's.
     let fast = super::exr_codec::handles(header);
     let u16s = super::exr_codec::words_per_sample(header);
@@ -621,6 +639,7 @@ fn decode_blocks(
                     let (x, w) = (b.position.x(), b.size.x());
                     b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
                     ours += 1;
+                    put.calibrate(early);
                     continue;
                 }
             }
@@ -631,6 +650,7 @@ fn decode_blocks(
                 let (x, y) = (line.location.position.x(), line.location.position.y());
                 put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
             }
+            put.calibrate(early);
         }
         Ok::<(), String>(())
     })?;
@@ -647,9 +667,36 @@ struct Lines<'a> {
     written: &'a mut [bool],
     size: (usize, usize),
     scanlines: bool,
+    /// Rows handed to the calibrator: final, so a block that repeats them
+    /// (a damaged file) is not written over them.
+    calibrated: usize,
+}
+
+/// What [`read_blocks`] needs to start calibrating rows as they come.
+struct EarlyStart<'a> {
+    rows: &'a dyn super::EarlyRows,
+    chroma: &'a Chromaticities,
+    nits_per_unit: f64,
 }
 
 impl Lines<'_> {
+    /// Hands the calibrator the rows that all three colour planes now hold
+    /// from the top down (scanline blocks in increasing order: each block's
+    /// rows while they are in cache; blocks in any other order wait).
+    fn calibrate(&mut self, early: Option<&dyn super::EarlyRows>) {
+        let Some(early) = early else { return };
+        let h = self.size.1;
+        let mut upto = self.calibrated;
+        while upto < h && (0..3).all(|k| self.written[k * h + upto]) {
+            upto += 1;
+        }
+        if upto > self.calibrated {
+            let [r, g, b, ..] = self.planes else { return };
+            early.advance([r, g, b], upto);
+            self.calibrated = early.done();
+        }
+    }
+
     /// `n` samples of channel `c` at pixel `(x, y)` of the data window
     /// (bytes native-endian: the `exr` crate's, or eyetone's on the
     /// little-endian hosts it decodes on).
@@ -671,6 +718,9 @@ impl Lines<'_> {
         if self.scanlines {
             if x != 0 || n != w {
                 return Err("a scanline block holds a partial row".into());
+            }
+            if y < self.calibrated {
+                return Ok(());
             }
             self.written[k * h + y] = true;
         }
@@ -764,7 +814,7 @@ mod tests {
         let header = &meta.headers[cand.part];
         let pool = Buffers::FRESH;
         let panicked = || "decoder panicked".to_string();
-        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, pool, true)))
+        let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, pool, true, None)))
             .unwrap_or_else(|_| Some(Err(panicked())))?;
         let general =
             catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, pool, true)))
@@ -939,7 +989,7 @@ mod tests {
             let meta =
                 exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false).unwrap();
             let cand = choose(&candidates(&meta), None).unwrap();
-            read_blocks(&bytes, &cand, &meta.headers[cand.part], pool, true).unwrap().unwrap().0
+            read_blocks(&bytes, &cand, &meta.headers[cand.part], pool, true, None).unwrap().unwrap().0
         };
         let dirty = crate::buffers::Recycler::new(8);
         for _ in 0..8 {
@@ -996,7 +1046,7 @@ mod tests {
             (0..n).map(|i| Some((i, header.channels.list[i].sample_type == SampleType::F16))).collect();
         let mut planes = vec![vec![0.0f32; w * h]; n];
         let mut written = vec![false; n * h];
-        let got = decode_blocks(bytes, cand.part, header, &target, &mut planes, &mut written).ok()?;
+        let got = decode_blocks(bytes, cand.part, header, &target, (&mut planes, &mut written), None).ok()?;
         Some((got.0, got.1, header.compression))
     }
 

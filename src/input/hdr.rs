@@ -101,7 +101,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
 
 /// Decodes a Radiance file.
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
-    let FileBytes { bytes, path, number, opts, pool } = *file;
+    let FileBytes { bytes, path, number, opts, pool, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze } = header(file)?;
     let data = &bytes[data_at..];

@@ -198,55 +198,37 @@ impl Frame {
         path: PathBuf,
         width: usize,
         height: usize,
-        mut rgb: [Vec<f32>; 3],
+        rgb: [Vec<f32>; 3],
         primaries: &Chromaticities,
         nits_per_unit: f64,
         pool: Buffers<'_, f32>,
-        mut rows: Option<RowSink<'_>>,
+        rows: Option<RowSink<'_>>,
     ) -> Frame {
-        let n = width * height;
-        debug_assert!(rgb.iter().all(|p| p.len() == n));
-        let mut bad = BadPixels::default();
-        let to_xyz = primaries.rgb_to_xyz();
-        let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
-        let to709 = (!primaries.is_rec709()).then(|| primaries.to_rec709());
-        let scale = nits_per_unit as f32;
-        // Every path below writes every pixel's luminance: into the plane,
-        // or into one row handed to `rows`.
-        let mut lum = if rows.is_some() { vec![0.0; width] } else { pool.take_overwritten(n, 0.0) };
+        let cal = RowCalibrator::new(width, height, primaries, nits_per_unit, pool, rows);
+        Frame::calibrated(number, path, rgb, primaries, nits_per_unit, cal)
+    }
+
+    /// A frame of `rgb` whose rows `cal` calibrates (those it has not yet).
+    fn calibrated(
+        number: Option<i64>,
+        path: PathBuf,
+        mut rgb: [Vec<f32>; 3],
+        primaries: &Chromaticities,
+        nits_per_unit: f64,
+        mut cal: RowCalibrator<'_>,
+    ) -> Frame {
+        let (width, height) = (cal.width, cal.height);
+        debug_assert!(rgb.iter().all(|p| p.len() == width * height));
         let [r, g, b] = &mut rgb;
-        let avx2 = crate::simd::avx2();
-        for y in 0..height {
-            let (start, end) = (y * width, (y + 1) * width);
-            let lum_row = if rows.is_some() { &mut lum[..] } else { &mut lum[start..end] };
-            let row = [&mut r[start..end], &mut g[start..end], &mut b[start..end]];
-            let calibrate = Calibrate { wy, scale, to709: to709.as_ref() };
-            #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: `avx2` is only true on a CPU that has AVX2 (above the loop).
-                #[allow(unsafe_code)]
-                unsafe {
-                    calibrate.row_avx2(row, lum_row, &mut bad)
-                };
-            } else {
-                calibrate.row(row, lum_row, &mut bad);
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            calibrate.row(row, lum_row, &mut bad);
-            if let Some(sink) = rows.as_mut() {
-                sink(y, lum_row);
-            }
-        }
-        if rows.is_some() {
-            lum = Vec::new();
-        }
+        cal.advance([r, g, b], height);
+        let (lum, bad) = (cal.lum, cal.bad);
         Frame {
             number,
             path,
             width,
             height,
             rgb,
-            lum_cd_m2: lum,
+            lum_cd_m2: if cal.sink.is_some() { Vec::new() } else { lum },
             scotopic_weights: colour::scotopic_weights_rec709(primaries),
             fps: None,
             bad,
@@ -259,7 +241,131 @@ impl Frame {
     }
 }
 
-/// How [`Frame::from_rgb_in`] calibrates a row and takes its luminance.
+/// Calibrates a frame's rows in order and takes their luminance, handing
+/// each row to a [`RowSink`] or keeping a plane: after decoding
+/// ([`Frame::from_rgb_in`]), or, for an EXR whose blocks arrive in row
+/// order, block by block while their rows are still in cache (one pass over
+/// the frame's planes from memory fewer, `exr_file`).
+pub(crate) struct RowCalibrator<'s> {
+    width: usize,
+    height: usize,
+    to709: Option<[[f64; 3]; 3]>,
+    wy: [f32; 3],
+    scale: f32,
+    /// Rows calibrated so far.
+    done: usize,
+    /// The luminance plane, or one row when there is a sink.
+    lum: Vec<f32>,
+    sink: Option<RowSink<'s>>,
+    bad: BadPixels,
+    avx2: bool,
+}
+
+impl<'s> RowCalibrator<'s> {
+    fn new(
+        width: usize,
+        height: usize,
+        primaries: &Chromaticities,
+        nits_per_unit: f64,
+        pool: Buffers<'_, f32>,
+        sink: Option<RowSink<'s>>,
+    ) -> RowCalibrator<'s> {
+        let to_xyz = primaries.rgb_to_xyz();
+        // Every row is written before it is read: into the plane, or into
+        // the one row handed to the sink.
+        let lum = if sink.is_some() { vec![0.0; width] } else { pool.take_overwritten(width * height, 0.0) };
+        RowCalibrator {
+            width,
+            height,
+            to709: (!primaries.is_rec709()).then(|| primaries.to_rec709()),
+            wy: [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32],
+            scale: nits_per_unit as f32,
+            done: 0,
+            lum,
+            sink,
+            bad: BadPixels::default(),
+            avx2: crate::simd::avx2(),
+        }
+    }
+
+    /// Calibrates the rows from the last one done up to `upto` (exclusive)
+    /// of the planes, which must be final up to there.
+    pub(crate) fn advance(&mut self, [r, g, b]: [&mut [f32]; 3], upto: usize) {
+        let w = self.width;
+        let calibrate = Calibrate { wy: self.wy, scale: self.scale, to709: self.to709.as_ref() };
+        for y in self.done..upto.min(self.height) {
+            let at = y * w..(y + 1) * w;
+            let lum_row = if self.sink.is_some() { &mut self.lum[..] } else { &mut self.lum[at.clone()] };
+            let row = [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]];
+            #[cfg(target_arch = "x86_64")]
+            if self.avx2 {
+                // SAFETY: `avx2` is only true on a CPU that has AVX2 (RowCalibrator::new).
+                #[allow(unsafe_code)]
+                unsafe {
+                    calibrate.row_avx2(row, lum_row, &mut self.bad)
+                };
+            } else {
+                calibrate.row(row, lum_row, &mut self.bad);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            calibrate.row(row, lum_row, &mut self.bad);
+            if let Some(sink) = self.sink.as_mut() {
+                sink(y, lum_row);
+            }
+            self.done = y + 1;
+        }
+    }
+
+    /// Rows calibrated so far (the planes' rows above are final).
+    pub(crate) fn done(&self) -> usize {
+        self.done
+    }
+}
+
+/// A decoder's way to the [`RowCalibrator`] of the frame it decodes (the
+/// EXR block reader's; a trait object, so [`FileBytes`] needs no lifetime
+/// of the sink's).
+pub(crate) trait EarlyRows {
+    /// Starts calibrating a frame of this size, primaries and calibration
+    /// as its rows arrive; `false` if that cannot be done (started before).
+    fn start(&self, width: usize, height: usize, primaries: &Chromaticities, nits_per_unit: f64) -> bool;
+    /// Calibrates rows up to `upto` of the (final) planes.
+    fn advance(&self, rgb: [&mut [f32]; 3], upto: usize);
+    /// Rows calibrated so far (0 before starting).
+    fn done(&self) -> usize;
+}
+
+/// The [`EarlyRows`] of one [`decode`]: the sink until a decoder starts,
+/// then the calibrator.
+struct Early<'s, 'p> {
+    sink: Option<RowSink<'s>>,
+    pool: Buffers<'p, f32>,
+    cal: Option<RowCalibrator<'s>>,
+}
+
+impl EarlyRows for std::cell::RefCell<Early<'_, '_>> {
+    fn start(&self, width: usize, height: usize, primaries: &Chromaticities, nits_per_unit: f64) -> bool {
+        let mut e = self.borrow_mut();
+        if e.cal.is_some() {
+            return false;
+        }
+        let sink = e.sink.take();
+        e.cal = Some(RowCalibrator::new(width, height, primaries, nits_per_unit, e.pool, sink));
+        true
+    }
+
+    fn advance(&self, rgb: [&mut [f32]; 3], upto: usize) {
+        if let Some(c) = self.borrow_mut().cal.as_mut() {
+            c.advance(rgb, upto);
+        }
+    }
+
+    fn done(&self) -> usize {
+        self.borrow().cal.as_ref().map_or(0, RowCalibrator::done)
+    }
+}
+
+/// How a [`RowCalibrator`] calibrates a row and takes its luminance.
 struct Calibrate<'a> {
     /// Photopic luminance weights of the file's primaries.
     wy: [f32; 3],
@@ -386,6 +492,8 @@ struct FileBytes<'a> {
     number: Option<i64>,
     opts: &'a ReadOptions,
     pool: Buffers<'a, f32>,
+    /// Where a decoder may calibrate rows as they arrive ([`EarlyRows`]).
+    early: Option<&'a dyn EarlyRows>,
 }
 
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
@@ -413,19 +521,20 @@ fn decode(
     pool: Buffers<'_, f32>,
     rows: Option<RowSink<'_>>,
 ) -> Result<Frame> {
-    let file = FileBytes { bytes, path, number, opts, pool };
+    let early = std::cell::RefCell::new(Early { sink: rows, pool, cal: None });
+    let file = FileBytes { bytes, path, number, opts, pool, early: Some(&early) };
     let px = by_format(&file, exr_file::read, hdr::read)?;
-    let mut frame = Frame::from_rgb_in(
-        number,
-        path.to_path_buf(),
-        px.width,
-        px.height,
-        px.rgb,
-        &px.primaries,
-        px.calibration.nits_per_unit,
-        pool,
-        rows,
-    );
+    let Early { sink, cal, .. } = early.into_inner();
+    let nits = px.calibration.nits_per_unit;
+    let cal = match cal {
+        // A decoder starts calibrating only where its planes are the frame's.
+        Some(cal) => {
+            debug_assert_eq!((cal.width, cal.height), (px.width, px.height));
+            cal
+        }
+        None => RowCalibrator::new(px.width, px.height, &px.primaries, nits, pool, sink),
+    };
+    let mut frame = Frame::calibrated(number, path.to_path_buf(), px.rgb, &px.primaries, nits, cal);
     frame.fps = px.fps;
     frame.content_hash = content_hash(bytes);
     frame.alpha = px.alpha.map(|mut a| {
@@ -490,7 +599,11 @@ pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
     use std::io::Read as _;
     const HEAD_BYTES: u64 = 1 << 20;
     let probe = |bytes: &[u8]| {
-        by_format(&FileBytes { bytes, path, number, opts, pool: Buffers::FRESH }, exr_file::probe, hdr::probe)
+        by_format(
+            &FileBytes { bytes, path, number, opts, pool: Buffers::FRESH, early: None },
+            exr_file::probe,
+            hdr::probe,
+        )
     };
     let mut head = Vec::new();
     std::fs::File::open(path)
@@ -519,7 +632,9 @@ fn by_format<T>(
     let magic = [head[0], head[1], head[2], head[3]];
     // Some Radiance writers omit the "#?" line; their header still names the format.
     let is_radiance = magic.starts_with(b"#?") || head.windows(18).any(|w| w == b"FORMAT=32-bit_rle_");
-    let result = std::panic::catch_unwind(|| {
+    // Unwind safe: after a panic the frame is an error, and what the
+    // decoder was lent (planes, a calibrator) is dropped with it.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if magic == [0x76, 0x2f, 0x31, 0x01] {
             exr(file)
         } else if is_radiance {
@@ -527,7 +642,7 @@ fn by_format<T>(
         } else {
             Err(Error::decode(path, number, "neither OpenEXR nor Radiance HDR (unknown magic number)"))
         }
-    });
+    }));
     match result {
         Ok(r) => r,
         Err(panic) => {
@@ -593,6 +708,99 @@ mod tests {
                 assert_eq!(base.2 != (0, 0, 0), dirty || scale > 1e35, "bad pixels counted");
                 assert_eq!(base, run(true), "dirty {dirty}, scale {scale}");
             }
+        }
+    }
+
+    #[test]
+    fn rows_calibrated_as_blocks_arrive_equal_rows_calibrated_after() {
+        use exr::prelude::*;
+        // Half RGB with NaN, ±∞ and negatives, in 16-row, 1-row and 32-row
+        // blocks, top-down and bottom-up, at a calibration of 3 cd/m² a unit.
+        let (w, h) = (61, 37);
+        let px = |x: usize, y: usize| {
+            let v = ((x * 7 + y * 13) % 29) as f32 * 0.37;
+            match (x * 3 + y * 5) % 41 {
+                0 => (f16::NAN, f16::from_f32(v), f16::from_f32(v)),
+                1 => (f16::from_f32(v), f16::INFINITY, f16::from_f32(v)),
+                2 => (f16::from_f32(v), f16::from_f32(v), f16::from_f32(-v - 1.0)),
+                _ => (f16::from_f32(v), f16::from_f32(v * 0.5), f16::from_f32(v * 0.25)),
+            }
+        };
+        let opts = ReadOptions { nits_per_unit: Some(3.0), ..ReadOptions::default() };
+        let dir = tempfile::tempdir().unwrap();
+        for (compression, early) in [
+            (Compression::ZIP16, true),
+            (Compression::ZIP1, true),
+            (Compression::RLE, true),
+            (Compression::Uncompressed, true),
+            (Compression::PIZ, false),
+        ] {
+            for line_order in [LineOrder::Increasing, LineOrder::Decreasing] {
+                let path = dir.path().join(format!("{compression:?}-{line_order:?}.exr"));
+                let encoding = Encoding { compression, blocks: Blocks::ScanLines, line_order };
+                let layer = Layer::new(
+                    (w, h),
+                    LayerAttributes::named(""),
+                    encoding,
+                    SpecificChannels::rgb(|p: Vec2<usize>| px(p.x(), p.y())),
+                );
+                Image::from_layer(layer).write().non_parallel().to_file(&path).unwrap();
+                let bytes = std::fs::read(&path).unwrap();
+                // Calibrated after decoding, from the planes as the file holds them.
+                let raw: [Vec<f32>; 3] = [0, 1, 2].map(|c| {
+                    (0..w * h)
+                        .map(|i| {
+                            let (r, g, b) = px(i % w, i / w);
+                            [r, g, b][c].to_f32()
+                        })
+                        .collect()
+                });
+                let want = Frame::from_rgb(None, path.clone(), w, h, raw, &Chromaticities::REC709, 3.0);
+                // Streamed, with the rows in order, each once.
+                let mut rows = Vec::new();
+                let pool = Recycler::new(4);
+                let got = decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |y, l| {
+                    rows.push((y, l.to_vec()))
+                })
+                .unwrap();
+                let name = format!("{compression:?}, {line_order:?}");
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(got.rgb.clone().map(|p| bits(&p)), want.rgb.clone().map(|p| bits(&p)), "{name}");
+                assert_eq!(got.bad, want.bad, "{name}");
+                assert!(want.bad.nan > 0 && want.bad.inf > 0 && want.bad.negative > 0);
+                assert_eq!(
+                    rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+                    (0..h).collect::<Vec<_>>(),
+                    "{name}"
+                );
+                assert_eq!(bits(&rows.concat_rows()), bits(&want.lum_cd_m2), "{name}");
+                // Blocks other than PIZ's were calibrated by the block reader
+                // (top-down as they came, bottom-up once the top one came).
+                let cell = std::cell::RefCell::new(Early { sink: None, pool: Buffers::FRESH, cal: None });
+                let pool = Buffers::FRESH;
+                let file = FileBytes {
+                    bytes: &bytes,
+                    path: &path,
+                    number: None,
+                    opts: &opts,
+                    pool,
+                    early: Some(&cell),
+                };
+                exr_file::read(&file).unwrap();
+                let done = cell.borrow().cal.as_ref().map(RowCalibrator::done);
+                assert_eq!(done, early.then_some(h), "{name}: rows calibrated while decoding");
+            }
+        }
+    }
+
+    /// The rows of a sink, concatenated.
+    trait ConcatRows {
+        fn concat_rows(&self) -> Vec<f32>;
+    }
+
+    impl ConcatRows for Vec<(usize, Vec<f32>)> {
+        fn concat_rows(&self) -> Vec<f32> {
+            self.iter().flat_map(|(_, r)| r.iter().copied()).collect()
         }
     }
 }
