@@ -370,17 +370,14 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
     // RGB blocks whose data window is the display window are the frame's
     // planes as they are decoded: their rows can be calibrated as they come.
-    // Not PIZ's: between its 32-row blocks, whose decoder's working memory
-    // the calibration would push out of cache, it cost more than it saved
-    // (docs/bench.md).
+    // Not PIZ's, where that measured 2 % more CPU (docs/bench.md).
     let as_is = header.own_attributes.layer_position == display.position && header.layer_size == Vec2(dw, dh);
-    let early = early
-        .filter(|_| {
-            as_is
-                && matches!(cand.kind, Kind::Rgb)
-                && header.compression != exr::compression::Compression::PIZ
-        })
-        .map(|rows| EarlyStart { rows, chroma: &chroma, nits_per_unit: calibration.nits_per_unit });
+    let piz = header.compression == exr::compression::Compression::PIZ;
+    let early = early.filter(|_| as_is && !piz && matches!(cand.kind, Kind::Rgb)).map(|rows| EarlyStart {
+        rows,
+        chroma: &chroma,
+        nits_per_unit: calibration.nits_per_unit,
+    });
     let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha, early) {
         Some(planes) => {
             let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
@@ -622,7 +619,7 @@ fn decode_blocks(
     let mut chunks = exr::block::read(std::io::Cursor::new(bytes), false)
         .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
         .map_err(|e| e.to_string())?;
-    let mut put = Lines { target, planes, written, size: (w, h), scanlines, calibrated: 0 };
+    let mut put = Lines { target, planes, written, size: (w, h), scanlines, early, calibrated: 0 };
     // Ours where it reads the block exactly, else the `exr` crate's.
     let fast = super::exr_codec::handles(header);
     let u16s = super::exr_codec::words_per_sample(header);
@@ -639,7 +636,6 @@ fn decode_blocks(
                     let (x, w) = (b.position.x(), b.size.x());
                     b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
                     ours += 1;
-                    put.calibrate(early);
                     continue;
                 }
             }
@@ -650,7 +646,6 @@ fn decode_blocks(
                 let (x, y) = (line.location.position.x(), line.location.position.y());
                 put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
             }
-            put.calibrate(early);
         }
         Ok::<(), String>(())
     })?;
@@ -667,6 +662,8 @@ struct Lines<'a> {
     written: &'a mut [bool],
     size: (usize, usize),
     scanlines: bool,
+    /// Where rows go once all three colour planes hold them.
+    early: Option<&'a dyn super::EarlyRows>,
     /// Rows handed to the calibrator: final, so a block that repeats them
     /// (a damaged file) is not written over them.
     calibrated: usize,
@@ -681,10 +678,11 @@ struct EarlyStart<'a> {
 
 impl Lines<'_> {
     /// Hands the calibrator the rows that all three colour planes now hold
-    /// from the top down (scanline blocks in increasing order: each block's
-    /// rows while they are in cache; blocks in any other order wait).
-    fn calibrate(&mut self, early: Option<&dyn super::EarlyRows>) {
-        let Some(early) = early else { return };
+    /// from the top down: in scanline blocks in increasing order, each row
+    /// as soon as its last colour line is written, while it is in cache;
+    /// blocks in any other order wait.
+    fn calibrate(&mut self) {
+        let Some(early) = self.early else { return };
         let h = self.size.1;
         let mut upto = self.calibrated;
         while upto < h && (0..3).all(|k| self.written[k * h + upto]) {
@@ -749,6 +747,9 @@ impl Lines<'_> {
                     *d = f32::from_bits(w[0] as u32 | (w[1] as u32) << 16);
                 }
             }
+        }
+        if self.scanlines && y == self.calibrated && k < 3 {
+            self.calibrate();
         }
         Ok(())
     }

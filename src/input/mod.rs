@@ -793,6 +793,53 @@ mod tests {
         }
     }
 
+    #[test]
+    fn a_block_repeating_calibrated_rows_does_not_write_over_them() {
+        use exr::prelude::*;
+        // 37 rows in ZIP blocks of 16, with NaN and negative samples; then
+        // the offset table's second entry pointed at the first block, so
+        // rows 0–15 come twice (raw the second time) and rows 16–31 never.
+        let (w, h) = (23, 37);
+        let px = |x: usize, y: usize| match (x + y) % 5 {
+            0 => (f16::NAN, f16::ONE, f16::ONE),
+            1 => (f16::ONE, f16::from_f32(-2.0), f16::ONE),
+            _ => (f16::ONE, f16::ONE, f16::ONE),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("repeat.exr");
+        let encoding = Encoding {
+            compression: Compression::ZIP16,
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        };
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named(""),
+            encoding,
+            SpecificChannels::rgb(|p: Vec2<usize>| px(p.x(), p.y())),
+        );
+        Image::from_layer(layer).write().non_parallel().to_file(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+        // The table's first entry points just past the table's three entries.
+        let table =
+            (0..bytes.len() - 24).find(|&at| u64_at(&bytes, at) == at as u64 + 24).expect("offset table");
+        let first = bytes[table..table + 8].to_vec();
+        bytes[table + 8..table + 16].copy_from_slice(&first);
+        let opts = ReadOptions { nits_per_unit: Some(2.0), ..ReadOptions::default() };
+        let pool = Recycler::new(4);
+        let mut rows = 0;
+        let frame = decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |_, _| rows += 1).unwrap();
+        assert_eq!(rows, h);
+        for plane in &frame.rgb {
+            assert!(plane.iter().all(|v| v.is_finite() && *v >= 0.0), "every sample sanitised");
+        }
+        // The first block's rows are the calibrated ones (2 cd/m² a unit
+        // where the file holds 1); the rows no block holds are black.
+        assert_eq!(frame.rgb[2][..16 * w], vec![2.0; 16 * w][..]);
+        assert!(frame.rgb.iter().all(|p| p[16 * w..32 * w].iter().all(|&v| v == 0.0)));
+    }
+
     /// The rows of a sink, concatenated.
     trait ConcatRows {
         fn concat_rows(&self) -> Vec<f32>;
