@@ -103,8 +103,31 @@ fn stages(c: &mut Criterion) {
         g.bench_function(format!("deflate_png{bits}"), |b| {
             b.iter(|| pool.install(|| encode_codes(black_box(&codes), Deflate::Fast).unwrap()))
         });
+        // The same bytes by the `png` crate's own fast setting (fdeflate),
+        // which eyetone's writer of fdeflate's code replaced.
+        g.bench_function(format!("deflate_png{bits}_fdeflate"), |b| {
+            b.iter(|| pool.install(|| png_crate_fast(black_box(&codes))))
+        });
     }
     g.finish();
+}
+
+/// `codes` as PNG by the `png` crate at its fast setting (Up filter, fdeflate).
+fn png_crate_fast(codes: &eyetone::output::Codes) -> Vec<u8> {
+    let mut buf = Vec::new();
+    let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.set_depth(match codes.bit_depth {
+        BitDepth::Eight => png::BitDepth::Eight,
+        BitDepth::Sixteen => png::BitDepth::Sixteen,
+    });
+    enc.set_compression(png::Compression::Fast);
+    enc.set_filter(png::FilterType::Up);
+    let mut w = enc.write_header().expect("PNG header");
+    w.write_image_data(&codes.data).expect("PNG data");
+    w.finish().expect("PNG end");
+    buf
 }
 
 criterion_group!(benches, stages);

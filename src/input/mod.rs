@@ -737,15 +737,12 @@ mod tests {
         ] {
             for line_order in [LineOrder::Increasing, LineOrder::Decreasing] {
                 let path = dir.path().join(format!("{compression:?}-{line_order:?}.exr"));
-                let encoding = Encoding { compression, blocks: Blocks::ScanLines, line_order };
-                let layer = Layer::new(
+                let bytes = write_half_rgb(
+                    &path,
                     (w, h),
-                    LayerAttributes::named(""),
-                    encoding,
-                    SpecificChannels::rgb(|p: Vec2<usize>| px(p.x(), p.y())),
+                    Encoding { compression, blocks: Blocks::ScanLines, line_order },
+                    px,
                 );
-                Image::from_layer(layer).write().non_parallel().to_file(&path).unwrap();
-                let bytes = std::fs::read(&path).unwrap();
                 // Calibrated after decoding, from the planes as the file holds them.
                 let raw: [Vec<f32>; 3] = [0, 1, 2].map(|c| {
                     (0..w * h)
@@ -807,19 +804,12 @@ mod tests {
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("repeat.exr");
-        let encoding = Encoding {
+        let zip = Encoding {
             compression: Compression::ZIP16,
             blocks: Blocks::ScanLines,
             line_order: LineOrder::Increasing,
         };
-        let layer = Layer::new(
-            (w, h),
-            LayerAttributes::named(""),
-            encoding,
-            SpecificChannels::rgb(|p: Vec2<usize>| px(p.x(), p.y())),
-        );
-        Image::from_layer(layer).write().non_parallel().to_file(&path).unwrap();
-        let mut bytes = std::fs::read(&path).unwrap();
+        let mut bytes = write_half_rgb(&path, (w, h), zip, px);
         let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
         // The table's first entry points just past the table's three entries.
         let table =
@@ -838,6 +828,20 @@ mod tests {
         // where the file holds 1); the rows no block holds are black.
         assert_eq!(frame.rgb[2][..16 * w], vec![2.0; 16 * w][..]);
         assert!(frame.rgb.iter().all(|p| p[16 * w..32 * w].iter().all(|&v| v == 0.0)));
+    }
+
+    /// Writes a half RGB EXR of `px` at `path` with `encoding`; its bytes.
+    fn write_half_rgb(
+        path: &Path,
+        (w, h): (usize, usize),
+        encoding: exr::prelude::Encoding,
+        px: impl Fn(usize, usize) -> (exr::prelude::f16, exr::prelude::f16, exr::prelude::f16) + Sync,
+    ) -> Vec<u8> {
+        use exr::prelude::*;
+        let channels = SpecificChannels::rgb(|p: Vec2<usize>| px(p.x(), p.y()));
+        let layer = Layer::new((w, h), LayerAttributes::named(""), encoding, channels);
+        Image::from_layer(layer).write().non_parallel().to_file(path).unwrap();
+        std::fs::read(path).unwrap()
     }
 
     /// The rows of a sink, concatenated.
