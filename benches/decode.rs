@@ -51,9 +51,15 @@ fn main() {
             for _ in 0..rounds {
                 for (f, b) in files.iter().zip(&bytes) {
                     let t = Instant::now();
-                    let frame =
-                        decode_frame_streamed(b, f, None, &ReadOptions::default(), &planes, &mut |_, _| {})
-                            .unwrap();
+                    let frame = decode_frame_streamed(
+                        b,
+                        f,
+                        None,
+                        &ReadOptions::default(),
+                        &planes,
+                        &mut |_, _, _| {},
+                    )
+                    .unwrap();
                     ours.push(t.elapsed().as_secs_f64() * 1e3);
                     for p in frame.rgb {
                         planes.give(p);

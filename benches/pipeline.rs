@@ -110,7 +110,7 @@ fn io_floor(input: &str, out: &Path) -> f64 {
         let mut bytes = files.take();
         std::fs::File::open(&f.path).unwrap().read_to_end(&mut bytes).unwrap();
         let opts = ReadOptions::default();
-        let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts, &planes, &mut |_, _| {}).unwrap();
+        let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts, &planes, &mut |_, _, _| {}).unwrap();
         files.give(bytes);
         let mut data = codes.take_overwritten(fr.width * fr.height * 3, 0);
         for (i, px) in data.chunks_exact_mut(3).enumerate() {

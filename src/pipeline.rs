@@ -177,9 +177,9 @@ fn decode_and_analyse(
 ) -> Result<(Frame, FrameStats, StageTimes)> {
     let t = Instant::now();
     let mut rows = analyser.map(Analyser::rows);
-    let frame = decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l| {
+    let frame = decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l, rgb| {
         if let Some(r) = rows.as_mut() {
-            r.row(y, l)
+            r.row(y, l, Some(rgb))
         }
     })?;
     if (frame.width, frame.height) != (w, h) {

@@ -296,21 +296,21 @@ impl<'s> RowCalibrator<'s> {
         for y in self.done..upto.min(self.height) {
             let at = y * w..(y + 1) * w;
             let lum_row = if self.sink.is_some() { &mut self.lum[..] } else { &mut self.lum[at.clone()] };
-            let row = [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]];
+            let [r, g, b] = [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]];
             #[cfg(target_arch = "x86_64")]
             if self.avx2 {
                 // SAFETY: `avx2` is only true on a CPU that has AVX2 (RowCalibrator::new).
                 #[allow(unsafe_code)]
                 unsafe {
-                    calibrate.row_avx2(row, lum_row, &mut self.bad)
+                    calibrate.row_avx2([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad)
                 };
             } else {
-                calibrate.row(row, lum_row, &mut self.bad);
+                calibrate.row([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad);
             }
             #[cfg(not(target_arch = "x86_64"))]
-            calibrate.row(row, lum_row, &mut self.bad);
+            calibrate.row([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad);
             if let Some(sink) = self.sink.as_mut() {
-                sink(y, lum_row);
+                sink(y, lum_row, [r, g, b]);
             }
             self.done = y + 1;
         }
@@ -557,8 +557,9 @@ fn decode(
     Ok(frame)
 }
 
-/// Takes each row of a frame's luminance, cd/m², in order: `(row, values)`.
-pub type RowSink<'a> = &'a mut dyn FnMut(usize, &[f32]);
+/// Takes each row of a frame's luminance, cd/m², in order, with the same
+/// row of its (calibrated, Rec.709) planes: `(row, luminance, [r, g, b])`.
+pub type RowSink<'a> = &'a mut dyn FnMut(usize, &[f32], [&[f32]; 3]);
 
 /// A decoder's output: linear RGB planes in the file's primaries and units.
 pub(crate) struct Pixels {
@@ -756,14 +757,20 @@ mod tests {
                 // Streamed, with the rows in order, each once.
                 let mut rows = Vec::new();
                 let pool = Recycler::new(4);
-                let got = decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |y, l| {
-                    rows.push((y, l.to_vec()))
+                let mut rgb_rows: [Vec<f32>; 3] = Default::default();
+                let got = decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |y, l, rgb| {
+                    rows.push((y, l.to_vec()));
+                    for (all, row) in rgb_rows.iter_mut().zip(rgb) {
+                        all.extend_from_slice(row);
+                    }
                 })
                 .unwrap();
                 let name = format!("{compression:?}, {line_order:?}");
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(got.rgb.clone().map(|p| bits(&p)), want.rgb.clone().map(|p| bits(&p)), "{name}");
                 assert_eq!(got.bad, want.bad, "{name}");
+                // The sink's RGB rows are the frame's planes as they end.
+                assert_eq!(rgb_rows.map(|p| bits(&p)), want.rgb.clone().map(|p| bits(&p)), "{name}");
                 assert!(want.bad.nan > 0 && want.bad.inf > 0 && want.bad.negative > 0);
                 assert_eq!(
                     rows.iter().map(|r| r.0).collect::<Vec<_>>(),
@@ -819,7 +826,8 @@ mod tests {
         let opts = ReadOptions { nits_per_unit: Some(2.0), ..ReadOptions::default() };
         let pool = Recycler::new(4);
         let mut rows = 0;
-        let frame = decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |_, _| rows += 1).unwrap();
+        let frame =
+            decode_frame_streamed(&bytes, &path, None, &opts, &pool, &mut |_, _, _| rows += 1).unwrap();
         assert_eq!(rows, h);
         for plane in &frame.rgb {
             assert!(plane.iter().all(|v| v.is_finite() && *v >= 0.0), "every sample sanitised");

@@ -159,8 +159,12 @@ impl Analyser {
     pub fn analyse(&self, frame: &Frame) -> FrameStats {
         let w = self.view.width;
         let mut rows = self.rows();
+        let planes = frame.rgb.iter().all(|p| p.len() == frame.lum_cd_m2.len());
         for (y, row) in frame.lum_cd_m2.chunks_exact(w.max(1)).enumerate() {
-            rows.row(y, row);
+            let at = y * w..(y + 1) * w;
+            let rgb =
+                planes.then(|| [&frame.rgb[0][at.clone()], &frame.rgb[1][at.clone()], &frame.rgb[2][at]]);
+            rows.row(y, row, rgb);
         }
         rows.finish(frame)
     }
@@ -175,6 +179,8 @@ impl Analyser {
             blocks: vec![0.0; self.view.cells() * self.fine.0 * self.fine.1],
             block_row: 0,
             values: vec![0.0; self.samples.index.len()],
+            sample_rgb: vec![[0.0; 3]; self.samples.index.len()],
+            rgb_rows: true,
             next_sample: 0,
             next_row: 0,
             lo: f32::INFINITY,
@@ -188,7 +194,7 @@ impl Analyser {
         &self,
         fov: Vec<f32>,
         structure: Structure,
-        values: &[f32],
+        (values, sample_rgb): (&[f32], Option<&[[f32; 3]]>),
         (lum_min, lum_max): (f32, f32),
         frame: &Frame,
     ) -> FrameStats {
@@ -202,7 +208,7 @@ impl Analyser {
         for (&v, &w) in values.iter().zip(&self.samples.weight) {
             samples.add(v as f64, w);
         }
-        let scotopic_ratio = self.scotopic_ratio(values, frame);
+        let scotopic_ratio = self.scotopic_ratio(values, sample_rgb, frame);
         FrameStats {
             number: frame.number,
             width: frame.width,
@@ -222,17 +228,26 @@ impl Analyser {
 
     /// `exp(mean ln(Ys/Y))` over the samples with light, weighted as in the
     /// histogram, with `Ys` the normalised scotopic luminance (grey: Ys = Y),
-    /// clamped to [1e-3, 1e3]; 1 without samples or planes.
-    fn scotopic_ratio(&self, values: &[f32], frame: &Frame) -> f64 {
+    /// clamped to [1e-3, 1e3]; 1 without samples or planes. The samples'
+    /// RGB as the rows gave them (`sample_rgb`), else from the planes: the
+    /// same values, but read from a frame's planes at random they were a
+    /// cache miss each (docs/bench.md).
+    fn scotopic_ratio(&self, values: &[f32], sample_rgb: Option<&[[f32; 3]]>, frame: &Frame) -> f64 {
         let n = frame.width * frame.height;
         if frame.rgb.iter().any(|p| p.len() != n) {
             return 1.0;
         }
         let w = frame.scotopic_weights;
         let (mut sw, mut swl) = (0.0f64, 0.0f64);
-        for ((&y, &i), &wt) in values.iter().zip(&self.samples.index).zip(&self.samples.weight) {
+        for (k, ((&y, &i), &wt)) in
+            values.iter().zip(&self.samples.index).zip(&self.samples.weight).enumerate()
+        {
             let i = i as usize;
-            let ys = w[0] * frame.rgb[0][i] + w[1] * frame.rgb[1][i] + w[2] * frame.rgb[2][i];
+            let [r, g, b] = match sample_rgb {
+                Some(s) => s[k],
+                None => [frame.rgb[0][i], frame.rgb[1][i], frame.rgb[2][i]],
+            };
+            let ys = w[0] * r + w[1] * g + w[2] * b;
             if (y as f64) >= LUM_MIN_CD_M2 && ys > 0.0 {
                 sw += wt;
                 swl += wt * (ys as f64 / y as f64).ln();
@@ -258,6 +273,9 @@ pub struct RowStats<'a> {
     block_row: usize,
     /// Each histogram sample's luminance, in the pattern's order.
     values: Vec<f32>,
+    /// Each sample's RGB, when every row came with its RGB (`rgb_rows`).
+    sample_rgb: Vec<[f32; 3]>,
+    rgb_rows: bool,
     /// The next sample of [`SamplePattern::by_index`] to take.
     next_sample: usize,
     next_row: usize,
@@ -266,10 +284,11 @@ pub struct RowStats<'a> {
 }
 
 impl RowStats<'_> {
-    /// Takes luminance row `y` (cd/m², finite and ≥ 0); rows come in order.
+    /// Takes luminance row `y` (cd/m², finite and ≥ 0) and, if the frame
+    /// has them, the same row of its Rec.709 planes; rows come in order.
     /// A row out of order or of another width than the view's is ignored (a
     /// frame of the wrong size, which its caller rejects: see [`RowStats::complete`]).
-    pub fn row(&mut self, y: usize, lum: &[f32]) {
+    pub fn row(&mut self, y: usize, lum: &[f32], rgb: Option<[&[f32]; 3]>) {
         let view = &self.analyser.view;
         let w = view.width;
         if y != self.next_row || lum.len() != w || y >= view.height {
@@ -288,11 +307,17 @@ impl RowStats<'_> {
         }
         let pattern = &self.analyser.samples;
         let row_start = (y * w) as u32;
+        let rgb = rgb.filter(|c| c.iter().all(|p| p.len() == w));
+        self.rgb_rows &= rgb.is_some();
         while let Some(&(i, k)) = pattern.by_index.get(self.next_sample) {
             if i >= row_start + w as u32 {
                 break;
             }
-            self.values[k as usize] = lum[(i - row_start) as usize];
+            let x = (i - row_start) as usize;
+            self.values[k as usize] = lum[x];
+            if let Some([r, g, b]) = rgb {
+                self.sample_rgb[k as usize] = [r[x], g[x], b[x]];
+            }
             self.next_sample += 1;
         }
         let (lo, hi) = min_max(lum);
@@ -330,7 +355,8 @@ impl RowStats<'_> {
             })
             .collect();
         let structure = Structure::from_block_means(nx, ny, &means);
-        an.stats_from(fov, structure, &self.values, (self.lo, self.hi), frame)
+        let sample_rgb = self.rgb_rows.then_some(&self.sample_rgb[..]);
+        an.stats_from(fov, structure, (&self.values, sample_rgb), (self.lo, self.hi), frame)
     }
 }
 
@@ -395,7 +421,7 @@ mod tests {
             let want = an.stats_from(
                 stats.fovea_cd_m2.clone(),
                 structure,
-                &values,
+                (&values, None),
                 min_max(&frame.lum_cd_m2),
                 &frame,
             );
