@@ -4,8 +4,8 @@
 //! gather), so it runs on any x86-64 machine. A few measured hot loops are
 //! compiled a second time with a wider instruction set and called when the
 //! CPU has it (`is_x86_feature_detected!`, a cached load): the row loops of
-//! rendering (AVX2: eight floats a vector) and the PNG deflate's bit writer
-//! (BMI2: shifts by any register). Both versions run the same operations in
+//! rendering and of calibration (AVX2: eight floats a vector) and the PNG
+//! deflate's bit writer (BMI2: shifts by any register). Both versions run the same operations in
 //! the same order (AVX2 alone enables no fused multiply-add, and nothing is
 //! reassociated), so they give the same bits; tests compare them. The 8-bit
 //! quantiser had an AVX2 version by gathers until it measured 2.8× slower
