@@ -53,8 +53,8 @@ struct Quantiser {
     steps: usize,
 }
 
-/// A guess-table entry of [`Quantiser`] (`repr(C)`: the AVX2 quantiser
-/// gathers its fields by offset).
+/// A guess-table entry of [`Quantiser`]: a bucket's first edge and the
+/// code below it, side by side so one 8-byte load reads both.
 #[derive(Debug, Clone, Copy)]
 #[repr(C)]
 struct Bucket {
@@ -257,7 +257,8 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
 /// NaN (as the renderer's scaling leaves them): the same codes, with a
 /// compare and select less per 8-bit sample. Scalar: one 8-byte table load
 /// and one compare a sample. An AVX2 version by gathers was 2.8× slower
-/// than this on a CPU with Intel's gather (GDS) mitigation (docs/bench.md).
+/// than this on the development machine's Ice Lake host, whose gathers are
+/// slow (likely Intel's gather data sampling mitigation; docs/bench.md).
 pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
     match bit_depth {
         BitDepth::Eight => {

@@ -9,7 +9,7 @@
 //! the same order (AVX2 alone enables no fused multiply-add, and nothing is
 //! reassociated), so they give the same bits; tests compare them. The 8-bit
 //! quantiser had an AVX2 version by gathers until it measured 2.8× slower
-//! than the scalar one on a CPU with Intel's gather (GDS) mitigation. Calling a function
+//! than the scalar one on a host whose gathers are slow (docs/bench.md). Calling a function
 //! compiled for a feature the caller was not compiled for is the crate's
 //! only `unsafe`: each call sits behind the detection, with its reason.
 
