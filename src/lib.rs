@@ -54,6 +54,8 @@ pub mod resume;
 pub mod rows;
 mod simd;
 pub mod stats;
+#[cfg(test)]
+mod testing;
 pub mod view;
 
 pub use error::{Error, OptionError, Result, RunDifference, SequenceError, Setting};

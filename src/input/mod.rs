@@ -661,13 +661,8 @@ mod tests {
     fn avx2_calibration_gives_the_baseline_bits() {
         // Clean rows, and rows with NaN, ±∞, negatives and −0; with no
         // calibration, a factor, one that overflows, and other primaries.
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut raw = crate::testing::xorshift(0x853c_49e6_748f_ea9b);
+        let mut next = move || (raw() >> 40) as f32 / (1u64 << 24) as f32;
         let odd = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, -0.0, 3e38, 1e-42];
         let p3 = Chromaticities {
             red: [0.68, 0.32],

@@ -445,13 +445,7 @@ mod tests {
     #[test]
     fn the_same_bytes_as_fdeflate_for_runs_of_every_length_and_place() {
         let code = Code::get().expect("fdeflate's header reads");
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::testing::xorshift(0x9e37_79b9_7f4a_7c15);
         // Rows of every length 0..40 and some long ones, with zero runs of
         // 1 to 700 bytes at random places (across words, at row ends), and
         // every byte value.

@@ -222,13 +222,8 @@ mod tests {
     fn fast_png_has_the_png_crates_bytes() {
         // A smooth gradient (deflates), white noise (stored: deflate would
         // grow it), one pixel, at both depths; into a dirty recycled buffer.
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut noise = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 24) as u8
-        };
+        let mut raw = crate::testing::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut noise = move || (raw() >> 24) as u8;
         for bit_depth in [BitDepth::Eight, BitDepth::Sixteen] {
             for (width, height, kind) in [(97, 61, "smooth"), (64, 40, "noise"), (1, 1, "pixel")] {
                 let n = width * height * 3 * bit_depth.bytes();
