@@ -368,12 +368,13 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     // image reader.
     let want_alpha = opts.alpha == super::AlphaMode::Keep;
     let calibration = super::Calibration::resolve(opts.nits_per_unit, white_luminance);
-    // RGB blocks whose data window is the display window are the frame's
-    // planes as they are decoded: their rows can be calibrated as they come.
+    // Blocks whose data window is the display window are the frame's planes
+    // as they are decoded: their rows can be calibrated as they come (RGB
+    // scanlines, read_blocks decides).
     // Not PIZ's, where that measured 2 % more CPU (docs/bench.md).
     let as_is = header.own_attributes.layer_position == display.position && header.layer_size == Vec2(dw, dh);
     let piz = header.compression == exr::compression::Compression::PIZ;
-    let early = early.filter(|_| as_is && !piz && matches!(cand.kind, Kind::Rgb)).map(|rows| EarlyStart {
+    let early = early.filter(|_| as_is && !piz).map(|rows| EarlyStart {
         rows,
         chroma: &chroma,
         nits_per_unit: calibration.nits_per_unit,
@@ -691,7 +692,7 @@ impl Lines<'_> {
         if upto > self.calibrated {
             let [r, g, b, ..] = self.planes else { return };
             early.advance([r, g, b], upto);
-            self.calibrated = early.done();
+            self.calibrated = upto;
         }
     }
 

@@ -315,11 +315,6 @@ impl<'s> RowCalibrator<'s> {
             self.done = y + 1;
         }
     }
-
-    /// Rows calibrated so far (the planes' rows above are final).
-    pub(crate) fn done(&self) -> usize {
-        self.done
-    }
 }
 
 /// A decoder's way to the [`RowCalibrator`] of the frame it decodes (the
@@ -329,10 +324,9 @@ pub(crate) trait EarlyRows {
     /// Starts calibrating a frame of this size, primaries and calibration
     /// as its rows arrive; `false` if that cannot be done (started before).
     fn start(&self, width: usize, height: usize, primaries: &Chromaticities, nits_per_unit: f64) -> bool;
-    /// Calibrates rows up to `upto` of the (final) planes.
+    /// Calibrates rows up to `upto` of the (final) planes (all of them,
+    /// once started).
     fn advance(&self, rgb: [&mut [f32]; 3], upto: usize);
-    /// Rows calibrated so far (0 before starting).
-    fn done(&self) -> usize;
 }
 
 /// The [`EarlyRows`] of one [`decode`]: the sink until a decoder starts,
@@ -358,10 +352,6 @@ impl EarlyRows for std::cell::RefCell<Early<'_, '_>> {
         if let Some(c) = self.borrow_mut().cal.as_mut() {
             c.advance(rgb, upto);
         }
-    }
-
-    fn done(&self) -> usize {
-        self.borrow().cal.as_ref().map_or(0, RowCalibrator::done)
     }
 }
 
@@ -786,7 +776,7 @@ mod tests {
                     early: Some(&cell),
                 };
                 exr_file::read(&file).unwrap();
-                let done = cell.borrow().cal.as_ref().map(RowCalibrator::done);
+                let done = cell.borrow().cal.as_ref().map(|c| c.done);
                 assert_eq!(done, early.then_some(h), "{name}: rows calibrated while decoding");
             }
         }
