@@ -392,7 +392,9 @@ mod tests {
                 "t".into(),
                 w,
                 h,
-                [lum.clone(), lum.clone(), lum.clone()],
+                // Coloured, so each sample's scotopic luminance depends on
+                // which pixel's RGB it took.
+                [lum.clone(), lum.iter().map(|v| v * 0.5).collect(), lum.iter().map(|v| v * 0.25).collect()],
                 &crate::colour::Chromaticities::REC709,
                 1.0,
             );
