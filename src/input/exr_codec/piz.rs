@@ -105,11 +105,15 @@ pub(crate) fn decompress<'a>(
 
 /// The table from bitmap index to value (`lut`), and the largest index.
 fn reverse_lut(bitmap: &[u8; BITMAP_SIZE], lut: &mut [u16; 1 << 16], len: &mut usize) -> u16 {
+    // The set bits in order, a 64-bit word at a time (bit i of the bitmap
+    // is bit i % 64 of little-endian word i / 64); value 0 always counts.
     let mut k = 0;
-    for i in 0..=u16::MAX {
-        if i == 0 || bitmap[i as usize >> 3] & (1 << (i & 7)) != 0 {
-            lut[k] = i;
+    for (w, word) in bitmap.chunks_exact(8).enumerate() {
+        let mut bits = u64::from_le_bytes(word.try_into().unwrap_or([0; 8])) | (w == 0) as u64;
+        while bits != 0 {
+            lut[k] = (w * 64) as u16 + bits.trailing_zeros() as u16;
             k += 1;
+            bits &= bits - 1;
         }
     }
     // Entries past the values are 0, as OpenEXR's: only those the last
@@ -237,6 +241,23 @@ fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
 /// before repeats). The stream must hold exactly the values, in exactly
 /// `n_bits` bits.
 fn decode(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::bmi2() {
+        // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
+        #[allow(unsafe_code)]
+        return unsafe { decode_bmi2(stream, n_bits, rlc, s) };
+    }
+    decode_any(stream, n_bits, rlc, s)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "bmi1,bmi2,lzcnt")]
+fn decode_bmi2(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
+    decode_any(stream, n_bits, rlc, s)
+}
+
+#[inline(always)]
+fn decode_any(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
     let out = &mut s.values[..];
     let (table, long, lengths) = (&*s.table, &s.long_syms, &s.long_lengths);
     let mut r = Bits { data: stream, pos: 0, buf: 0, have: 0 };
