@@ -629,23 +629,52 @@ fn decode_blocks(
     thread_local! {
         static SCRATCH: std::cell::RefCell<super::exr_codec::BlockScratch> = Default::default();
     }
-    SCRATCH.with_borrow_mut(|scratch| {
-        while let Some(chunk) = chunks.next() {
-            let chunk = chunk.map_err(|e| e.to_string())?;
-            if fast {
-                if let Ok(b) = super::exr_codec::decompress(header, &u16s, &chunk, scratch) {
-                    let (x, w) = (b.position.x(), b.size.x());
-                    b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
-                    ours += 1;
-                    continue;
-                }
-            }
-            theirs += 1;
-            let block = exr::block::UncompressedBlock::decompress_chunk(chunk, chunks.meta_data(), false)
+    let meta = chunks.meta_data().clone();
+    let exr_crate_s =
+        |chunk: exr::block::chunk::Chunk, put: &mut Lines<'_>| -> std::result::Result<(), String> {
+            let block = exr::block::UncompressedBlock::decompress_chunk(chunk, &meta, false)
                 .map_err(|e| e.to_string())?;
             for line in block.lines(&header.channels) {
                 let (x, y) = (line.location.position.x(), line.location.position.y());
                 put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
+            }
+            Ok(())
+        };
+    let pairs = fast && header.compression == exr::compression::Compression::PIZ;
+    SCRATCH.with_borrow_mut(|scratch| {
+        while let Some(chunk) = chunks.next() {
+            let chunk = chunk.map_err(|e| e.to_string())?;
+            // PIZ blocks two at a time (their Huffman streams overlap).
+            let next = if pairs { chunks.next().transpose().map_err(|e| e.to_string())? } else { None };
+            if let Some(next) = &next {
+                if let Some(both) = super::exr_codec::decompress_two(header, &u16s, [&chunk, next], scratch) {
+                    for (block, chunk) in both.into_iter().zip([&chunk, next]) {
+                        match block {
+                            Ok(b) => {
+                                let (x, w) = (b.position.x(), b.size.x());
+                                b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                                ours += 1;
+                            }
+                            Err(_) => {
+                                exr_crate_s(chunk.clone(), &mut put)?;
+                                theirs += 1;
+                            }
+                        }
+                    }
+                    continue;
+                }
+            }
+            for chunk in std::iter::once(chunk).chain(next) {
+                if fast {
+                    if let Ok(b) = super::exr_codec::decompress(header, &u16s, &chunk, scratch) {
+                        let (x, w) = (b.position.x(), b.size.x());
+                        b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                        ours += 1;
+                        continue;
+                    }
+                }
+                exr_crate_s(chunk, &mut put)?;
+                theirs += 1;
             }
         }
         Ok::<(), String>(())

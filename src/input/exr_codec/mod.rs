@@ -24,6 +24,8 @@ use exr::meta::header::Header;
 pub(crate) struct BlockScratch {
     zip: zip::ZipScratch,
     piz: piz::PizScratch,
+    /// The second block of a PIZ pair ([`decompress_two`]).
+    piz2: piz::PizScratch,
 }
 
 /// A decompressed block: where it lies in the data window (pixels, from
@@ -119,22 +121,11 @@ pub(crate) fn decompress<'a>(
     chunk: &'a Chunk,
     s: &'a mut BlockScratch,
 ) -> std::result::Result<Block<'a>, &'static str> {
-    let indices = header.get_block_data_indices(&chunk.compressed_block).map_err(|_| "block index")?;
-    let bounds = header.get_absolute_block_pixel_coordinates(indices).map_err(|_| "block bounds")?;
-    bounds.validate(Some(header.layer_size)).map_err(|_| "block bounds")?;
-    let position = bounds.position.to_usize("block position").map_err(|_| "block position")?;
-    let size = bounds.size;
-    let data = match &chunk.compressed_block {
-        CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
-        CompressedBlock::Tile(t) => &t.compressed_pixels_le,
-        _ => return Err("deep block"),
-    };
-    let expected = size.area() * header.channels.bytes_per_pixel;
-    // A block that would not compress is stored as it is (OpenEXR, and the
-    // `exr` crate's reading of it).
-    if data.len() == expected {
+    let Located { position, size, data, stored } = locate(header, chunk)?;
+    if stored {
         return Ok(Block { position, size, samples: Samples::Interleaved(data) });
     }
+    let expected = size.area() * header.channels.bytes_per_pixel;
     let samples = match header.compression {
         Compression::ZIP1 | Compression::ZIP16 | Compression::RLE => {
             let bytes = if header.compression == Compression::RLE {
@@ -150,4 +141,55 @@ pub(crate) fn decompress<'a>(
         _ => return Err("stored block of the wrong size"),
     };
     Ok(Block { position, size, samples })
+}
+
+/// Two PIZ chunks as [`decompress`] reads each, their Huffman streams
+/// decoded in one loop ([`piz::decompress_two`]); `None` when they are not
+/// two PIZ-compressed blocks (the caller takes them one by one).
+pub(crate) fn decompress_two<'a>(
+    header: &Header,
+    u16s: &[usize],
+    chunks: [&'a Chunk; 2],
+    s: &'a mut BlockScratch,
+) -> Option<[std::result::Result<Block<'a>, &'static str>; 2]> {
+    if header.compression != Compression::PIZ {
+        return None;
+    }
+    let (a, b) = (locate(header, chunks[0]).ok()?, locate(header, chunks[1]).ok()?);
+    if a.stored || b.stored {
+        return None;
+    }
+    let sizes = [(a.size.x(), a.size.y()), (b.size.x(), b.size.y())];
+    let [va, vb] = piz::decompress_two([a.data, b.data], u16s, sizes, [&mut s.piz, &mut s.piz2]);
+    let block = |at: &Located<'_>, v: &'a [u16]| Block {
+        position: at.position,
+        size: at.size,
+        samples: Samples::Planar(v),
+    };
+    Some([va.map(|v| block(&a, v)), vb.map(|v| block(&b, v))])
+}
+
+/// Where a chunk's block lies and its bytes.
+struct Located<'a> {
+    position: Vec2<usize>,
+    size: Vec2<usize>,
+    data: &'a [u8],
+    /// Stored as it is: a block that would not compress (OpenEXR, and the
+    /// `exr` crate's reading of it).
+    stored: bool,
+}
+
+fn locate<'a>(header: &Header, chunk: &'a Chunk) -> std::result::Result<Located<'a>, &'static str> {
+    let indices = header.get_block_data_indices(&chunk.compressed_block).map_err(|_| "block index")?;
+    let bounds = header.get_absolute_block_pixel_coordinates(indices).map_err(|_| "block bounds")?;
+    bounds.validate(Some(header.layer_size)).map_err(|_| "block bounds")?;
+    let position = bounds.position.to_usize("block position").map_err(|_| "block position")?;
+    let size = bounds.size;
+    let data = match &chunk.compressed_block {
+        CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
+        CompressedBlock::Tile(t) => &t.compressed_pixels_le,
+        _ => return Err("deep block"),
+    };
+    let stored = data.len() == size.area() * header.channels.bytes_per_pixel;
+    Ok(Located { position, size, data, stored })
 }

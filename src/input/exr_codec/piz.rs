@@ -59,9 +59,70 @@ impl Default for PizScratch {
 pub(crate) fn decompress<'a>(
     input: &[u8],
     u16s: &[usize],
-    (width, height): (usize, usize),
+    size: (usize, usize),
     s: &'a mut PizScratch,
 ) -> Result<&'a [u16]> {
+    let block = prepare(input, u16s, size, s)?;
+    block.stream(s).run_alone()?;
+    Ok(finish(u16s, size, block.max_value, s))
+}
+
+/// Two blocks as [`decompress`] decodes each, their Huffman streams in one
+/// loop: a stream's symbols wait on each other (each code's length says
+/// where the next starts), two independent streams overlap in the CPU.
+pub(crate) fn decompress_two<'a>(
+    inputs: [&[u8]; 2],
+    u16s: &[usize],
+    sizes: [(usize, usize); 2],
+    [s0, s1]: [&'a mut PizScratch; 2],
+) -> [Result<&'a [u16]>; 2] {
+    let (b0, b1) = (prepare(inputs[0], u16s, sizes[0], s0), prepare(inputs[1], u16s, sizes[1], s1));
+    let decoded = match (&b0, &b1) {
+        (Ok(p0), Ok(p1)) => Stream::run_two(&mut p0.stream(s0), &mut p1.stream(s1)),
+        (Ok(p0), Err(e)) => [p0.stream(s0).run_alone(), Err(*e)],
+        (Err(e), Ok(p1)) => [Err(*e), p1.stream(s1).run_alone()],
+        (Err(e0), Err(e1)) => [Err(*e0), Err(*e1)],
+    };
+    let [d0, d1] = decoded;
+    let finished = |d: Result<()>, b: Result<Prepared<'_>>, size, s: &'a mut PizScratch| {
+        d.map(|()| finish(u16s, size, b.map_or(0, |b| b.max_value), s))
+    };
+    [finished(d0, b0, sizes[0], s0), finished(d1, b1, sizes[1], s1)]
+}
+
+/// A block read up to its Huffman stream, its decoder built.
+struct Prepared<'i> {
+    stream: &'i [u8],
+    n_bits: u64,
+    /// The run-length symbol.
+    rlc: u32,
+    /// The largest bitmap index (the wavelet's range).
+    max_value: u16,
+}
+
+impl<'i> Prepared<'i> {
+    /// The block's stream, decoding into `s.values`.
+    fn stream<'a>(&self, s: &'a mut PizScratch) -> Stream<'a>
+    where
+        'i: 'a,
+    {
+        Stream {
+            at: Cursor { r: Bits { data: self.stream, pos: 0, buf: 0, have: 0 }, produced: 0 },
+            out: &mut s.values[..],
+            code: Code { table: &s.table, long: &s.long_syms, lengths: &s.long_lengths, rlc: self.rlc },
+            n_bits: self.n_bits,
+        }
+    }
+}
+
+/// The bitmap, the value table and the Huffman code of a block, and room
+/// for its values in `s.values`.
+fn prepare<'i>(
+    input: &'i [u8],
+    u16s: &[usize],
+    (width, height): (usize, usize),
+    s: &mut PizScratch,
+) -> Result<Prepared<'i>> {
     let total: usize = u16s.iter().sum::<usize>() * width * height;
     let word = |at: usize| input.get(at..at + 2).map(|b| u16::from_le_bytes([b[0], b[1]]) as usize);
     let (min_nz, max_nz) = (word(0).ok_or("short")?, word(2).ok_or("short")?);
@@ -87,7 +148,17 @@ pub(crate) fn decompress<'a>(
     // Every value is written by a successful decode (it checks the count),
     // so the old ones are not cleared.
     s.values.resize(total, 0);
-    huffman(&input[at..], s)?;
+    let (stream, n_bits, rlc) = huffman_code(&input[at..], s)?;
+    Ok(Prepared { stream, n_bits, rlc, max_value })
+}
+
+/// The wavelet inverse and the value table over the decoded `s.values`.
+fn finish<'a>(
+    u16s: &[usize],
+    (width, height): (usize, usize),
+    max_value: u16,
+    s: &'a mut PizScratch,
+) -> &'a [u16] {
     let mut start = 0;
     for &n in u16s {
         let len = width * height * n;
@@ -100,7 +171,7 @@ pub(crate) fn decompress<'a>(
     for v in s.values.iter_mut() {
         *v = s.lut[*v as usize];
     }
-    Ok(&s.values)
+    &s.values
 }
 
 /// The table from bitmap index to value (`lut`), and the largest index.
@@ -125,8 +196,9 @@ fn reverse_lut(bitmap: &[u8; BITMAP_SIZE], lut: &mut [u16; 1 << 16], len: &mut u
     (k - 1) as u16
 }
 
-/// OpenEXR's Huffman stream (`hufUncompress`) into `s.values`, exactly.
-fn huffman(input: &[u8], s: &mut PizScratch) -> Result<()> {
+/// The code of OpenEXR's Huffman stream (`hufUncompress`), built into `s`:
+/// the stream's bytes, its bit count and its run-length symbol.
+fn huffman_code<'i>(input: &'i [u8], s: &mut PizScratch) -> Result<(&'i [u8], u64, u32)> {
     let u32_at = |k: usize| input.get(k..k + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64);
     let (im, i_max, n_bits) =
         (u32_at(0).ok_or("short")?, u32_at(4).ok_or("short")?, u32_at(12).ok_or("short")?);
@@ -174,7 +246,7 @@ fn huffman(input: &[u8], s: &mut PizScratch) -> Result<()> {
         return Err("bit count");
     }
     build_decoder(s, i_max as usize)?;
-    decode(stream, n_bits, i_max as u32, s)
+    Ok((stream, n_bits, i_max as u32))
 }
 
 /// The decoder of the code lengths `s.coded`: canonical
@@ -236,82 +308,203 @@ fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     Ok(())
 }
 
-/// Huffman symbols of `n_bits` bits of `stream` into `s.values`, with
-/// `rlc` the run-length symbol (followed by 8 bits: how often the value
-/// before repeats). The stream must hold exactly the values, in exactly
-/// `n_bits` bits.
-fn decode(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
-    #[cfg(target_arch = "x86_64")]
-    if crate::simd::bmi2() {
-        // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
-        #[allow(unsafe_code)]
-        return unsafe { decode_bmi2(stream, n_bits, rlc, s) };
+/// One block's Huffman symbols being decoded into `out`: `n_bits` bits
+/// of codes. The stream must hold exactly the values, in exactly `n_bits`
+/// bits.
+struct Stream<'a> {
+    at: Cursor<'a>,
+    out: &'a mut [u16],
+    code: Code<'a>,
+    n_bits: u64,
+}
+
+/// Where a stream's decoding is: copied into a local for the loops, so
+/// that the compiler keeps it in registers (it cannot tell that writes to
+/// `out` leave a field behind a reference alone).
+#[derive(Clone, Copy)]
+struct Cursor<'a> {
+    r: Bits<'a>,
+    produced: usize,
+}
+
+/// A block's Huffman code ([`build_decoder`]) and its run-length symbol
+/// `rlc` (followed by 8 bits: how often the value before repeats).
+#[derive(Clone, Copy)]
+struct Code<'a> {
+    table: &'a [u32; 1 << TABLE_BITS],
+    long: &'a [u32],
+    lengths: &'a [(u64, u64, u64, usize)],
+    rlc: u32,
+}
+
+/// Both streams' error, and which stream it is (0 or 1).
+type Which = std::result::Result<(), (usize, &'static str)>;
+
+impl Stream<'_> {
+    /// The whole stream, alone.
+    fn run_alone(&mut self) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::bmi2() {
+            // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
+            #[allow(unsafe_code)]
+            return unsafe { self.run_alone_bmi2() };
+        }
+        self.run_alone_any()
     }
-    decode_any(stream, n_bits, rlc, s)
-}
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "bmi1,bmi2,lzcnt")]
-fn decode_bmi2(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
-    decode_any(stream, n_bits, rlc, s)
-}
+    /// [`Stream::run_alone`] compiled with BMI2 (shifts by a register in
+    /// one instruction, off the `cl` register).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "bmi1,bmi2,lzcnt")]
+    fn run_alone_bmi2(&mut self) -> Result<()> {
+        self.run_alone_any()
+    }
 
-#[inline(always)]
-fn decode_any(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Result<()> {
-    let out = &mut s.values[..];
-    let (table, long, lengths) = (&*s.table, &s.long_syms, &s.long_lengths);
-    let mut r = Bits { data: stream, pos: 0, buf: 0, have: 0 };
-    let mut produced = 0usize;
-    while produced < out.len() {
-        r.refill();
-        // Four short codes a refill while the buffer holds them (57 bits ≥
-        // 4 × 12) and the output has room: no checks between them.
-        while r.have >= 4 * TABLE_BITS as u64 && produced + 4 <= out.len() {
-            let dst = &mut out[produced..produced + 4];
-            let mut k = 0;
-            while k < 4 {
-                let e = table[(r.buf >> (64 - TABLE_BITS)) as usize];
-                let l = e & 0xff;
-                if l.wrapping_sub(1) >= TABLE_BITS {
+    #[inline(always)]
+    fn run_alone_any(&mut self) -> Result<()> {
+        let (mut c, code, out) = (self.at, self.code, &mut *self.out);
+        while c.produced < out.len() {
+            c.r.refill();
+            while c.can_take_four(out.len()) && code.four(&mut c, out) {
+                c.r.refill();
+            }
+            code.shorts(&mut c, out);
+            if c.produced < out.len() {
+                code.one(&mut c, out)?;
+            }
+        }
+        self.at = c;
+        // Exactly the stream's bits: no code reached into the padding, and
+        // no code is left unread.
+        if c.r.consumed() != self.n_bits {
+            return Err("stream length disagrees with its bit count");
+        }
+        Ok(())
+    }
+
+    /// Two whole streams, their short codes interleaved; each result is
+    /// its own stream's.
+    fn run_two(a: &mut Self, b: &mut Self) -> [Result<()>; 2] {
+        #[cfg(target_arch = "x86_64")]
+        let stopped = if crate::simd::bmi2() {
+            // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
+            #[allow(unsafe_code)]
+            unsafe {
+                Self::interleave_bmi2(a, b)
+            }
+        } else {
+            Self::interleave(a, b)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let stopped = Self::interleave(a, b);
+        // One of them is done or failed: the other goes on alone.
+        match stopped {
+            Ok(()) => [a.run_alone(), b.run_alone()],
+            Err((0, e)) => [Err(e), b.run_alone()],
+            Err((_, e)) => [a.run_alone(), Err(e)],
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "bmi1,bmi2,lzcnt")]
+    fn interleave_bmi2(a: &mut Self, b: &mut Self) -> Which {
+        Self::interleave(a, b)
+    }
+
+    /// Both streams four short codes at a time until one of them is done;
+    /// a stream that meets a longer code, a run or its end takes that one
+    /// symbol alone and the two go on.
+    #[inline(always)]
+    fn interleave(a: &mut Self, b: &mut Self) -> Which {
+        let (mut ca, code_a, out_a) = (a.at, a.code, &mut *a.out);
+        let (mut cb, code_b, out_b) = (b.at, b.code, &mut *b.out);
+        let (na, nb) = (out_a.len(), out_b.len());
+        while ca.produced < na && cb.produced < nb {
+            ca.r.refill();
+            cb.r.refill();
+            let (mut fa, mut fb) = (true, true);
+            while ca.can_take_four(na) && cb.can_take_four(nb) {
+                fa = code_a.four(&mut ca, out_a);
+                fb = code_b.four(&mut cb, out_b);
+                if !(fa && fb) {
                     break;
                 }
-                r.buf <<= l;
-                r.have -= l as u64;
-                dst[k] = (e >> 8) as u16;
-                k += 1;
+                ca.r.refill();
+                cb.r.refill();
             }
-            produced += k;
-            if k < 4 {
+            if !fa || !ca.can_take_four(na) {
+                code_a.one(&mut ca, out_a).map_err(|e| (0, e))?;
+            }
+            if !fb || !cb.can_take_four(nb) {
+                code_b.one(&mut cb, out_b).map_err(|e| (1, e))?;
+            }
+        }
+        (a.at, b.at) = (ca, cb);
+        Ok(())
+    }
+}
+
+impl Cursor<'_> {
+    /// Whether the buffer holds four short codes (57 bits ≥ 4 × 12) and
+    /// an output of `len` values has room for them.
+    #[inline(always)]
+    fn can_take_four(&self, len: usize) -> bool {
+        self.r.have >= 4 * TABLE_BITS as u64 && self.produced + 4 <= len
+    }
+}
+
+impl Code<'_> {
+    /// Up to four short codes, no checks between them
+    /// ([`Cursor::can_take_four`] holds); whether all four were short.
+    #[inline(always)]
+    fn four(&self, c: &mut Cursor<'_>, out: &mut [u16]) -> bool {
+        let dst = &mut out[c.produced..c.produced + 4];
+        let mut k = 0;
+        while k < 4 {
+            let e = self.table[(c.r.buf >> (64 - TABLE_BITS)) as usize];
+            let l = e & 0xff;
+            if l.wrapping_sub(1) >= TABLE_BITS {
                 break;
             }
-            r.refill();
+            c.r.buf <<= l;
+            c.r.have -= l as u64;
+            dst[k] = (e >> 8) as u16;
+            k += 1;
         }
-        // Short codes, as many as the buffer holds.
-        while r.have >= TABLE_BITS as u64 && produced < out.len() {
-            let e = table[(r.buf >> (64 - TABLE_BITS)) as usize];
+        c.produced += k;
+        k == 4
+    }
+
+    /// Short codes, as many as the buffer holds.
+    #[inline(always)]
+    fn shorts(&self, c: &mut Cursor<'_>, out: &mut [u16]) {
+        while c.r.have >= TABLE_BITS as u64 && c.produced < out.len() {
+            let e = self.table[(c.r.buf >> (64 - TABLE_BITS)) as usize];
             let l = e & 0xff;
             if l.wrapping_sub(1) >= TABLE_BITS {
                 break; // a longer code, the run-length code or none
             }
-            r.buf <<= l;
-            r.have -= l as u64;
-            out[produced] = (e >> 8) as u16;
-            produced += 1;
+            c.r.buf <<= l;
+            c.r.have -= l as u64;
+            out[c.produced] = (e >> 8) as u16;
+            c.produced += 1;
         }
-        if produced == out.len() {
-            break;
-        }
-        // One symbol the slow way: a long code, a run, or the stream's end.
+    }
+
+    /// One symbol the slow way: a long code, a run, or the stream's end.
+    #[inline(always)]
+    fn one(&self, c: &mut Cursor<'_>, out: &mut [u16]) -> Result<()> {
+        let r = &mut c.r;
         r.refill();
-        let e = table[(r.buf >> (64 - TABLE_BITS)) as usize];
+        let e = self.table[(r.buf >> (64 - TABLE_BITS)) as usize];
         let (sym, len) = if e != 0 {
             (e >> 8, (e & 0x7f) as u64)
         } else {
-            lengths
+            self.lengths
                 .iter()
                 .find_map(|&(l, first, count, at)| {
                     let k = (r.buf >> (64 - l)).wrapping_sub(first);
-                    (k < count).then(|| (long[at + k as usize], l))
+                    (k < count).then(|| (self.long[at + k as usize], l))
                 })
                 .ok_or("invalid code")?
         };
@@ -319,7 +512,8 @@ fn decode_any(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Resul
             return Err("stream cut short");
         }
         r.skip(len);
-        if sym == rlc {
+        let produced = c.produced;
+        if sym == self.rlc {
             r.refill();
             if r.have < 8 {
                 return Err("stream cut short");
@@ -331,21 +525,17 @@ fn decode_any(stream: &[u8], n_bits: u64, rlc: u32, s: &mut PizScratch) -> Resul
             }
             let v = out[produced - 1];
             out[produced..produced + run].fill(v);
-            produced += run;
+            c.produced += run;
         } else {
             out[produced] = sym as u16;
-            produced += 1;
+            c.produced += 1;
         }
+        Ok(())
     }
-    // Exactly the stream's bits: no code reached into the padding, and no
-    // code is left unread.
-    if r.consumed() != n_bits {
-        return Err("stream length disagrees with its bit count");
-    }
-    Ok(())
 }
 
 /// An MSB-first bit reader: `buf`'s top `have` bits are the next ones.
+#[derive(Clone, Copy)]
 struct Bits<'a> {
     data: &'a [u8],
     pos: usize,
@@ -486,5 +676,93 @@ fn wavelet_levels(
         }
         p2 = p;
         p >>= 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use exr::prelude::*;
+
+    /// The PIZ blocks' bytes of a `w × h` half RGB image: noise with heavy
+    /// tails (codes longer than the table's bits), flat patches (runs).
+    fn blocks(w: usize, h: usize, seed: u64) -> Vec<Vec<u8>> {
+        let mut next = crate::testing::xorshift(seed);
+        let px: Vec<(f16, f16, f16)> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if (x / 16 + y / 16) % 3 == 0 {
+                    return (f16::from_f32(0.5), f16::from_f32(0.25), f16::from_f32(0.125));
+                }
+                let mut v = || {
+                    let u = (next() % 10_000) as f32 / 10_000.0;
+                    f16::from_f32(0.2 + 0.05 * u + if next().is_multiple_of(50) { 100.0 * u } else { 0.0 })
+                };
+                (v(), v(), v())
+            })
+            .collect();
+        let enc = Encoding {
+            compression: Compression::PIZ,
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        };
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named(""),
+            enc,
+            SpecificChannels::rgb(|p: Vec2<usize>| px[p.y() * w + p.x()]),
+        );
+        let mut buf = std::io::Cursor::new(Vec::new());
+        Image::from_layer(layer).write().to_buffered(&mut buf).unwrap();
+
+        let chunks = exr::block::read(std::io::Cursor::new(buf.into_inner()), false)
+            .unwrap()
+            .all_chunks(false)
+            .unwrap();
+        chunks
+            .map(|c| match c.unwrap().compressed_block {
+                exr::block::chunk::CompressedBlock::ScanLine(b) => b.compressed_pixels_le,
+                _ => unreachable!("scanlines"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn two_streams_decode_as_each_alone_does_even_when_one_is_damaged() {
+        let (w, h) = (211, 90); // blocks of 32, 32 and 26 rows
+        let mut inputs = blocks(w, h, 7);
+        assert_eq!(inputs.len(), 3);
+        let heights = [32, 32, 26];
+        // Damaged copies: a flipped bit inside the Huffman stream, and a
+        // block cut short.
+        let mut flipped = inputs[0].clone();
+        let at = flipped.len() - flipped.len() / 3;
+        flipped[at] ^= 0x10;
+        let cut = inputs[1][..inputs[1].len() - 5].to_vec();
+        inputs.extend([flipped, cut]);
+        let heights = [heights[0], heights[1], heights[2], heights[0], heights[1]];
+        let alone: Vec<super::Result<Vec<u16>>> = inputs
+            .iter()
+            .zip(heights)
+            .map(|(b, h)| decompress(b, &[1, 1, 1], (w, h), &mut PizScratch::default()).map(|v| v.to_vec()))
+            .collect();
+        assert!(alone[..3].iter().all(|r| r.is_ok()), "the undamaged blocks decode");
+        assert!(alone[4].is_err(), "a cut block fails");
+        let (mut s0, mut s1) = (PizScratch::default(), PizScratch::default());
+        let mut failed_pairs = 0;
+        for i in 0..inputs.len() {
+            for j in 0..inputs.len() {
+                let [a, b] = decompress_two(
+                    [&inputs[i], &inputs[j]],
+                    &[1, 1, 1],
+                    [(w, heights[i]), (w, heights[j])],
+                    [&mut s0, &mut s1],
+                );
+                assert_eq!(a.map(|v| v.to_vec()), alone[i], "pair ({i}, {j}), first");
+                assert_eq!(b.map(|v| v.to_vec()), alone[j], "pair ({i}, {j}), second");
+                failed_pairs += (alone[i].is_err() != alone[j].is_err()) as usize;
+            }
+        }
+        assert!(failed_pairs > 0);
     }
 }
