@@ -371,10 +371,8 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     // Blocks whose data window is the display window are the frame's planes
     // as they are decoded: their rows can be calibrated as they come (RGB
     // scanlines, read_blocks decides).
-    // Not PIZ's, where that measured 2 % more CPU (docs/bench.md).
     let as_is = header.own_attributes.layer_position == display.position && header.layer_size == Vec2(dw, dh);
-    let piz = header.compression == exr::compression::Compression::PIZ;
-    let early = early.filter(|_| as_is && !piz).map(|rows| EarlyStart {
+    let early = early.filter(|_| as_is).map(|rows| EarlyStart {
         rows,
         chroma: &chroma,
         nits_per_unit: calibration.nits_per_unit,

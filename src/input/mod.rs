@@ -714,12 +714,12 @@ mod tests {
         };
         let opts = ReadOptions { nits_per_unit: Some(3.0), ..ReadOptions::default() };
         let dir = tempfile::tempdir().unwrap();
-        for (compression, early) in [
-            (Compression::ZIP16, true),
-            (Compression::ZIP1, true),
-            (Compression::RLE, true),
-            (Compression::Uncompressed, true),
-            (Compression::PIZ, false),
+        for compression in [
+            Compression::ZIP16,
+            Compression::ZIP1,
+            Compression::RLE,
+            Compression::Uncompressed,
+            Compression::PIZ,
         ] {
             for line_order in [LineOrder::Increasing, LineOrder::Decreasing] {
                 let path = dir.path().join(format!("{compression:?}-{line_order:?}.exr"));
@@ -763,8 +763,8 @@ mod tests {
                     "{name}"
                 );
                 assert_eq!(bits(&rows.concat_rows()), bits(&want.lum_cd_m2), "{name}");
-                // Blocks other than PIZ's were calibrated by the block reader
-                // (top-down as they came, bottom-up once the top one came).
+                // The blocks were calibrated by the block reader (top-down as
+                // they came, bottom-up once the top one came).
                 let cell = std::cell::RefCell::new(Early { sink: None, pool: Buffers::FRESH, cal: None });
                 let pool = Buffers::FRESH;
                 let file = FileBytes {
@@ -777,7 +777,7 @@ mod tests {
                 };
                 exr_file::read(&file).unwrap();
                 let done = cell.borrow().cal.as_ref().map(|c| c.done);
-                assert_eq!(done, early.then_some(h), "{name}: rows calibrated while decoding");
+                assert_eq!(done, Some(h), "{name}: rows calibrated while decoding");
             }
         }
     }
