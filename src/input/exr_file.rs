@@ -474,7 +474,7 @@ fn read_image(
                 let mut out = pool.take();
                 match &c.sample_data {
                     FlatSamples::F16(v) => {
-                        let t = half_table();
+                        let t = super::exr_codec::convert::half_table();
                         out.extend(v.iter().map(|h| t[h.to_bits() as usize]));
                     }
                     FlatSamples::F32(v) => out.extend_from_slice(v),
@@ -750,7 +750,7 @@ impl Lines<'_> {
             }
             self.written[k * h + y] = true;
         }
-        use super::exr_codec::convert::{split_to_f32, words_to_f32};
+        use super::exr_codec::convert::{half_table, split_to_f32, words_to_f32};
         let table = half_table();
         match (value, half) {
             (Line::Bytes(b), true) => {
@@ -775,19 +775,19 @@ impl Lines<'_> {
                     *d = f32::from_bits(w[0] as u32 | (w[1] as u32) << 16);
                 }
             }
+            (Line::Indexed(v, values), true) => {
+                for (d, &i) in dst.iter_mut().zip(v) {
+                    *d = values[i as usize];
+                }
+            }
+            // Only blocks whose every channel is half are indexed.
+            (Line::Indexed(..), false) => return Err("a float channel's samples came indexed".into()),
         }
         if self.scanlines && y == self.calibrated && k < 3 {
             self.calibrate();
         }
         Ok(())
     }
-}
-
-/// Every half value as f32 (256 KB, built once): exact, and several times
-/// faster than converting in software where the CPU's F16C is not enabled.
-fn half_table() -> &'static [f32] {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| (0..=u16::MAX).map(|b| f16::from_bits(b).to_f32()).collect())
 }
 
 /// OpenEXR's luminance/chroma encoding (`RgbaYca`): `RY = (R − Y)/Y`,

@@ -1,6 +1,13 @@
 //! Half samples to f32, eight at a time with F16C where the CPU has it
 //! (exact: every half is an f32), else through a table.
 
+/// Every half value as f32 (256 KB, built once): exact, and several times
+/// faster than converting in software where the CPU's F16C is not enabled.
+pub(crate) fn half_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| (0..=u16::MAX).map(|b| exr::prelude::f16::from_bits(b).to_f32()).collect())
+}
+
 /// `dst[i]` = the half `src[i]`.
 pub(crate) fn words_to_f32(src: &[u16], dst: &mut [f32], table: &[f32]) {
     #[cfg(target_arch = "x86_64")]

@@ -47,7 +47,7 @@ enum Samples<'a> {
     /// is `lo[k]`, byte 2k + 1 is `hi[k]`.
     Halves { lo: &'a [u8], hi: &'a [u8] },
     /// PIZ: channel by channel, each all its lines of 16-bit words.
-    Planar(&'a [u16]),
+    Planar(piz::Values<'a>),
 }
 
 /// One line of one channel's samples.
@@ -58,6 +58,8 @@ pub(crate) enum Line<'a> {
     Split(&'a [u8], &'a [u8]),
     /// 16-bit words (a half each, or two a float, low word first).
     Words(&'a [u16]),
+    /// Halves, each `values[index]` (PIZ's value table, as f32).
+    Indexed(&'a [u16], &'a [f32; 1 << 16]),
 }
 
 impl Block<'_> {
@@ -74,14 +76,16 @@ impl Block<'_> {
         for y in 0..h {
             for (c, &n) in u16s.iter().enumerate() {
                 let len = w * n;
-                let line = match self.samples {
+                let mut planar = || {
+                    let start = plane_start + y * len;
+                    plane_start += w * h * n;
+                    start..start + len
+                };
+                let line = match &self.samples {
                     Samples::Interleaved(b) => Line::Bytes(&b[2 * at..2 * (at + len)]),
                     Samples::Halves { lo, hi } => Line::Split(&lo[at..at + len], &hi[at..at + len]),
-                    Samples::Planar(v) => {
-                        let start = plane_start + y * len;
-                        plane_start += w * h * n;
-                        Line::Words(&v[start..start + len])
-                    }
+                    Samples::Planar(piz::Values::Words(v)) => Line::Words(&v[planar()]),
+                    Samples::Planar(piz::Values::Indexed(v, values)) => Line::Indexed(&v[planar()], values),
                 };
                 at += len;
                 f(c, self.position.y() + y, line)?;
@@ -161,7 +165,7 @@ pub(crate) fn decompress_two<'a>(
     }
     let sizes = [(a.size.x(), a.size.y()), (b.size.x(), b.size.y())];
     let [va, vb] = piz::decompress_two([a.data, b.data], u16s, sizes, [&mut s.piz, &mut s.piz2]);
-    let block = |at: &Located<'_>, v: &'a [u16]| Block {
+    let block = |at: &Located<'_>, v: piz::Values<'a>| Block {
         position: at.position,
         size: at.size,
         samples: Samples::Planar(v),

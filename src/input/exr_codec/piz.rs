@@ -30,6 +30,10 @@ pub(crate) struct PizScratch {
     lut: Box<[u16; 1 << 16]>,
     /// Entries of `lut` the last block set (the rest are 0).
     lut_len: usize,
+    /// `lut` as f32 (the values are halves), for [`Values::Indexed`].
+    lut_f32: Box<[f32; 1 << 16]>,
+    /// Entries of `lut_f32` that may be other than 0.
+    lut_f32_len: usize,
     /// (symbol, code length) of the symbols that have a code, in symbol order.
     coded: Vec<(u32, u8)>,
     table: Box<[u32; 1 << TABLE_BITS]>,
@@ -45,6 +49,8 @@ impl Default for PizScratch {
             values: Vec::new(),
             lut: Box::new([0; 1 << 16]),
             lut_len: 0,
+            lut_f32: Box::new([0.0; 1 << 16]),
+            lut_f32_len: 0,
             coded: Vec::new(),
             table: Box::new([0; 1 << TABLE_BITS]),
             long_syms: Vec::new(),
@@ -61,7 +67,7 @@ pub(crate) fn decompress<'a>(
     u16s: &[usize],
     size: (usize, usize),
     s: &'a mut PizScratch,
-) -> Result<&'a [u16]> {
+) -> Result<Values<'a>> {
     let block = prepare(input, u16s, size, s)?;
     block.stream(s).run_alone()?;
     Ok(finish(u16s, size, block.max_value, s))
@@ -75,7 +81,7 @@ pub(crate) fn decompress_two<'a>(
     u16s: &[usize],
     sizes: [(usize, usize); 2],
     [s0, s1]: [&'a mut PizScratch; 2],
-) -> [Result<&'a [u16]>; 2] {
+) -> [Result<Values<'a>>; 2] {
     let (b0, b1) = (prepare(inputs[0], u16s, sizes[0], s0), prepare(inputs[1], u16s, sizes[1], s1));
     let decoded = match (&b0, &b1) {
         (Ok(p0), Ok(p1)) => Stream::run_two(&mut p0.stream(s0), &mut p1.stream(s1)),
@@ -152,13 +158,23 @@ fn prepare<'i>(
     Ok(Prepared { stream, n_bits, rlc, max_value })
 }
 
-/// The wavelet inverse and the value table over the decoded `s.values`.
+/// A block's decoded samples, channel by channel, each all its lines.
+pub(crate) enum Values<'a> {
+    /// The 16-bit words.
+    Words(&'a [u16]),
+    /// Every channel half: each sample's value is `table[index]` (the value
+    /// table and the conversion to f32 in one step, where the planes are
+    /// written, instead of a pass of its own).
+    Indexed(&'a [u16], &'a [f32; 1 << 16]),
+}
+
+/// The wavelet inverse over the decoded `s.values`, then their value table.
 fn finish<'a>(
     u16s: &[usize],
     (width, height): (usize, usize),
     max_value: u16,
     s: &'a mut PizScratch,
-) -> &'a [u16] {
+) -> Values<'a> {
     let mut start = 0;
     for &n in u16s {
         let len = width * height * n;
@@ -168,10 +184,18 @@ fn finish<'a>(
         }
         start += len;
     }
+    if u16s.iter().all(|&n| n == 1) {
+        // Entries past `lut_len` are 0 in `lut`, so converting up to the
+        // longer of the two lengths clears what the last block left.
+        let n = s.lut_len.max(s.lut_f32_len);
+        super::convert::words_to_f32(&s.lut[..n], &mut s.lut_f32[..n], super::convert::half_table());
+        s.lut_f32_len = s.lut_len;
+        return Values::Indexed(&s.values, &s.lut_f32);
+    }
     for v in s.values.iter_mut() {
         *v = s.lut[*v as usize];
     }
-    &s.values
+    Values::Words(&s.values)
 }
 
 /// The table from bitmap index to value (`lut`), and the largest index.
@@ -741,10 +765,17 @@ mod tests {
         let cut = inputs[1][..inputs[1].len() - 5].to_vec();
         inputs.extend([flipped, cut]);
         let heights = [heights[0], heights[1], heights[2], heights[0], heights[1]];
-        let alone: Vec<super::Result<Vec<u16>>> = inputs
+        // The halves' bits.
+        let halves = |v: Values<'_>| -> Vec<u32> {
+            match v {
+                Values::Indexed(v, values) => v.iter().map(|&i| values[i as usize].to_bits()).collect(),
+                Values::Words(_) => panic!("half channels come indexed"),
+            }
+        };
+        let alone: Vec<super::Result<Vec<u32>>> = inputs
             .iter()
             .zip(heights)
-            .map(|(b, h)| decompress(b, &[1, 1, 1], (w, h), &mut PizScratch::default()).map(|v| v.to_vec()))
+            .map(|(b, h)| decompress(b, &[1, 1, 1], (w, h), &mut PizScratch::default()).map(halves))
             .collect();
         assert!(alone[..3].iter().all(|r| r.is_ok()), "the undamaged blocks decode");
         assert!(alone[4].is_err(), "a cut block fails");
@@ -758,8 +789,8 @@ mod tests {
                     [(w, heights[i]), (w, heights[j])],
                     [&mut s0, &mut s1],
                 );
-                assert_eq!(a.map(|v| v.to_vec()), alone[i], "pair ({i}, {j}), first");
-                assert_eq!(b.map(|v| v.to_vec()), alone[j], "pair ({i}, {j}), second");
+                assert_eq!(a.map(halves), alone[i], "pair ({i}, {j}), first");
+                assert_eq!(b.map(halves), alone[j], "pair ({i}, {j}), second");
                 failed_pairs += (alone[i].is_err() != alone[j].is_err()) as usize;
             }
         }
