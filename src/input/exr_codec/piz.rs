@@ -623,11 +623,78 @@ fn wdec16(l: u16, h: u16) -> (u16, u16) {
 /// samples starting at `base` of `v`, `ox` apart in x and `oy` in y; `mx`
 /// is the largest value (under 2^14, the cheaper 14-bit step is exact).
 fn wavelet_decode(v: &mut [u16], base: usize, (nx, ox): (usize, usize), (ny, oy): (usize, usize), mx: u16) {
+    let simd = crate::simd::avx2();
     if mx < 1 << 14 {
-        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec14);
+        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec14, simd.then_some(finest_avx2::<false>));
     } else {
-        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec16);
+        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec16, simd.then_some(finest_avx2::<true>));
     }
+}
+
+/// A vectorised finest level: `(top, bottom)` rows → samples done.
+type Finest = fn(&mut [u16], &mut [u16]) -> usize;
+
+/// The finest level's 2 × 2 squares of a row pair, eight at a time: the
+/// first `16 k` samples of `top` and `bottom` (as many as fit), each
+/// square as [`wavelet_levels`] takes it; returns how many samples. With
+/// `WIDE`, the 16-bit step ([`wdec16`]), else the 14-bit one ([`wdec14`]).
+/// None without AVX2.
+#[cfg(target_arch = "x86_64")]
+fn finest_avx2<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
+    #[target_feature(enable = "avx2")]
+    fn run<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
+        use std::arch::x86_64::*;
+        // The Haar step on 16 lanes, wrapping 16-bit arithmetic (the
+        // scalar steps' results truncated to 16 bits).
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn dec<const WIDE: bool>(l: __m256i, h: __m256i) -> (__m256i, __m256i) {
+            if WIDE {
+                let b = _mm256_sub_epi16(l, _mm256_srli_epi16(h, 1));
+                let a = _mm256_add_epi16(_mm256_add_epi16(h, b), _mm256_set1_epi16(i16::MIN));
+                (a, b)
+            } else {
+                let one = _mm256_set1_epi16(1);
+                let a =
+                    _mm256_add_epi16(_mm256_add_epi16(l, _mm256_and_si256(h, one)), _mm256_srai_epi16(h, 1));
+                (a, _mm256_sub_epi16(a, h))
+            }
+        }
+        // Within each pair of lanes (even, odd) = (l, h) → (a, b): the odd
+        // lanes shifted down, stepped, and the b results shifted back up.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn across<const WIDE: bool>(x: __m256i) -> __m256i {
+            let (a, b) = dec::<WIDE>(x, _mm256_srli_epi32(x, 16));
+            _mm256_blend_epi16(a, _mm256_slli_epi32(b, 16), 0b1010_1010)
+        }
+        let n = top.len().min(bottom.len()) / 16 * 16;
+        for (t, b) in top[..n].chunks_exact_mut(16).zip(bottom[..n].chunks_exact_mut(16)) {
+            // SAFETY: `t` and `b` are 16 u16s (32 bytes) each; unaligned
+            // loads and stores of 32 bytes from their own pointers.
+            #[allow(unsafe_code)]
+            unsafe {
+                let (pt, pb) = (t.as_mut_ptr() as *mut __m256i, b.as_mut_ptr() as *mut __m256i);
+                let (i0, i1) = dec::<WIDE>(_mm256_loadu_si256(pt), _mm256_loadu_si256(pb));
+                _mm256_storeu_si256(pt, across::<WIDE>(i0));
+                _mm256_storeu_si256(pb, across::<WIDE>(i1));
+            }
+        }
+        n
+    }
+    if !crate::simd::avx2() {
+        return 0;
+    }
+    // SAFETY: the CPU has AVX2 (just checked).
+    #[allow(unsafe_code)]
+    unsafe {
+        run::<WIDE>(top, bottom)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn finest_avx2<const WIDE: bool>(_: &mut [u16], _: &mut [u16]) -> usize {
+    0
 }
 
 #[inline(always)]
@@ -637,6 +704,7 @@ fn wavelet_levels(
     (nx, ox): (usize, usize),
     (ny, oy): (usize, usize),
     dec: impl Fn(u16, u16) -> (u16, u16),
+    finest: Option<Finest>,
 ) {
     let n = nx.min(ny);
     let mut p = 1usize;
@@ -652,12 +720,13 @@ fn wavelet_levels(
         let mut py = base;
         if p == 1 && ox == 1 {
             // The finest level of a half channel (three quarters of the
-            // work): adjacent 2 × 2 squares of two rows, independent, so
-            // the loop vectorises.
+            // work): adjacent 2 × 2 squares of two rows, independent.
             let pairs = nx / 2;
             while py <= ey {
                 let (head, tail) = v.split_at_mut(py + oy);
                 let (top, bottom) = (&mut head[py..py + 2 * pairs], &mut tail[..2 * pairs]);
+                let done = finest.map_or(0, |f| f(top, bottom));
+                let (top, bottom) = (&mut top[done..], &mut bottom[done..]);
                 for (t, b) in top.chunks_exact_mut(2).zip(bottom.chunks_exact_mut(2)) {
                     let (i00, i10) = dec(t[0], b[0]);
                     let (i01, i11) = dec(t[1], b[1]);
@@ -749,6 +818,30 @@ mod tests {
                 _ => unreachable!("scanlines"),
             })
             .collect()
+    }
+
+    #[test]
+    fn the_vectorised_finest_wavelet_level_is_the_scalar_one() {
+        if !crate::simd::avx2() {
+            eprintln!("skipped: no AVX2");
+            return;
+        }
+        let mut next = crate::testing::xorshift(3);
+        for (nx, ny) in [(1, 1), (15, 2), (16, 2), (17, 3), (33, 32), (211, 32), (1920, 26)] {
+            let v: Vec<u16> = (0..nx * ny).map(|_| next() as u16).collect();
+            for wide in [false, true] {
+                let (mut scalar, mut simd) = (v.clone(), v.clone());
+                if wide {
+                    wavelet_levels(&mut scalar, 0, (nx, 1), (ny, nx), wdec16, None);
+                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec16, Some(finest_avx2::<true>));
+                } else {
+                    wavelet_levels(&mut scalar, 0, (nx, 1), (ny, nx), wdec14, None);
+                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec14, Some(finest_avx2::<false>));
+                }
+                assert_eq!(simd, scalar, "{nx} x {ny}, 16-bit step {wide}");
+                assert!(nx * ny < 4 || simd != v, "{nx} x {ny}: the levels changed something");
+            }
+        }
     }
 
     #[test]
