@@ -638,15 +638,23 @@ fn decode_blocks(
             }
             Ok(())
         };
-    let pairs = fast && header.compression == exr::compression::Compression::PIZ;
+    use super::exr_codec::PIZ_AT_ONCE;
+    let groups = fast && header.compression == exr::compression::Compression::PIZ;
     SCRATCH.with_borrow_mut(|scratch| {
-        while let Some(chunk) = chunks.next() {
-            let chunk = chunk.map_err(|e| e.to_string())?;
-            // PIZ blocks two at a time (their Huffman streams overlap).
-            let next = if pairs { chunks.next().transpose().map_err(|e| e.to_string())? } else { None };
-            if let Some(next) = &next {
-                if let Some(both) = super::exr_codec::decompress_two(header, &u16s, [&chunk, next], scratch) {
-                    for (block, chunk) in both.into_iter().zip([&chunk, next]) {
+        let mut group: Vec<exr::block::chunk::Chunk> = Vec::with_capacity(PIZ_AT_ONCE);
+        loop {
+            // PIZ blocks several at a time (their Huffman streams overlap).
+            group.clear();
+            for chunk in chunks.by_ref().take(if groups { PIZ_AT_ONCE } else { 1 }) {
+                group.push(chunk.map_err(|e| e.to_string())?);
+            }
+            if group.is_empty() {
+                break;
+            }
+            if let Ok(many) = <&[_; PIZ_AT_ONCE]>::try_from(&group[..]) {
+                let many = many.each_ref();
+                if let Some(blocks) = super::exr_codec::decompress_many(header, &u16s, many, scratch) {
+                    for (block, chunk) in blocks.into_iter().zip(many) {
                         match block {
                             Ok(b) => {
                                 let (x, w) = (b.position.x(), b.size.x());
@@ -662,7 +670,7 @@ fn decode_blocks(
                     continue;
                 }
             }
-            for chunk in std::iter::once(chunk).chain(next) {
+            for chunk in group.drain(..) {
                 if fast {
                     if let Ok(b) = super::exr_codec::decompress(header, &u16s, &chunk, scratch) {
                         let (x, w) = (b.position.x(), b.size.x());

@@ -24,8 +24,8 @@ use exr::meta::header::Header;
 pub(crate) struct BlockScratch {
     zip: zip::ZipScratch,
     piz: piz::PizScratch,
-    /// The second block of a PIZ pair ([`decompress_two`]).
-    piz2: piz::PizScratch,
+    /// The other blocks of a PIZ group ([`decompress_many`]).
+    piz_more: [piz::PizScratch; PIZ_AT_ONCE - 1],
 }
 
 /// A decompressed block: where it lies in the data window (pixels, from
@@ -147,30 +147,35 @@ pub(crate) fn decompress<'a>(
     Ok(Block { position, size, samples })
 }
 
-/// Two PIZ chunks as [`decompress`] reads each, their Huffman streams
-/// decoded in one loop ([`piz::decompress_two`]); `None` when they are not
-/// two PIZ-compressed blocks (the caller takes them one by one).
-pub(crate) fn decompress_two<'a>(
+/// PIZ blocks decoded at once by [`decompress_many`]: three streams were
+/// quicker than two, four slower (registers run out; docs/bench.md).
+pub(crate) const PIZ_AT_ONCE: usize = 3;
+
+/// [`PIZ_AT_ONCE`] PIZ chunks as [`decompress`] reads each, their Huffman
+/// streams decoded in one loop ([`piz::decompress_many`]); `None` when they
+/// are not all PIZ-compressed blocks (the caller takes them one by one).
+pub(crate) fn decompress_many<'a>(
     header: &Header,
     u16s: &[usize],
-    chunks: [&'a Chunk; 2],
+    chunks: [&'a Chunk; PIZ_AT_ONCE],
     s: &'a mut BlockScratch,
-) -> Option<[std::result::Result<Block<'a>, &'static str>; 2]> {
+) -> Option<[std::result::Result<Block<'a>, &'static str>; PIZ_AT_ONCE]> {
     if header.compression != Compression::PIZ {
         return None;
     }
-    let (a, b) = (locate(header, chunks[0]).ok()?, locate(header, chunks[1]).ok()?);
-    if a.stored || b.stored {
+    let at: Vec<Located<'a>> = chunks.iter().map(|c| locate(header, c)).collect::<Result<_, _>>().ok()?;
+    if at.iter().any(|l| l.stored) {
         return None;
     }
-    let sizes = [(a.size.x(), a.size.y()), (b.size.x(), b.size.y())];
-    let [va, vb] = piz::decompress_two([a.data, b.data], u16s, sizes, [&mut s.piz, &mut s.piz2]);
-    let block = |at: &Located<'_>, v: piz::Values<'a>| Block {
-        position: at.position,
-        size: at.size,
-        samples: Samples::Planar(v),
-    };
-    Some([va.map(|v| block(&a, v)), vb.map(|v| block(&b, v))])
+    let data = std::array::from_fn(|k| at[k].data);
+    let sizes = std::array::from_fn(|k| (at[k].size.x(), at[k].size.y()));
+    let mut scratch = std::iter::once(&mut s.piz).chain(s.piz_more.iter_mut());
+    let scratch = [(); PIZ_AT_ONCE].map(|()| scratch.next().expect("a scratch a block"));
+    let mut at = at.iter();
+    Some(piz::decompress_many(data, u16s, sizes, scratch).map(|v| {
+        let l = at.next().expect("a block a result");
+        v.map(|v| Block { position: l.position, size: l.size, samples: Samples::Planar(v) })
+    }))
 }
 
 /// Where a chunk's block lies and its bytes.

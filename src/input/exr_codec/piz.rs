@@ -73,27 +73,37 @@ pub(crate) fn decompress<'a>(
     Ok(finish(u16s, size, block.max_value, s))
 }
 
-/// Two blocks as [`decompress`] decodes each, their Huffman streams in one
-/// loop: a stream's symbols wait on each other (each code's length says
-/// where the next starts), two independent streams overlap in the CPU.
-pub(crate) fn decompress_two<'a>(
-    inputs: [&[u8]; 2],
+/// `N` blocks as [`decompress`] decodes each, their Huffman streams in
+/// one loop: a stream's symbols wait on each other (each code's length
+/// says where the next starts), independent streams overlap in the CPU.
+pub(crate) fn decompress_many<'a, const N: usize>(
+    inputs: [&[u8]; N],
     u16s: &[usize],
-    sizes: [(usize, usize); 2],
-    [s0, s1]: [&'a mut PizScratch; 2],
-) -> [Result<Values<'a>>; 2] {
-    let (b0, b1) = (prepare(inputs[0], u16s, sizes[0], s0), prepare(inputs[1], u16s, sizes[1], s1));
-    let decoded = match (&b0, &b1) {
-        (Ok(p0), Ok(p1)) => Stream::run_two(&mut p0.stream(s0), &mut p1.stream(s1)),
-        (Ok(p0), Err(e)) => [p0.stream(s0).run_alone(), Err(*e)],
-        (Err(e), Ok(p1)) => [Err(*e), p1.stream(s1).run_alone()],
-        (Err(e0), Err(e1)) => [Err(*e0), Err(*e1)],
+    sizes: [(usize, usize); N],
+    mut s: [&'a mut PizScratch; N],
+) -> [Result<Values<'a>>; N] {
+    let prepared: Vec<Result<Prepared<'_>>> =
+        s.iter_mut().zip(inputs).zip(sizes).map(|((s, input), size)| prepare(input, u16s, size, s)).collect();
+    let decoded: [Result<()>; N] = if prepared.iter().all(|p| p.is_ok()) {
+        let streams: Vec<Stream<'_>> =
+            s.iter_mut().zip(&prepared).filter_map(|(s, p)| Some(p.as_ref().ok()?.stream(s))).collect();
+        match <[Stream<'_>; N]>::try_from(streams) {
+            Ok(mut streams) => Stream::run_many(&mut streams),
+            Err(_) => unreachable!("one stream a block"),
+        }
+    } else {
+        std::array::from_fn(|k| match &prepared[k] {
+            Ok(p) => p.stream(&mut *s[k]).run_alone(),
+            Err(e) => Err(*e),
+        })
     };
-    let [d0, d1] = decoded;
-    let finished = |d: Result<()>, b: Result<Prepared<'_>>, size, s: &'a mut PizScratch| {
-        d.map(|()| finish(u16s, size, b.map_or(0, |b| b.max_value), s))
-    };
-    [finished(d0, b0, sizes[0], s0), finished(d1, b1, sizes[1], s1)]
+    let mut finished = s
+        .into_iter()
+        .zip(prepared)
+        .zip(decoded)
+        .zip(sizes)
+        .map(|(((s, p), d), size)| d.and_then(|()| Ok(finish(u16s, size, p?.max_value, s))));
+    [(); N].map(|()| finished.next().unwrap_or(Err("missing block")))
 }
 
 /// A block read up to its Huffman stream, its decoder built.
@@ -361,7 +371,7 @@ struct Code<'a> {
     rlc: u32,
 }
 
-/// Both streams' error, and which stream it is (0 or 1).
+/// How interleaved streams stopped: one done, or one failed (which, why).
 type Which = std::result::Result<(), (usize, &'static str)>;
 
 impl Stream<'_> {
@@ -406,64 +416,68 @@ impl Stream<'_> {
         Ok(())
     }
 
-    /// Two whole streams, their short codes interleaved; each result is
+    /// `N` whole streams, their short codes interleaved; each result is
     /// its own stream's.
-    fn run_two(a: &mut Self, b: &mut Self) -> [Result<()>; 2] {
+    fn run_many<const N: usize>(s: &mut [Self; N]) -> [Result<()>; N] {
         #[cfg(target_arch = "x86_64")]
         let stopped = if crate::simd::bmi2() {
             // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
             #[allow(unsafe_code)]
             unsafe {
-                Self::interleave_bmi2(a, b)
+                Self::interleave_bmi2(s)
             }
         } else {
-            Self::interleave(a, b)
+            Self::interleave(s)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let stopped = Self::interleave(a, b);
-        // One of them is done or failed: the other goes on alone.
-        match stopped {
-            Ok(()) => [a.run_alone(), b.run_alone()],
-            Err((0, e)) => [Err(e), b.run_alone()],
-            Err((_, e)) => [a.run_alone(), Err(e)],
-        }
+        let stopped = Self::interleave(s);
+        // One of them is done or failed: the others go on alone.
+        std::array::from_fn(|k| match stopped {
+            Err((which, e)) if which == k => Err(e),
+            _ => s[k].run_alone(),
+        })
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "bmi1,bmi2,lzcnt")]
-    fn interleave_bmi2(a: &mut Self, b: &mut Self) -> Which {
-        Self::interleave(a, b)
+    fn interleave_bmi2<const N: usize>(s: &mut [Self; N]) -> Which {
+        Self::interleave(s)
     }
 
-    /// Both streams four short codes at a time until one of them is done;
+    /// All streams four short codes at a time until one of them is done;
     /// a stream that meets a longer code, a run or its end takes that one
-    /// symbol alone and the two go on.
+    /// symbol alone and they go on.
     #[inline(always)]
-    fn interleave(a: &mut Self, b: &mut Self) -> Which {
-        let (mut ca, code_a, out_a) = (a.at, a.code, &mut *a.out);
-        let (mut cb, code_b, out_b) = (b.at, b.code, &mut *b.out);
-        let (na, nb) = (out_a.len(), out_b.len());
-        while ca.produced < na && cb.produced < nb {
-            ca.r.refill();
-            cb.r.refill();
-            let (mut fa, mut fb) = (true, true);
-            while ca.can_take_four(na) && cb.can_take_four(nb) {
-                fa = code_a.four(&mut ca, out_a);
-                fb = code_b.four(&mut cb, out_b);
-                if !(fa && fb) {
+    fn interleave<const N: usize>(s: &mut [Self; N]) -> Which {
+        let mut c = s.each_ref().map(|st| st.at);
+        let code = s.each_ref().map(|st| st.code);
+        let out = s.each_mut().map(|st| &mut *st.out);
+        let n = out.each_ref().map(|o| o.len());
+        while (0..N).all(|k| c[k].produced < n[k]) {
+            for c in c.iter_mut() {
+                c.r.refill();
+            }
+            let mut full = [true; N];
+            while (0..N).all(|k| c[k].can_take_four(n[k])) {
+                for k in 0..N {
+                    full[k] = code[k].four(&mut c[k], out[k]);
+                }
+                if !full.iter().all(|&f| f) {
                     break;
                 }
-                ca.r.refill();
-                cb.r.refill();
+                for c in c.iter_mut() {
+                    c.r.refill();
+                }
             }
-            if !fa || !ca.can_take_four(na) {
-                code_a.one(&mut ca, out_a).map_err(|e| (0, e))?;
-            }
-            if !fb || !cb.can_take_four(nb) {
-                code_b.one(&mut cb, out_b).map_err(|e| (1, e))?;
+            for k in 0..N {
+                if !full[k] || !c[k].can_take_four(n[k]) {
+                    code[k].one(&mut c[k], out[k]).map_err(|e| (k, e))?;
+                }
             }
         }
-        (a.at, b.at) = (ca, cb);
+        for (st, c) in s.iter_mut().zip(c) {
+            st.at = c;
+        }
         Ok(())
     }
 }
@@ -845,7 +859,7 @@ mod tests {
     }
 
     #[test]
-    fn two_streams_decode_as_each_alone_does_even_when_one_is_damaged() {
+    fn streams_decoded_together_decode_as_each_alone_does_even_when_one_is_damaged() {
         let (w, h) = (211, 90); // blocks of 32, 32 and 26 rows
         let mut inputs = blocks(w, h, 7);
         assert_eq!(inputs.len(), 3);
@@ -872,21 +886,31 @@ mod tests {
             .collect();
         assert!(alone[..3].iter().all(|r| r.is_ok()), "the undamaged blocks decode");
         assert!(alone[4].is_err(), "a cut block fails");
-        let (mut s0, mut s1) = (PizScratch::default(), PizScratch::default());
-        let mut failed_pairs = 0;
+        // Every pair and every triple, through the same scratch memory.
+        let mut s: [PizScratch; 3] = Default::default();
+        let mut mixed = 0;
         for i in 0..inputs.len() {
             for j in 0..inputs.len() {
-                let [a, b] = decompress_two(
-                    [&inputs[i], &inputs[j]],
-                    &[1, 1, 1],
-                    [(w, heights[i]), (w, heights[j])],
-                    [&mut s0, &mut s1],
-                );
-                assert_eq!(a.map(halves), alone[i], "pair ({i}, {j}), first");
-                assert_eq!(b.map(halves), alone[j], "pair ({i}, {j}), second");
-                failed_pairs += (alone[i].is_err() != alone[j].is_err()) as usize;
+                let [s0, s1, s2] = &mut s;
+                let sizes = [(w, heights[i]), (w, heights[j])];
+                let got = decompress_many([&inputs[i], &inputs[j]], &[1, 1, 1], sizes, [s0, s1])
+                    .map(|r| r.map(halves));
+                assert_eq!(got, [alone[i].clone(), alone[j].clone()], "pair ({i}, {j})");
+                mixed += (alone[i].is_err() != alone[j].is_err()) as usize;
+                for k in 0..inputs.len() {
+                    let (s0, s1) = (&mut *s0, &mut *s1);
+                    let sizes = [(w, heights[i]), (w, heights[j]), (w, heights[k])];
+                    let three = [&inputs[i][..], &inputs[j], &inputs[k]];
+                    let got =
+                        decompress_many(three, &[1, 1, 1], sizes, [s0, s1, &mut *s2]).map(|r| r.map(halves));
+                    assert_eq!(
+                        got,
+                        [alone[i].clone(), alone[j].clone(), alone[k].clone()],
+                        "({i}, {j}, {k})"
+                    );
+                }
             }
         }
-        assert!(failed_pairs > 0);
+        assert!(mixed > 0);
     }
 }
