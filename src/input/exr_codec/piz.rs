@@ -886,6 +886,12 @@ mod tests {
             .collect();
         assert!(alone[..3].iter().all(|r| r.is_ok()), "the undamaged blocks decode");
         assert!(alone[4].is_err(), "a cut block fails");
+        // The blocks have codes longer than the table's and runs.
+        let mut s = PizScratch::default();
+        let block = prepare(&inputs[0], &[1, 1, 1], (w, 32), &mut s).unwrap();
+        assert!(!s.long_lengths.is_empty(), "codes longer than {TABLE_BITS} bits");
+        let rlc = block.rlc;
+        assert!(s.coded.iter().any(|&(sym, _)| sym == rlc), "a run-length code");
         // Every pair and every triple, through the same scratch memory.
         let mut s: [PizScratch; 3] = Default::default();
         let mut mixed = 0;
