@@ -91,7 +91,7 @@ pub(crate) fn decompress_many<'a, const N: usize>(
             s.iter_mut().zip(&prepared).filter_map(|(s, p)| Some(p.as_ref().ok()?.stream(s))).collect();
         match <[Stream<'_>; N]>::try_from(streams) {
             Ok(mut streams) => Stream::run_many(&mut streams),
-            Err(_) => unreachable!("one stream a block"),
+            Err(_) => [(); N].map(|()| Err("a block without its stream")),
         }
     } else {
         std::array::from_fn(|k| match &prepared[k] {
