@@ -1159,7 +1159,9 @@ mod tests {
     fn files_written_by_openexr_itself_take_eyetone_s_decoder_and_match() {
         // tests/data/codecs: 61 × 37 frames written by OpenEXR 3.5 (PyPI),
         // every codec the block decoder handles, half (PIZ with alpha) and
-        // float (incompressible noise: stored blocks).
+        // float (incompressible noise: stored blocks); and a 40 × 100 PIZ
+        // frame with alpha whose first three blocks are compressed (decoded
+        // together, `PIZ_AT_ONCE`) and whose last (4 rows) is stored.
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/codecs");
         let mut n = 0;
         for e in std::fs::read_dir(&dir).unwrap().flatten() {
@@ -1173,7 +1175,7 @@ mod tests {
             assert_eq!(compare(&bytes), Some(true), "{}", e.path().display());
             n += 1;
         }
-        assert_eq!(n, 10);
+        assert_eq!(n, 11);
     }
 
     #[test]
