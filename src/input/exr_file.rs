@@ -657,8 +657,7 @@ fn decode_blocks(
                     for (block, chunk) in blocks.into_iter().zip(many) {
                         match block {
                             Ok(b) => {
-                                let (x, w) = (b.position.x(), b.size.x());
-                                b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                                put.block(&b, &u16s)?;
                                 ours += 1;
                             }
                             Err(_) => {
@@ -673,8 +672,7 @@ fn decode_blocks(
             for chunk in group.drain(..) {
                 if fast {
                     if let Ok(b) = super::exr_codec::decompress(header, &u16s, &chunk, scratch) {
-                        let (x, w) = (b.position.x(), b.size.x());
-                        b.lines(&u16s, |c, y, line| put.line(c, (x, y), w, line))?;
+                        put.block(&b, &u16s)?;
                         ours += 1;
                         continue;
                     }
@@ -729,6 +727,13 @@ impl Lines<'_> {
             early.advance([r, g, b], upto);
             self.calibrated = upto;
         }
+    }
+
+    /// Every line of a block eyetone's decoders read, whose channels have
+    /// `u16s` 16-bit words a sample.
+    fn block(&mut self, b: &super::exr_codec::Block<'_>, u16s: &[usize]) -> std::result::Result<(), String> {
+        let (x, w) = (b.position.x(), b.size.x());
+        b.lines(u16s, |c, y, line| self.line(c, (x, y), w, line))
     }
 
     /// `n` samples of channel `c` at pixel `(x, y)` of the data window
