@@ -154,3 +154,20 @@ fn a_chunk_offset_near_the_top_of_memory_is_refused_without_a_panic() {
     assert!(!err.contains("decoder failed") && !err.contains("with overflow"), "{err}");
     assert!(err.contains("chunk-offset-overflow.exr"), "{err}");
 }
+
+/// A fuzzing find (decode-only target, from the four-block PIZ seed): a
+/// PIZ block whose Huffman stream holds bits past its last value. Decoded
+/// together with two other blocks, its values were all in after the fast
+/// loop and one symbol more was read: an index out of bounds (a panic,
+/// caught, but a panic is a bug). The block now fails alone, and the
+/// `exr` crate has its say.
+#[test]
+fn a_piz_block_with_bits_past_its_values_decodes_without_a_panic() {
+    let found = root().join("tests/data/fuzz/piz-values-done-before-the-stream.exr");
+    let bytes = std::fs::read(&found).unwrap();
+    let opts = eyetone::input::ReadOptions::default();
+    match eyetone::input::decode_frame(&bytes, &found, Some(1), &opts) {
+        Ok(frame) => assert_eq!((frame.width, frame.height), (40, 100)),
+        Err(e) => assert!(!e.to_string().contains("decoder failed"), "{e}"),
+    }
+}

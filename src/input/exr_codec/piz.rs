@@ -471,8 +471,10 @@ impl Stream<'_> {
                     c.r.refill();
                 }
             }
+            // A stream the fast loop finished (its values all there, with
+            // bits left over: a damaged stream) takes no symbol more.
             for k in 0..N {
-                if !full[k] || !c[k].can_take_four(n[k]) {
+                if c[k].produced < n[k] && (!full[k] || !c[k].can_take_four(n[k])) {
                     code[k].one(&mut c[k], out[k]).map_err(|e| (k, e))?;
                 }
             }
