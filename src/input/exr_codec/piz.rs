@@ -643,24 +643,28 @@ fn wdec16(l: u16, h: u16) -> (u16, u16) {
 fn wavelet_decode(v: &mut [u16], base: usize, (nx, ox): (usize, usize), (ny, oy): (usize, usize), mx: u16) {
     let simd = crate::simd::avx2();
     if mx < 1 << 14 {
-        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec14, simd.then_some(finest_avx2::<false>));
+        let kernels: [Squares; 2] = [squares_avx2::<false, 1>, squares_avx2::<false, 2>];
+        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec14, simd.then_some(kernels));
     } else {
-        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec16, simd.then_some(finest_avx2::<true>));
+        let kernels: [Squares; 2] = [squares_avx2::<true, 1>, squares_avx2::<true, 2>];
+        wavelet_levels(v, base, (nx, ox), (ny, oy), wdec16, simd.then_some(kernels));
     }
 }
 
-/// A vectorised finest level: `(top, bottom)` rows → samples done.
-type Finest = fn(&mut [u16], &mut [u16]) -> usize;
+/// A vectorised level of a half channel: `(top, bottom)` rows → samples
+/// done (the finest level, then the next: [`squares_avx2`]).
+type Squares = fn(&mut [u16], &mut [u16]) -> usize;
 
-/// The finest level's 2 × 2 squares of a row pair, eight at a time: the
-/// first `16 k` samples of `top` and `bottom` (as many as fit), each
-/// square as [`wavelet_levels`] takes it; returns how many samples. With
-/// `WIDE`, the 16-bit step ([`wdec16`]), else the 14-bit one ([`wdec14`]).
-/// None without AVX2.
+/// The 2 × 2 squares of level `P` (1, the finest, or 2) of a row pair,
+/// 16 samples a step (eight squares of level 1, four of level 2, whose
+/// samples are every other one): the first `16 k` samples of `top` and
+/// `bottom` (as many as fit), each square as [`wavelet_levels`] takes it;
+/// returns how many samples. With `WIDE`, the 16-bit step ([`wdec16`]),
+/// else the 14-bit one ([`wdec14`]). None without AVX2.
 #[cfg(target_arch = "x86_64")]
-fn finest_avx2<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
+fn squares_avx2<const WIDE: bool, const P: usize>(top: &mut [u16], bottom: &mut [u16]) -> usize {
     #[target_feature(enable = "avx2")]
-    fn run<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
+    fn run<const WIDE: bool, const P: usize>(top: &mut [u16], bottom: &mut [u16]) -> usize {
         use std::arch::x86_64::*;
         // The Haar step on 16 lanes, wrapping 16-bit arithmetic (the
         // scalar steps' results truncated to 16 bits).
@@ -678,13 +682,21 @@ fn finest_avx2<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
                 (a, _mm256_sub_epi16(a, h))
             }
         }
-        // Within each pair of lanes (even, odd) = (l, h) → (a, b): the odd
-        // lanes shifted down, stepped, and the b results shifted back up.
+        // Level 1: within each pair of lanes (even, odd) = (l, h) → (a, b):
+        // the odd lanes shifted down, stepped, the b results shifted back.
+        // Level 2: the same on lanes 4j and 4j + 2, lanes 4j + 1 and
+        // 4j + 3 (level 1's samples) kept.
         #[inline]
         #[target_feature(enable = "avx2")]
-        fn across<const WIDE: bool>(x: __m256i) -> __m256i {
-            let (a, b) = dec::<WIDE>(x, _mm256_srli_epi32(x, 16));
-            _mm256_blend_epi16(a, _mm256_slli_epi32(b, 16), 0b1010_1010)
+        fn across<const WIDE: bool, const P: usize>(x: __m256i) -> __m256i {
+            if P == 1 {
+                let (a, b) = dec::<WIDE>(x, _mm256_srli_epi32(x, 16));
+                _mm256_blend_epi16(a, _mm256_slli_epi32(b, 16), 0b1010_1010)
+            } else {
+                let (a, b) = dec::<WIDE>(x, _mm256_srli_epi64(x, 32));
+                let x = _mm256_blend_epi16(x, a, 0b0001_0001);
+                _mm256_blend_epi16(x, _mm256_slli_epi64(b, 32), 0b0100_0100)
+            }
         }
         let n = top.len().min(bottom.len()) / 16 * 16;
         for (t, b) in top[..n].chunks_exact_mut(16).zip(bottom[..n].chunks_exact_mut(16)) {
@@ -693,9 +705,15 @@ fn finest_avx2<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
             #[allow(unsafe_code)]
             unsafe {
                 let (pt, pb) = (t.as_mut_ptr() as *mut __m256i, b.as_mut_ptr() as *mut __m256i);
-                let (i0, i1) = dec::<WIDE>(_mm256_loadu_si256(pt), _mm256_loadu_si256(pb));
-                _mm256_storeu_si256(pt, across::<WIDE>(i0));
-                _mm256_storeu_si256(pb, across::<WIDE>(i1));
+                let (t, b) = (_mm256_loadu_si256(pt), _mm256_loadu_si256(pb));
+                let (mut i0, mut i1) = dec::<WIDE>(t, b);
+                if P == 2 {
+                    // Only the even lanes are level 2's.
+                    (i0, i1) =
+                        (_mm256_blend_epi16(t, i0, 0b0101_0101), _mm256_blend_epi16(b, i1, 0b0101_0101));
+                }
+                _mm256_storeu_si256(pt, across::<WIDE, P>(i0));
+                _mm256_storeu_si256(pb, across::<WIDE, P>(i1));
             }
         }
         n
@@ -706,12 +724,12 @@ fn finest_avx2<const WIDE: bool>(top: &mut [u16], bottom: &mut [u16]) -> usize {
     // SAFETY: the CPU has AVX2 (just checked).
     #[allow(unsafe_code)]
     unsafe {
-        run::<WIDE>(top, bottom)
+        run::<WIDE, P>(top, bottom)
     }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn finest_avx2<const WIDE: bool>(_: &mut [u16], _: &mut [u16]) -> usize {
+fn squares_avx2<const WIDE: bool, const P: usize>(_: &mut [u16], _: &mut [u16]) -> usize {
     0
 }
 
@@ -722,7 +740,7 @@ fn wavelet_levels(
     (nx, ox): (usize, usize),
     (ny, oy): (usize, usize),
     dec: impl Fn(u16, u16) -> (u16, u16),
-    finest: Option<Finest>,
+    simd: Option<[Squares; 2]>,
 ) {
     let n = nx.min(ny);
     let mut p = 1usize;
@@ -743,7 +761,7 @@ fn wavelet_levels(
             while py <= ey {
                 let (head, tail) = v.split_at_mut(py + oy);
                 let (top, bottom) = (&mut head[py..py + 2 * pairs], &mut tail[..2 * pairs]);
-                let done = finest.map_or(0, |f| f(top, bottom));
+                let done = simd.map_or(0, |[level1, _]| level1(top, bottom));
                 let (top, bottom) = (&mut top[done..], &mut bottom[done..]);
                 for (t, b) in top.chunks_exact_mut(2).zip(bottom.chunks_exact_mut(2)) {
                     let (i00, i10) = dec(t[0], b[0]);
@@ -761,6 +779,13 @@ fn wavelet_levels(
         while py <= ey {
             let ex = py + ox * (nx - p2);
             let mut px = py;
+            if let (2, 1, Some([_, level2])) = (p, ox, simd) {
+                // The next level of a half channel: its squares' samples
+                // are every other one of two rows, 4 · squares of each.
+                let squares = (nx - p2) / p2 + 1;
+                let (head, tail) = v.split_at_mut(py + oy1);
+                px += level2(&mut head[py..py + 4 * squares], &mut tail[..4 * squares]);
+            }
             while px <= ex {
                 let (p01, p10) = (px + ox1, px + oy1);
                 let p11 = p10 + ox1;
@@ -839,22 +864,25 @@ mod tests {
     }
 
     #[test]
-    fn the_vectorised_finest_wavelet_level_is_the_scalar_one() {
+    fn the_vectorised_wavelet_levels_are_the_scalar_ones() {
         if !crate::simd::avx2() {
             eprintln!("skipped: no AVX2");
             return;
         }
         let mut next = crate::testing::xorshift(3);
-        for (nx, ny) in [(1, 1), (15, 2), (16, 2), (17, 3), (33, 32), (211, 32), (1920, 26)] {
+        for (nx, ny) in [(1, 1), (15, 2), (16, 2), (17, 3), (33, 32), (63, 5), (64, 4), (211, 32), (1920, 26)]
+        {
             let v: Vec<u16> = (0..nx * ny).map(|_| next() as u16).collect();
             for wide in [false, true] {
                 let (mut scalar, mut simd) = (v.clone(), v.clone());
                 if wide {
+                    let kernels: [Squares; 2] = [squares_avx2::<true, 1>, squares_avx2::<true, 2>];
                     wavelet_levels(&mut scalar, 0, (nx, 1), (ny, nx), wdec16, None);
-                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec16, Some(finest_avx2::<true>));
+                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec16, Some(kernels));
                 } else {
+                    let kernels: [Squares; 2] = [squares_avx2::<false, 1>, squares_avx2::<false, 2>];
                     wavelet_levels(&mut scalar, 0, (nx, 1), (ny, nx), wdec14, None);
-                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec14, Some(finest_avx2::<false>));
+                    wavelet_levels(&mut simd, 0, (nx, 1), (ny, nx), wdec14, Some(kernels));
                 }
                 assert_eq!(simd, scalar, "{nx} x {ny}, 16-bit step {wide}");
                 assert!(nx * ny < 4 || simd != v, "{nx} x {ny}: the levels changed something");
