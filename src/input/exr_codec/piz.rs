@@ -896,14 +896,26 @@ mod tests {
         let mut inputs = blocks(w, h, 7);
         assert_eq!(inputs.len(), 3);
         let heights = [32, 32, 26];
-        // Damaged copies: a flipped bit inside the Huffman stream, and a
-        // block cut short.
+        // Damaged copies: a flipped bit inside the Huffman stream, a block
+        // cut short, and one whose stream has 64 bits more than its values
+        // take (its bit count and length say so: the values are all in
+        // while the fast loop still runs; a fuzzing find).
         let mut flipped = inputs[0].clone();
         let at = flipped.len() - flipped.len() / 3;
         flipped[at] ^= 0x10;
         let cut = inputs[1][..inputs[1].len() - 5].to_vec();
-        inputs.extend([flipped, cut]);
-        let heights = [heights[0], heights[1], heights[2], heights[0], heights[1]];
+        let mut longer = inputs[2].clone();
+        let word = |b: &[u8], at: usize| u16::from_le_bytes([b[at], b[at + 1]]) as usize;
+        let length_at = 4 + (word(&longer, 2) + 1).saturating_sub(word(&longer, 0));
+        let grow = |b: &mut Vec<u8>, at: usize, by: u32| {
+            let v = u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) + by;
+            b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        };
+        grow(&mut longer, length_at, 8);
+        grow(&mut longer, length_at + 4 + 12, 64);
+        longer.extend([0x5a; 8]);
+        inputs.extend([flipped, cut, longer]);
+        let heights = [heights[0], heights[1], heights[2], heights[0], heights[1], heights[2]];
         // The halves' bits.
         let halves = |v: Values<'_>| -> Vec<u32> {
             match v {
@@ -918,6 +930,7 @@ mod tests {
             .collect();
         assert!(alone[..3].iter().all(|r| r.is_ok()), "the undamaged blocks decode");
         assert!(alone[4].is_err(), "a cut block fails");
+        assert_eq!(alone[5], Err("stream length disagrees with its bit count"));
         // The blocks have codes longer than the table's and runs.
         let mut s = PizScratch::default();
         let block = prepare(&inputs[0], &[1, 1, 1], (w, 32), &mut s).unwrap();
