@@ -22,6 +22,11 @@ const SHORTEST_LONG_RUN: u64 = 2 + LONG_ZEROCODE_RUN - SHORT_ZEROCODE_RUN;
 const MAX_CODE_BITS: u64 = 56;
 /// Marks the run-length symbol's entries in the direct table.
 const RUN: u32 = 0x80;
+/// The direct table's bytes: per entry its code length (0 for a longer
+/// code or none, with [`RUN`] added for the run-length code), then per
+/// entry its symbol, 16 bits little-endian. Lengths and symbols apart so
+/// that the length, which the next code waits on, is one byte load.
+const TABLE_BYTES: usize = 3 << TABLE_BITS;
 
 type Result<T> = std::result::Result<T, &'static str>;
 
@@ -38,7 +43,7 @@ pub(crate) struct PizScratch {
     lut_f32_len: usize,
     /// (symbol, code length) of the symbols that have a code, in symbol order.
     coded: Vec<(u32, u8)>,
-    table: Box<[u32; 1 << TABLE_BITS]>,
+    table: Box<[u8; TABLE_BYTES]>,
     /// Symbols of the codes longer than the table's bits, by length, then code.
     long_syms: Vec<u32>,
     /// Per longer length: (length, first code, count, index into `long_syms`).
@@ -54,7 +59,7 @@ impl Default for PizScratch {
             lut_f32: Box::new([0.0; 1 << 16]),
             lut_f32_len: 0,
             coded: Vec::new(),
-            table: Box::new([0; 1 << TABLE_BITS]),
+            table: Box::new([0; TABLE_BYTES]),
             long_syms: Vec::new(),
             long_lengths: Vec::new(),
         }
@@ -288,9 +293,9 @@ fn huffman_code<'i>(input: &'i [u8], s: &mut PizScratch) -> Result<(&'i [u8], u6
 /// The decoder of the code lengths `s.coded`: canonical
 /// codes as `hufCanonicalCodeTable` assigns them (the longest codes are
 /// numerically first, a length's codes consecutive in symbol order), the
-/// direct table (`TABLE_BITS` bits: symbol << 8 | length, with [`RUN`]
-/// added for the run-length symbol `i_max`; 0 for a longer code), and per
-/// longer length its first code and its symbols.
+/// direct table (`TABLE_BITS` bits, [`TABLE_BYTES`]: a length, with
+/// [`RUN`] added for the run-length symbol `i_max`, 0 for a longer code;
+/// and a symbol), and per longer length its first code and its symbols.
 fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     let mut count = [0u64; 59];
     for &(_, l) in &s.coded {
@@ -324,7 +329,7 @@ fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     }
     s.long_syms.clear();
     s.long_syms.resize(start, 0);
-    s.table.fill(0);
+    s.table[..1 << TABLE_BITS].fill(0);
     for &(sym, l) in &s.coded {
         let l = l as usize;
         let code = next[l];
@@ -334,8 +339,15 @@ fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
         }
         if l <= TABLE_BITS as usize {
             let first = (code << (TABLE_BITS as usize - l)) as usize;
-            let entry = sym << 8 | l as u32 | if sym as usize == i_max { RUN } else { 0 };
-            s.table[first..first + (1 << (TABLE_BITS as usize - l))].fill(entry);
+            let len = l as u8 | if sym as usize == i_max { RUN as u8 } else { 0 };
+            let n = 1 << (TABLE_BITS as usize - l);
+            s.table[first..first + n].fill(len);
+            // The run-length symbol (up to 2^16) is never read from here.
+            let sym = (sym as u16).to_le_bytes();
+            for k in first..first + n {
+                let at = (1 << TABLE_BITS) + 2 * k;
+                s.table[at..at + 2].copy_from_slice(&sym);
+            }
         } else {
             s.long_syms[slot[l]] = sym;
             slot[l] += 1;
@@ -367,7 +379,7 @@ struct Cursor<'a> {
 /// `rlc` (followed by 8 bits: how often the value before repeats).
 #[derive(Clone, Copy)]
 struct Code<'a> {
-    table: &'a [u32; 1 << TABLE_BITS],
+    table: &'a [u8; TABLE_BYTES],
     long: &'a [u32],
     lengths: &'a [(u64, u64, u64, usize)],
     rlc: u32,
@@ -496,6 +508,13 @@ impl Cursor<'_> {
 }
 
 impl Code<'_> {
+    /// The symbol of direct-table entry `i` (a short code's).
+    #[inline(always)]
+    fn sym(&self, i: usize) -> u16 {
+        let at = (1 << TABLE_BITS) + 2 * (i & ((1 << TABLE_BITS) - 1));
+        u16::from_le_bytes([self.table[at], self.table[at + 1]])
+    }
+
     /// Up to four short codes, no checks between them
     /// ([`Cursor::can_take_four`] holds); whether all four were short.
     #[inline(always)]
@@ -503,14 +522,14 @@ impl Code<'_> {
         let dst = &mut out[c.produced..c.produced + 4];
         let mut k = 0;
         while k < 4 {
-            let e = self.table[(c.r.buf >> (64 - TABLE_BITS)) as usize];
-            let l = e & 0xff;
+            let i = (c.r.buf >> (64 - TABLE_BITS)) as usize;
+            let l = self.table[i] as u32;
             if l.wrapping_sub(1) >= TABLE_BITS {
                 break;
             }
             c.r.buf <<= l;
             c.r.have -= l as u64;
-            dst[k] = (e >> 8) as u16;
+            dst[k] = self.sym(i);
             k += 1;
         }
         c.produced += k;
@@ -521,14 +540,14 @@ impl Code<'_> {
     #[inline(always)]
     fn shorts(&self, c: &mut Cursor<'_>, out: &mut [u16]) {
         while c.r.have >= TABLE_BITS as u64 && c.produced < out.len() {
-            let e = self.table[(c.r.buf >> (64 - TABLE_BITS)) as usize];
-            let l = e & 0xff;
+            let i = (c.r.buf >> (64 - TABLE_BITS)) as usize;
+            let l = self.table[i] as u32;
             if l.wrapping_sub(1) >= TABLE_BITS {
                 break; // a longer code, the run-length code or none
             }
             c.r.buf <<= l;
             c.r.have -= l as u64;
-            out[c.produced] = (e >> 8) as u16;
+            out[c.produced] = self.sym(i);
             c.produced += 1;
         }
     }
@@ -538,9 +557,12 @@ impl Code<'_> {
     fn one(&self, c: &mut Cursor<'_>, out: &mut [u16]) -> Result<()> {
         let r = &mut c.r;
         r.refill();
-        let e = self.table[(r.buf >> (64 - TABLE_BITS)) as usize];
-        let (sym, len) = if e != 0 {
-            (e >> 8, (e & 0x7f) as u64)
+        let i = (r.buf >> (64 - TABLE_BITS)) as usize;
+        let l = self.table[i] as u32;
+        let (sym, len) = if l & RUN != 0 {
+            (self.rlc, (l & 0x7f) as u64)
+        } else if l != 0 {
+            (self.sym(i) as u32, l as u64)
         } else {
             self.lengths
                 .iter()
