@@ -627,17 +627,6 @@ fn decode_blocks(
     thread_local! {
         static SCRATCH: std::cell::RefCell<super::exr_codec::BlockScratch> = Default::default();
     }
-    let meta = chunks.meta_data().clone();
-    let exr_crate_s =
-        |chunk: exr::block::chunk::Chunk, put: &mut Lines<'_>| -> std::result::Result<(), String> {
-            let block = exr::block::UncompressedBlock::decompress_chunk(chunk, &meta, false)
-                .map_err(|e| e.to_string())?;
-            for line in block.lines(&header.channels) {
-                let (x, y) = (line.location.position.x(), line.location.position.y());
-                put.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
-            }
-            Ok(())
-        };
     use super::exr_codec::PIZ_AT_ONCE;
     let groups = fast && header.compression == exr::compression::Compression::PIZ;
     SCRATCH.with_borrow_mut(|scratch| {
@@ -661,7 +650,7 @@ fn decode_blocks(
                                 ours += 1;
                             }
                             Err(_) => {
-                                exr_crate_s(chunk.clone(), &mut put)?;
+                                put.exr_crate_s(chunk.clone(), chunks.meta_data(), &header.channels)?;
                                 theirs += 1;
                             }
                         }
@@ -677,7 +666,7 @@ fn decode_blocks(
                         continue;
                     }
                 }
-                exr_crate_s(chunk, &mut put)?;
+                put.exr_crate_s(chunk, chunks.meta_data(), &header.channels)?;
                 theirs += 1;
             }
         }
@@ -727,6 +716,23 @@ impl Lines<'_> {
             early.advance([r, g, b], upto);
             self.calibrated = upto;
         }
+    }
+
+    /// Every line of `chunk`, decoded by the `exr` crate (a chunk eyetone's
+    /// decoders do not read) of a part with `channels`.
+    fn exr_crate_s(
+        &mut self,
+        chunk: exr::block::chunk::Chunk,
+        meta: &exr::meta::MetaData,
+        channels: &exr::meta::attribute::ChannelList,
+    ) -> std::result::Result<(), String> {
+        let block =
+            exr::block::UncompressedBlock::decompress_chunk(chunk, meta, false).map_err(|e| e.to_string())?;
+        for line in block.lines(channels) {
+            let (x, y) = (line.location.position.x(), line.location.position.y());
+            self.line(line.location.channel, (x, y), line.location.sample_count, Line::Bytes(line.value))?;
+        }
+        Ok(())
     }
 
     /// Every line of a block eyetone's decoders read, whose channels have
