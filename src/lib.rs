@@ -27,7 +27,8 @@
 //! assert_eq!(w.mode, ward97::Ward97Mode::LinearFits);
 //! ```
 
-// No `unsafe` but the calls into AVX2 code behind run-time detection (src/simd.rs).
+// No `unsafe` but the calls into wider-instruction code behind run-time
+// detection and the decoders' SIMD kernels (src/simd.rs says which).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x >= t)` is how eyetone writes a guard that NaN must also fail.

@@ -4,14 +4,18 @@
 //! gather), so it runs on any x86-64 machine. A few measured hot loops are
 //! compiled a second time with a wider instruction set and called when the
 //! CPU has it (`is_x86_feature_detected!`, a cached load): the row loops of
-//! rendering and of calibration (AVX2: eight floats a vector) and the PNG
-//! deflate's bit writer (BMI2: shifts by any register). Both versions run the same operations in
-//! the same order (AVX2 alone enables no fused multiply-add, and nothing is
-//! reassociated), so they give the same bits; tests compare them. The 8-bit
-//! quantiser had an AVX2 version by gathers until it measured 2.8× slower
-//! than the scalar one on a host whose gathers are slow (docs/bench.md). Calling a function
-//! compiled for a feature the caller was not compiled for is the crate's
-//! only `unsafe`: each call sits behind the detection, with its reason.
+//! rendering and of calibration (AVX2: eight floats a vector), and the PNG
+//! deflate's bit writer and PIZ's Huffman loops (BMI2: shifts by any
+//! register). Both versions run the same operations in the same order
+//! (AVX2 alone enables no fused multiply-add, and nothing is reassociated),
+//! so they give the same bits; tests compare them. The EXR decoders
+//! (`src/input/exr_codec`) also have kernels written with intrinsics: half
+//! to f32 by F16C, ZIP's predictor by SSE2, PIZ's two finest wavelet levels
+//! by AVX2, each tested against its scalar loop. The 8-bit quantiser had an
+//! AVX2 version by gathers until it measured 2.8× slower than the scalar
+//! one on a host whose gathers are slow (docs/bench.md). The crate's only
+//! `unsafe` is those calls behind the detection and those kernels' loads
+//! and stores, each with its reason.
 
 /// Whether this CPU runs AVX2 (always false off x86-64).
 #[inline]

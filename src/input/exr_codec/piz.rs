@@ -1,8 +1,8 @@
 //! PIZ (OpenEXR's wavelet + Huffman compression), decoded for speed: a
 //! table-driven Huffman decoder over a 64-bit bit buffer that decodes
 //! several blocks' streams in one loop ([`decompress_many`]), the 2-D Haar
-//! wavelet inverse in place (its finest level with AVX2), and the value
-//! table, applied as the samples become f32. The layout follows
+//! wavelet inverse in place (its two finest levels with AVX2), and the
+//! value table, applied as the samples become f32. The layout follows
 //! OpenEXR's `ImfPizCompressor` and `ImfHuf`: a bitmap of the 16-bit values
 //! that occur, the Huffman stream of their indices, per channel a wavelet
 //! pyramid over its samples. Any stream this decoder does not read exactly
