@@ -650,7 +650,7 @@ fn decode_blocks(
                                 ours += 1;
                             }
                             Err(_) => {
-                                put.exr_crate_s(chunk.clone(), chunks.meta_data(), &header.channels)?;
+                                put.by_the_exr_crate(chunk.clone(), chunks.meta_data(), &header.channels)?;
                                 theirs += 1;
                             }
                         }
@@ -666,7 +666,7 @@ fn decode_blocks(
                         continue;
                     }
                 }
-                put.exr_crate_s(chunk, chunks.meta_data(), &header.channels)?;
+                put.by_the_exr_crate(chunk, chunks.meta_data(), &header.channels)?;
                 theirs += 1;
             }
         }
@@ -720,7 +720,7 @@ impl Lines<'_> {
 
     /// Every line of `chunk`, decoded by the `exr` crate (a chunk eyetone's
     /// decoders do not read) of a part with `channels`.
-    fn exr_crate_s(
+    fn by_the_exr_crate(
         &mut self,
         chunk: exr::block::chunk::Chunk,
         meta: &exr::meta::MetaData,
