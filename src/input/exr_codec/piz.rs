@@ -591,7 +591,9 @@ impl Code<'_> {
             out[produced..produced + run].fill(v);
             c.produced += run;
         } else {
-            out[produced] = sym as u16;
+            // No caller asks for a value past the end; if one did, that is
+            // a damaged stream's error, not an index out of bounds.
+            *out.get_mut(produced).ok_or("a value past the block's end")? = sym as u16;
             c.produced += 1;
         }
         Ok(())
