@@ -103,10 +103,11 @@ fn pcond_all_variants() {
                 o.mean, o.p99, o.mode, o.applied, want_applied
             );
             // Regression guard below the bounds: with pcond's cell
-            // edges every variant is within 0.6 mean (measured worst:
-            // colour/all 0.51 / 3.10, the XYZ scotopic formula; the pcond
-            // README gives 0.51 / 2.10 for that choice).
-            let max_mean = f64::min(max_mean, 0.6);
+            // edges every variant is within 0.65 mean (measured worst:
+            // colour/all 0.62 / 2.76, the XYZ scotopic formula and the veil
+            // source that follows the light; the pcond README gives 0.51 /
+            // 2.10 for the formula, 0.51 / 3.10 with pcond's veil source).
+            let max_mean = f64::min(max_mean, 0.65);
             if o.mean > max_mean || o.p99 > max_p99 || !mode_ok || !applied_ok {
                 failures.push(format!(
                     "{scene}/{variant}: mean {:.2} p99 {:.2} mode {} effects {:?}",

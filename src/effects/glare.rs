@@ -2,6 +2,13 @@
 //! §5.1): light scattered in the eye adds a veil
 //! `Lv(j) = k Σ_{i≠j} Lf(i) w(θij) / Σ_{i≠j} w(θij)` to each foveal cell.
 //!
+//! For sequences the sum is taken so that a light smaller than a cell
+//! moves the veil smoothly: `Lf(i)` is the cell's light over the mean
+//! cell's area, shared with its neighbours by where its centroid lies
+//! ([`crate::stats::fovea::veil_source`]), and the normalisation weighs
+//! each cell by its real area `a_i` (cell edges are whole pixels):
+//! `Σ_{i≠j} a_i w(θij)`. Evenly lit cells give pcond's value.
+//!
 //! Constants: eyetone uses pcond's `k = 0.08`, adapted image `0.92 Lf + Lv`
 //! and weight `w = cos θ / (2 (1 − cos θ))` (the paper's `cos θ / θ²` for
 //! small θ), skipping θ ≥ 90°. The paper's 0.087/0.913 differ by under 1 %
@@ -25,11 +32,26 @@ pub const MAX_PRECOMPUTED_CELLS: usize = 4096;
 #[derive(Debug, Clone)]
 pub struct VeilWeights {
     cells: usize,
-    /// Row-major `cells × cells`: `w[j][i] = k · w(θij) / Σ_i w(θij)`
+    /// Row-major `cells × cells`: `w[j][i] = k · w(θij) / Σ_i a_i w(θij)`,
+    /// `a_i` the cell's area over the mean cell's
     /// (empty when the grid is too large to store).
     w: Vec<f32>,
     /// Cell directions, for grids computed on the fly.
     dirs: Vec<[f64; 3]>,
+    /// Cell areas over the mean cell's, for grids computed on the fly.
+    areas: Vec<f64>,
+}
+
+/// Each cell's pixel area over the mean cell's (`W·H / cells`): cells' edges
+/// are whole pixels, so a cell is up to a column and a row off the mean.
+fn relative_areas(view: &View) -> Vec<f64> {
+    let mean = (view.width * view.height) as f64 / view.cells() as f64;
+    (0..view.cells())
+        .map(|i| {
+            let ((x0, x1), (y0, y1)) = (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+            ((x1 - x0) * (y1 - y0)) as f64 / mean
+        })
+        .collect()
 }
 
 /// pcond's weight `cos θ / (2 (1 − cos θ))`, 0 at and beyond 90° and for the cell itself.
@@ -51,8 +73,9 @@ impl VeilWeights {
             .flat_map(|cy| (0..view.cells_x).map(move |cx| (cx, cy)))
             .map(|(cx, cy)| view.cell_direction(cx, cy))
             .collect();
+        let areas = relative_areas(view);
         if n > MAX_PRECOMPUTED_CELLS {
-            return VeilWeights { cells: n, w: Vec::new(), dirs };
+            return VeilWeights { cells: n, w: Vec::new(), dirs, areas };
         }
         // Rows in parallel: made once, before the first frame.
         let mut w = vec![0.0f32; n * n];
@@ -62,7 +85,7 @@ impl VeilWeights {
             for i in 0..n {
                 if i != j {
                     tmp[i] = weight(&dirs[i], &dirs[j]);
-                    sum += tmp[i];
+                    sum += areas[i] * tmp[i];
                 }
             }
             if sum > 0.0 {
@@ -71,21 +94,24 @@ impl VeilWeights {
                 }
             }
         });
-        VeilWeights { cells: n, w, dirs: Vec::new() }
+        VeilWeights { cells: n, w, dirs: Vec::new(), areas: Vec::new() }
     }
 
-    /// The veil (cd/m²) on each foveal cell of `fovea_cd_m2`.
-    pub fn veil(&self, fovea_cd_m2: &[f32]) -> Vec<f32> {
+    /// The veil (cd/m²) on each foveal cell from `source_cd_m2`: each cell's
+    /// light over the mean cell's area ([`crate::stats::fovea::veil_source`]).
+    /// The weights are normalised over the cells' real areas, so evenly lit
+    /// cells give `k` times their luminance whatever their sizes.
+    pub fn veil(&self, source_cd_m2: &[f32]) -> Vec<f32> {
         let n = self.cells;
         if self.w.is_empty() {
             return (0..n)
                 .map(|j| {
                     let (mut s, mut sw) = (0.0f64, 0.0f64);
-                    for (i, &l) in fovea_cd_m2.iter().enumerate() {
+                    for (i, &l) in source_cd_m2.iter().enumerate() {
                         if i != j {
                             let wt = weight(&self.dirs[j], &self.dirs[i]);
                             s += wt * l as f64;
-                            sw += wt;
+                            sw += self.areas[i] * wt;
                         }
                     }
                     if sw > 0.0 {
@@ -96,7 +122,7 @@ impl VeilWeights {
                 })
                 .collect();
         }
-        (0..n).map(|j| crate::simd::dot_f64(&self.w[j * n..(j + 1) * n], &fovea_cd_m2[..n]) as f32).collect()
+        (0..n).map(|j| crate::simd::dot_f64(&self.w[j * n..(j + 1) * n], &source_cd_m2[..n]) as f32).collect()
     }
 }
 
@@ -118,8 +144,12 @@ mod tests {
         assert_eq!(v[src], 0.0, "a cell does not veil itself");
         let none = vw.veil(&vec![0.0; view.cells()]);
         assert!(none.iter().all(|&x| x == 0.0));
-        // A uniform field gets a veil of k times itself.
-        let u = vw.veil(&vec![10.0; view.cells()]);
-        assert!(u.iter().all(|&x| (x - 0.8).abs() < 1e-4));
+        // A uniform field (each cell's light over the mean cell's area: its
+        // luminance times its relative area) gets a veil of k times itself,
+        // with cells of unequal pixel sizes too (320 px over 42 cells).
+        let even: Vec<f32> = relative_areas(&view).iter().map(|&a| (10.0 * a) as f32).collect();
+        assert!(relative_areas(&view).iter().any(|&a| (a - 1.0).abs() > 0.05), "cells of unequal size");
+        let u = vw.veil(&even);
+        assert!(u.iter().all(|&x| (x - 0.8).abs() < 1e-4), "{:?}", &u[..8]);
     }
 }

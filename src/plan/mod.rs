@@ -285,7 +285,7 @@ struct Veiled {
 
 impl Veiled {
     fn of(weights: &VeilWeights, stats: &FrameStats) -> Veiled {
-        let veil_cd_m2 = weights.veil(&stats.fovea_cd_m2);
+        let veil_cd_m2 = weights.veil(stats.veil_source());
         let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);
         Veiled { part: HistPart::of_unit_samples(veiled), veil_cd_m2 }
     }

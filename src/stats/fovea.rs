@@ -70,6 +70,55 @@ impl SamplePattern {
     }
 }
 
+/// The foveal cells as veiling glare's source (docs/science.md §4), from
+/// each cell's `sums` (`Σ L` over its pixels, cd/m²) and `moments` (`Σ L·x`,
+/// `Σ L·y`, pixel centres). pcond scatters each cell's mean from the cell's
+/// centre, so a light smaller than a cell jumps a cell at each cell edge,
+/// and weighs a third more in a cell one pixel narrower than the rest (at
+/// 3 pixels a cell): a lamp panning past makes the frame pulse. Here a
+/// cell's light is taken over the mean cell's area, and shared with its
+/// neighbours by a bilinear splat from its centroid's offset from the
+/// cell's centre (in cell widths, at most ½): the share moves with the
+/// light and crosses cell edges continuously. An evenly lit cell keeps its
+/// light; at the view's border, a share with no neighbour stays.
+pub fn veil_source(view: &View, sums: &[f64], moments: &[[f64; 2]]) -> Vec<f32> {
+    let (nx, ny) = (view.cells_x, view.cells_y);
+    let (cw, ch) = (view.width as f64 / nx as f64, view.height as f64 / ny as f64);
+    let mut out = vec![0.0f64; sums.len()];
+    for (i, (&s, m)) in sums.iter().zip(moments).enumerate() {
+        let (cx, cy) = (i % nx, i / nx);
+        // The light's centroid's offset from the cell's centre, in cell widths.
+        let off = |m: f64, (p0, p1): (usize, usize)| {
+            if s > 0.0 && p1 > p0 {
+                ((m / s - (p0 + p1) as f64 / 2.0) / (p1 - p0) as f64).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let (u, v) = (off(m[0], view.cell_cols(cx)), off(m[1], view.cell_rows(cy)));
+        // The neighbour toward the offset on each axis (the cell itself at
+        // the border), and its share.
+        let step = |c: usize, t: f64, n: usize| {
+            if t > 0.0 && c + 1 < n {
+                c + 1
+            } else if t < 0.0 && c > 0 {
+                c - 1
+            } else {
+                c
+            }
+        };
+        let (bx, by) = (step(cx, u, nx), step(cy, v, ny));
+        let (u, v) = (u.abs(), v.abs());
+        // The cell's light over the mean cell's area.
+        let l = s / (cw * ch);
+        out[cy * nx + cx] += l * (1.0 - u) * (1.0 - v);
+        out[cy * nx + bx] += l * u * (1.0 - v);
+        out[by * nx + cx] += l * (1.0 - u) * v;
+        out[by * nx + bx] += l * u * v;
+    }
+    out.into_iter().map(|l| l as f32).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,6 +130,55 @@ mod tests {
         assert!((v.fov_y_deg - 23.1).abs() < 0.05);
         // tests/data/pcond/README.md: 7.7 cycles/degree at 320 x 180 and 40°.
         assert!((v.display_cycles_per_degree() - 7.7).abs() < 0.05);
+    }
+
+    /// The veil source of a `view`-sized image with pixels from `lum`.
+    fn source(view: &View, lum: impl Fn(usize, usize) -> f64) -> Vec<f32> {
+        let (sums, moments): (Vec<f64>, Vec<[f64; 2]>) = (0..view.cells())
+            .map(|i| {
+                let ((x0, x1), (y0, y1)) =
+                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+                let (mut s, mut m) = (0.0, [0.0, 0.0]);
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        let l = lum(x, y);
+                        s += l;
+                        m = [m[0] + l * (x as f64 + 0.5), m[1] + l * (y as f64 + 0.5)];
+                    }
+                }
+                (s, m)
+            })
+            .unzip();
+        veil_source(view, &sums, &moments)
+    }
+
+    #[test]
+    fn the_veil_source_keeps_even_cells_and_moves_a_point_smoothly() {
+        // 42 × 23 cells of 3 or 4 pixels: unequal, as pixel edges make them.
+        let v = View::new(160, 90, 40.0);
+        let mean_area = (160 * 90) as f64 / v.cells() as f64;
+        let even = source(&v, |_, _| 5.0);
+        for (i, &s) in even.iter().enumerate() {
+            let ((x0, x1), (y0, y1)) = (v.cell_cols(i % v.cells_x), v.cell_rows(i / v.cells_x));
+            let want = 5.0 * ((x1 - x0) * (y1 - y0)) as f64 / mean_area;
+            assert!((s as f64 - want).abs() < 1e-5, "an evenly lit cell keeps its light: {s} vs {want}");
+        }
+        // One lit pixel moving along a row: the light is all there at every
+        // step, and no step moves more than a third of it, what a step
+        // moves inside a 3-pixel cell (a cell mean moved it all at once at
+        // each cell edge).
+        let mut last: Option<Vec<f32>> = None;
+        for x in 0..160 {
+            let s = source(&v, |px, py| if (px, py) == (x, 41) { 1e4 } else { 0.0 });
+            let total: f64 = s.iter().map(|&c| c as f64).sum::<f64>() * mean_area;
+            assert!((total - 1e4).abs() < 1e-2, "x = {x}: light {total}");
+            if let Some(l) = &last {
+                let moved: f64 =
+                    s.iter().zip(l).map(|(&a, &b)| (a - b).abs() as f64).sum::<f64>() * mean_area / 2.0;
+                assert!(moved <= 0.34 * 1e4, "x = {x}: {moved} of the light moved in one pixel");
+            }
+            last = Some(s);
+        }
     }
 
     #[test]

@@ -11,7 +11,7 @@ pub mod histogram;
 pub mod structure;
 
 use crate::input::{BadPixels, Frame};
-use crate::simd::{min_max, sum_f64};
+use crate::simd::{dot_f64, min_max, sum_f64};
 use fovea::{SamplePattern, View};
 use histogram::{LogHistogram, LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use serde::{Deserialize, Serialize};
@@ -68,6 +68,13 @@ pub struct FrameStats {
     pub height: usize,
     /// Foveal image: mean luminance per 1° cell, cd/m², row-major.
     pub fovea_cd_m2: Vec<f32>,
+    /// The foveal image as veiling glare's source: each cell's light moved
+    /// toward its neighbours by where its light's centroid lies in it
+    /// ([`fovea::veil_source`]), so a small light moving across a cell
+    /// edge moves the veil smoothly. Empty in statistics written before it
+    /// (the glare then takes [`FrameStats::fovea_cd_m2`]).
+    #[serde(default)]
+    pub veil_source_cd_m2: Vec<f32>,
     /// Histogram part of the foveal cells, unveiled.
     pub fovea: HistPart,
     /// Histogram part of the full-resolution samples (never veiled, as in pcond).
@@ -110,9 +117,22 @@ pub struct Analyser {
     col_edges: Vec<usize>,
     /// Row edges of the structure grid's blocks, `ny + 1` of them.
     row_edges: Vec<usize>,
+    /// Each column's centre, `x + ½` pixels: the weights of a row's first
+    /// moment.
+    col_centres: Vec<f32>,
 }
 
 impl FrameStats {
+    /// The cells veiling glare scatters light from: the veil source, or the
+    /// foveal image for statistics that lack it.
+    pub fn veil_source(&self) -> &[f32] {
+        if self.veil_source_cd_m2.len() == self.fovea_cd_m2.len() {
+            &self.veil_source_cd_m2
+        } else {
+            &self.fovea_cd_m2
+        }
+    }
+
     /// A frame's identity (number, size, sanitised pixels, content hash)
     /// with no statistics, for a stage whose plans were made from the
     /// frame's statistics elsewhere (the farm's `render`).
@@ -122,6 +142,7 @@ impl FrameStats {
             width: frame.width,
             height: frame.height,
             fovea_cd_m2: Vec::new(),
+            veil_source_cd_m2: Vec::new(),
             fovea: HistPart::default(),
             samples: HistPart::default(),
             fovea_log_mean_cd_m2: 0.0,
@@ -149,6 +170,7 @@ impl Analyser {
             samples: SamplePattern::new(&view),
             col_edges: edges(fine.0 * view.cells_x, width),
             row_edges: edges(fine.1 * view.cells_y, height),
+            col_centres: (0..width).map(|x| x as f32 + 0.5).collect(),
             fine,
             view,
         }
@@ -177,6 +199,7 @@ impl Analyser {
         RowStats {
             analyser: self,
             blocks: vec![0.0; self.view.cells() * self.fine.0 * self.fine.1],
+            moments: vec![[0.0; 2]; self.view.cells()],
             block_row: 0,
             values: vec![0.0; self.samples.index.len()],
             sample_rgb: vec![[0.0; 3]; self.samples.index.len()],
@@ -215,6 +238,7 @@ impl Analyser {
             height: frame.height,
             fovea_log_mean_cd_m2: (sum_ln / fov.len().max(1) as f64).exp(),
             fovea_cd_m2: fov,
+            veil_source_cd_m2: Vec::new(),
             fovea,
             samples,
             lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
@@ -269,6 +293,9 @@ pub struct RowStats<'a> {
     analyser: &'a Analyser,
     /// Per block of the structure grid, the sum of its pixels so far.
     blocks: Vec<f64>,
+    /// Per foveal cell, `Σ L·x` and `Σ L·y` of its pixels so far (pixel
+    /// centres), for where its light lies.
+    moments: Vec<[f64; 2]>,
     /// The structure grid's block row of the next pixel row.
     block_row: usize,
     /// Each histogram sample's luminance, in the pattern's order.
@@ -302,8 +329,15 @@ impl RowStats<'_> {
         }
         let nx = an.col_edges.len() - 1;
         let blocks = &mut self.blocks[self.block_row * nx..][..nx];
-        for (sum, x) in blocks.iter_mut().zip(an.col_edges.windows(2)) {
-            *sum += sum_f64(&lum[x[0]..x[1]]);
+        let cells_x = an.view.cells_x;
+        let moments = &mut self.moments[self.block_row / an.fine.1 * cells_x..][..cells_x];
+        let centre_y = y as f64 + 0.5;
+        for (b, (sum, x)) in blocks.iter_mut().zip(an.col_edges.windows(2)).enumerate() {
+            let s = sum_f64(&lum[x[0]..x[1]]);
+            *sum += s;
+            let m = &mut moments[b / an.fine.0];
+            m[0] += dot_f64(&lum[x[0]..x[1]], &an.col_centres[x[0]..x[1]]);
+            m[1] += s * centre_y;
         }
         let pattern = &self.analyser.samples;
         let row_start = (y * w) as u32;
@@ -341,22 +375,34 @@ impl RowStats<'_> {
             ((an.col_edges[x + 1] - an.col_edges[x]) * (an.row_edges[y + 1] - an.row_edges[y])).max(1) as f64
         };
         let means: Vec<f64> = (0..nx * ny).map(|i| self.blocks[i] / area(i % nx, i / nx)).collect();
-        let fov = (0..view.cells())
+        // Each cell's sum: its blocks', the rows of each added in order.
+        let sums: Vec<f64> = (0..view.cells())
             .map(|i| {
                 let (cx, cy) = (i % view.cells_x, i / view.cells_x);
-                let ((x0, x1), (y0, y1)) = (view.cell_cols(cx), view.cell_rows(cy));
                 let mut sum = 0.0;
                 for by in ky * cy..ky * cy + ky {
                     for bx in kx * cx..kx * cx + kx {
                         sum += self.blocks[by * nx + bx];
                     }
                 }
+                sum
+            })
+            .collect();
+        let fov: Vec<f32> = sums
+            .iter()
+            .enumerate()
+            .map(|(i, &sum)| {
+                let ((x0, x1), (y0, y1)) =
+                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
                 (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
             })
             .collect();
         let structure = Structure::from_block_means(nx, ny, &means);
         let sample_rgb = self.rgb_rows.then_some(&self.sample_rgb[..]);
-        an.stats_from(fov, structure, (&self.values, sample_rgb), (self.lo, self.hi), frame)
+        let veil = fovea::veil_source(view, &sums, &self.moments);
+        let mut stats = an.stats_from(fov, structure, (&self.values, sample_rgb), (self.lo, self.hi), frame);
+        stats.veil_source_cd_m2 = veil;
+        stats
     }
 }
 
@@ -420,13 +466,36 @@ mod tests {
                 .collect();
             let structure = Structure::from_block_means(nx, ny, &means);
             let values: Vec<f32> = an.samples.index.iter().map(|&i| frame.lum_cd_m2[i as usize]).collect();
-            let want = an.stats_from(
+            let mut want = an.stats_from(
                 stats.fovea_cd_m2.clone(),
                 structure,
                 (&values, None),
                 min_max(&frame.lum_cd_m2),
                 &frame,
             );
+            // The veil source from each cell's sum and first moments over
+            // the whole plane.
+            let view = &an.view;
+            let (sums, moments): (Vec<f64>, Vec<[f64; 2]>) = (0..view.cells())
+                .map(|i| {
+                    let ((x0, x1), (y0, y1)) =
+                        (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+                    let (mut s, mut mx, mut my) = (0.0f64, 0.0f64, 0.0f64);
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            let l = frame.lum_cd_m2[y * w + x] as f64;
+                            (s, mx, my) = (s + l, mx + l * (x as f64 + 0.5), my + l * (y as f64 + 0.5));
+                        }
+                    }
+                    (s, [mx, my])
+                })
+                .unzip();
+            let veil = fovea::veil_source(view, &sums, &moments);
+            assert_eq!(stats.veil_source_cd_m2.len(), veil.len());
+            for (a, b) in stats.veil_source_cd_m2.iter().zip(&veil) {
+                assert!((a - b).abs() <= 1e-5 * b.abs().max(1e-3), "{w}x{h}: veil source {a} vs {b}");
+            }
+            want.veil_source_cd_m2 = stats.veil_source_cd_m2.clone();
             assert_eq!(stats, want, "{w}x{h}");
         }
     }
