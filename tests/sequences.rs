@@ -219,49 +219,38 @@ fn flicker_reads_other_tools_pngs_with_known_answers() {
     }
 }
 
-/// A small lamp (2 × 2 pixels, 2·10⁴ cd/m²) panning one pixel a frame over
-/// a dim, static night (2·10⁻³ cd/m²): its veil dominates the frame. With
-/// the veil cast from cell centres and cell means, the lamp jumped a cell
-/// at each cell edge and its light grew by a third in cells a pixel
-/// narrower than the rest: the frame pulsed by up to 2.8 L* (GBF_hf 0.82).
-/// The veil's source now follows the lamp's light (`fovea::veil_source`).
+/// A small lamp (2·10⁴ cd/m²) moving over a dim, static night (2·10⁻³
+/// cd/m²), so that its veil dominates the frame: 2 × 2 pixels panning one
+/// pixel a frame at 160 × 90, and 3 × 3 pixels moving diagonally two across
+/// and one down a frame at 320 × 180. With the veil cast from cell centres
+/// and cell means, the lamp jumped a cell at each cell edge and its light
+/// grew by a third in cells a pixel narrower than the rest: the first frame
+/// pulsed by up to 2.8 L* (GBF_hf 0.82). The veil's source now follows the
+/// lamp's light (`fovea::veil_source`).
 #[test]
-fn a_lamp_panning_past_moves_its_veil_smoothly() {
-    let dir = tempfile::tempdir().unwrap();
-    let (w, h) = (160usize, 90usize);
-    for t in 0..40usize {
-        let path = dir.path().join(format!("lamp.{:04}.exr", t + 1));
-        write_exr(&path, w, h, |x, y| {
-            if (40..42).contains(&y) && (20 + t..22 + t).contains(&x) {
-                return (2e4, 2e4, 2e4);
-            }
-            // Static texture, so the frame holds still but for the lamp.
-            let k = ((x * 7919 + y * 104_729) % 1000) as f32 / 1000.0;
-            let v = 2e-3 * (0.5 + k);
-            (v, v, v)
-        });
+fn a_lamp_moving_past_moves_its_veil_smoothly() {
+    for (w, h, size, (dx, dy)) in [(160usize, 90usize, 2usize, (1usize, 0usize)), (320, 180, 3, (2, 1))] {
+        let dir = tempfile::tempdir().unwrap();
+        for t in 0..40usize {
+            let path = dir.path().join(format!("lamp.{:04}.exr", t + 1));
+            let (x0, y0) = (20 + dx * t, 40 + dy * t);
+            write_exr(&path, w, h, |x, y| {
+                if (y0..y0 + size).contains(&y) && (x0..x0 + size).contains(&x) {
+                    return (2e4, 2e4, 2e4);
+                }
+                // Static texture, so the frame holds still but for the lamp.
+                let k = ((x * 7919 + y * 104_729) % 1000) as f32 / 1000.0;
+                let v = 2e-3 * (0.5 + k);
+                (v, v, v)
+            });
+        }
+        let input = dir.path().to_str().unwrap().to_string() + "/lamp.%04d.exr";
+        let (r, m) = map_and_measure_input(&input, &[], true);
+        assert!(r["frames"].as_array().unwrap().iter().all(|f| f["glare"]["ran"] == true), "glare ran");
+        let (hf, jump, m2) = (shot(&m, "gbf_hf"), shot(&m, "gbf_jump"), shot(&m, "m2"));
+        assert!(hf <= 0.1 && jump <= 0.2, "{w}x{h}: the frame pulses: GBF_hf {hf}, GBF_jump {jump} L*");
+        assert!(m2 <= 0.5, "{w}x{h}: M2 {m2}");
     }
-    let out = dir.path().join("out");
-    std::fs::create_dir(&out).unwrap();
-    let (png, report, json) = (out.join("f.%04d.png"), dir.path().join("r.json"), dir.path().join("m.json"));
-    let input = dir.path().to_str().unwrap().to_string() + "/lamp.%04d.exr";
-    eyetone_ok(&["map", &input, "-o", png.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()]);
-    eyetone_ok(&[
-        "flicker",
-        png.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--input",
-        &input,
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    let m: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    assert!(r["frames"].as_array().unwrap().iter().all(|f| f["glare"]["ran"] == true), "glare ran");
-    let (hf, jump, m2) = (shot(&m, "gbf_hf"), shot(&m, "gbf_jump"), shot(&m, "m2"));
-    assert!(hf <= 0.1 && jump <= 0.2, "the frame pulses: GBF_hf {hf}, GBF_jump {jump} L*");
-    assert!(m2 <= 0.5, "M2 {m2}");
 }
 
 /// The cut reel's third shot (frames 13–18): the night scene, whose lamp

@@ -139,18 +139,26 @@ pub fn map_and_measure(
     extra: &[&str],
     with_input: bool,
 ) -> (serde_json::Value, serde_json::Value) {
+    map_and_measure_input(&seq(name), extra, with_input)
+}
+
+/// [`map_and_measure`] of any input sequence (a pattern or a folder).
+pub fn map_and_measure_input(
+    input: &str,
+    extra: &[&str],
+    with_input: bool,
+) -> (serde_json::Value, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.%04d.png");
     let report = dir.path().join("r.json");
     let json = dir.path().join("m.json");
-    let input = seq(name);
     let mut args =
-        vec!["map", &input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
+        vec!["map", input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
     args.extend_from_slice(extra);
     eyetone_ok(&args);
     let mut flicker = vec!["flicker", out.to_str().unwrap(), "--report", report.to_str().unwrap()];
     if with_input {
-        flicker.extend_from_slice(&["--input", &input]);
+        flicker.extend_from_slice(&["--input", input]);
     }
     flicker.extend_from_slice(&["--json", json.to_str().unwrap()]);
     eyetone_ok(&flicker);
