@@ -21,8 +21,10 @@ use crate::stats::{Analyser, FrameStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Version of the statistics file format.
-pub const STATS_VERSION: u32 = 1;
+/// Version of the statistics file format: 2 added glare's veil source
+/// ([`FrameStats::veil_source_cd_m2`]), without which a plan would not
+/// give `map`'s bytes.
+pub const STATS_VERSION: u32 = 2;
 /// Version of the state file format.
 pub const STATE_VERSION: u32 = 3;
 

@@ -213,3 +213,19 @@ fn a_farm_render_reports_the_statistics_it_was_planned_from() {
         assert!(r.log_mean_cd_m2 > 0.0 && r.lum_max_cd_m2 > 0.0);
     }
 }
+
+#[test]
+fn statistics_of_an_older_format_are_refused_by_name() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let stats = p("s.json");
+    eyetone_ok(&["analyze", &seq("flash"), "--frames", "1-3", "--stats", &stats]);
+    eyetone_ok(&["plan", &stats, "--state", &p("ok.json")]);
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    v["version"] = 1.into();
+    std::fs::write(&stats, serde_json::to_vec(&v).unwrap()).unwrap();
+    let out = eyetone(&["plan", &stats, "--state", &p("x.json")]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("statistics format 1 (this eyetone reads 2)") && err.contains("s.json"), "{err}");
+}
