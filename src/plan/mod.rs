@@ -284,8 +284,9 @@ struct Veiled {
 }
 
 impl Veiled {
-    fn of(weights: &VeilWeights, stats: &FrameStats) -> Veiled {
-        let veil_cd_m2 = weights.veil(stats.veil_source());
+    fn of(weights: &VeilWeights, view: &View, stats: &FrameStats) -> Veiled {
+        let source = crate::stats::fovea::veil_source(view, &stats.fovea_cd_m2, &stats.fovea_offsets);
+        let veil_cd_m2 = weights.veil(&source);
         let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);
         Veiled { part: HistPart::of_unit_samples(veiled), veil_cd_m2 }
     }
@@ -542,7 +543,7 @@ impl Planner {
     fn hint_hist(&self, stats: &FrameStats) -> Smoothed {
         match &self.veil {
             Some(w) if self.config.effects.glare == EffectMode::On => {
-                frame_hist(stats, Some(&Veiled::of(w, stats).part), 1.0)
+                frame_hist(stats, Some(&Veiled::of(w, &self.view, stats).part), 1.0)
             }
             _ => frame_hist(stats, None, 0.0),
         }
@@ -597,7 +598,8 @@ impl Planner {
             0.0
         };
         let glare = self.decide_glare(range_ln, reset, dt_s);
-        let veiled = self.veil.as_deref().filter(|_| glare.strength > 0.0).map(|w| Veiled::of(w, stats));
+        let veiled =
+            self.veil.as_deref().filter(|_| glare.strength > 0.0).map(|w| Veiled::of(w, &self.view, stats));
         // The frame's histogram, with the veil at its strength; its log-mean is
         // pcond's Lwa, its trimmed log-mean the adaptation target (robust to a
         // small bright light, so a blinking lamp does not pump the frame).

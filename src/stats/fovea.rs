@@ -70,34 +70,55 @@ impl SamplePattern {
     }
 }
 
-/// The foveal cells as veiling glare's source (docs/science.md §4), from
-/// each cell's `sums` (`Σ L` over its pixels, cd/m²) and `moments` (`Σ L·x`,
-/// `Σ L·y`, pixel centres). pcond scatters each cell's mean from the cell's
-/// centre, so a light smaller than a cell jumps a cell at each cell edge,
-/// and weighs a third more in a cell one pixel narrower than the rest (at
-/// 3 pixels a cell): a lamp panning past makes the frame pulse. Here a
-/// cell's light is taken over the mean cell's area, and shared with its
-/// neighbours by a bilinear splat from its centroid's offset from the
-/// cell's centre (in cell widths, at most ½): the share moves with the
-/// light and crosses cell edges continuously. An evenly lit cell keeps its
-/// light; at the view's border, a share with no neighbour stays.
-pub fn veil_source(view: &View, sums: &[f64], moments: &[[f64; 2]]) -> Vec<f32> {
-    let (nx, ny) = (view.cells_x, view.cells_y);
-    let (cw, ch) = (view.width as f64 / nx as f64, view.height as f64 / ny as f64);
-    let mut out = vec![0.0f64; sums.len()];
+/// Where each cell's light lies in it, from each cell's `sums` (`Σ L` over
+/// its pixels) and `moments` (`Σ L·x`, `Σ L·y`, pixel centres): the
+/// centroid's offset from the cell's centre across and down, in cell widths
+/// and heights, at most ½, quantised to ±127 at ±½ (see
+/// [`FrameStats::fovea_offsets`](crate::stats::FrameStats::fovea_offsets));
+/// 0 for a dark cell.
+pub fn centroid_offsets(view: &View, sums: &[f64], moments: &[[f64; 2]]) -> Vec<i8> {
+    let mut out = Vec::with_capacity(2 * sums.len());
     for (i, (&s, m)) in sums.iter().zip(moments).enumerate() {
-        let (cx, cy) = (i % nx, i / nx);
-        // The light's centroid's offset from the cell's centre, in cell widths.
-        let off = |m: f64, (p0, p1): (usize, usize)| {
-            if s > 0.0 && p1 > p0 {
+        let cells = [view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x)];
+        for (m, (p0, p1)) in m.iter().zip(cells) {
+            let off = if s > 0.0 && p1 > p0 {
                 ((m / s - (p0 + p1) as f64 / 2.0) / (p1 - p0) as f64).clamp(-0.5, 0.5)
             } else {
                 0.0
-            }
-        };
-        let (u, v) = (off(m[0], view.cell_cols(cx)), off(m[1], view.cell_rows(cy)));
+            };
+            out.push((off * 254.0).round() as i8);
+        }
+    }
+    out
+}
+
+/// The foveal cells as veiling glare's source (docs/science.md §4): the
+/// foveal image `fov` (cd/m²) with its cells' centroid `offsets`
+/// ([`centroid_offsets`]; none: pcond's source, the cells themselves).
+///
+/// pcond scatters each cell's mean from the cell's centre, so a light
+/// smaller than a cell jumps a cell at each cell edge, and weighs a third
+/// more in a cell one pixel narrower than the rest (at 3 pixels a cell): a
+/// lamp panning past makes the frame pulse. Here a cell's light is taken
+/// over the mean cell's area (its mean times its area over the mean
+/// cell's), and shared with its neighbours by a bilinear splat from its
+/// centroid: the share moves with the light and crosses cell edges
+/// continuously. An evenly lit cell keeps its light; at the view's border,
+/// a share with no neighbour stays.
+pub fn veil_source(view: &View, fov: &[f32], offsets: &[i8]) -> Vec<f32> {
+    let (nx, ny) = (view.cells_x, view.cells_y);
+    if offsets.len() != 2 * fov.len() || fov.len() != nx * ny {
+        return fov.to_vec();
+    }
+    let mean_area = (view.width * view.height) as f64 / fov.len() as f64;
+    let mut out = vec![0.0f64; fov.len()];
+    for (i, (&l, o)) in fov.iter().zip(offsets.chunks_exact(2)).enumerate() {
+        let (cx, cy) = (i % nx, i / nx);
+        let ((x0, x1), (y0, y1)) = (view.cell_cols(cx), view.cell_rows(cy));
+        let l = l as f64 * ((x1 - x0) * (y1 - y0)) as f64 / mean_area;
+        let (u, v) = (o[0] as f64 / 254.0, o[1] as f64 / 254.0);
         // The neighbour toward the offset on each axis (the cell itself at
-        // the border), and its share.
+        // the border).
         let step = |c: usize, t: f64, n: usize| {
             if t > 0.0 && c + 1 < n {
                 c + 1
@@ -109,8 +130,6 @@ pub fn veil_source(view: &View, sums: &[f64], moments: &[[f64; 2]]) -> Vec<f32> 
         };
         let (bx, by) = (step(cx, u, nx), step(cy, v, ny));
         let (u, v) = (u.abs(), v.abs());
-        // The cell's light over the mean cell's area.
-        let l = s / (cw * ch);
         out[cy * nx + cx] += l * (1.0 - u) * (1.0 - v);
         out[cy * nx + bx] += l * u * (1.0 - v);
         out[by * nx + cx] += l * (1.0 - u) * v;
@@ -149,7 +168,16 @@ mod tests {
                 (s, m)
             })
             .unzip();
-        veil_source(view, &sums, &moments)
+        let fov: Vec<f32> = sums
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| {
+                let ((x0, x1), (y0, y1)) =
+                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
+                (s / ((x1 - x0) * (y1 - y0)) as f64) as f32
+            })
+            .collect();
+        veil_source(view, &fov, &centroid_offsets(view, &sums, &moments))
     }
 
     #[test]

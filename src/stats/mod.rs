@@ -68,13 +68,13 @@ pub struct FrameStats {
     pub height: usize,
     /// Foveal image: mean luminance per 1° cell, cd/m², row-major.
     pub fovea_cd_m2: Vec<f32>,
-    /// The foveal image as veiling glare's source: each cell's light moved
-    /// toward its neighbours by where its light's centroid lies in it
-    /// ([`fovea::veil_source`]), so a small light moving across a cell
-    /// edge moves the veil smoothly. Empty in statistics written before it
-    /// (the glare then takes [`FrameStats::fovea_cd_m2`]).
-    #[serde(default)]
-    pub veil_source_cd_m2: Vec<f32>,
+    /// Where each cell's light lies in it, for glare's veil source
+    /// ([`fovea::veil_source`]): the centroid's offset from the cell's
+    /// centre across and down, in steps of 1/254 of the cell's width and
+    /// height (±½ at ±127), two a cell, row-major. Empty in statistics
+    /// made without it (the veil then comes from the cells' centres).
+    #[serde(default, with = "structure::hex")]
+    pub fovea_offsets: Vec<i8>,
     /// Histogram part of the foveal cells, unveiled.
     pub fovea: HistPart,
     /// Histogram part of the full-resolution samples (never veiled, as in pcond).
@@ -123,16 +123,6 @@ pub struct Analyser {
 }
 
 impl FrameStats {
-    /// The cells veiling glare scatters light from: the veil source, or the
-    /// foveal image for statistics that lack it.
-    pub fn veil_source(&self) -> &[f32] {
-        if self.veil_source_cd_m2.len() == self.fovea_cd_m2.len() {
-            &self.veil_source_cd_m2
-        } else {
-            &self.fovea_cd_m2
-        }
-    }
-
     /// A frame's identity (number, size, sanitised pixels, content hash)
     /// with no statistics, for a stage whose plans were made from the
     /// frame's statistics elsewhere (the farm's `render`).
@@ -142,7 +132,7 @@ impl FrameStats {
             width: frame.width,
             height: frame.height,
             fovea_cd_m2: Vec::new(),
-            veil_source_cd_m2: Vec::new(),
+            fovea_offsets: Vec::new(),
             fovea: HistPart::default(),
             samples: HistPart::default(),
             fovea_log_mean_cd_m2: 0.0,
@@ -238,7 +228,7 @@ impl Analyser {
             height: frame.height,
             fovea_log_mean_cd_m2: (sum_ln / fov.len().max(1) as f64).exp(),
             fovea_cd_m2: fov,
-            veil_source_cd_m2: Vec::new(),
+            fovea_offsets: Vec::new(),
             fovea,
             samples,
             lum_min_cd_m2: if lum_min.is_finite() { lum_min } else { 0.0 },
@@ -399,9 +389,9 @@ impl RowStats<'_> {
             .collect();
         let structure = Structure::from_block_means(nx, ny, &means);
         let sample_rgb = self.rgb_rows.then_some(&self.sample_rgb[..]);
-        let veil = fovea::veil_source(view, &sums, &self.moments);
+        let offsets = fovea::centroid_offsets(view, &sums, &self.moments);
         let mut stats = an.stats_from(fov, structure, (&self.values, sample_rgb), (self.lo, self.hi), frame);
-        stats.veil_source_cd_m2 = veil;
+        stats.fovea_offsets = offsets;
         stats
     }
 }
@@ -490,12 +480,14 @@ mod tests {
                     (s, [mx, my])
                 })
                 .unzip();
-            let veil = fovea::veil_source(view, &sums, &moments);
-            assert_eq!(stats.veil_source_cd_m2.len(), veil.len());
-            for (a, b) in stats.veil_source_cd_m2.iter().zip(&veil) {
-                assert!((a - b).abs() <= 1e-5 * b.abs().max(1e-3), "{w}x{h}: veil source {a} vs {b}");
+            let offsets = fovea::centroid_offsets(view, &sums, &moments);
+            assert_eq!(stats.fovea_offsets.len(), offsets.len());
+            for (a, b) in stats.fovea_offsets.iter().zip(&offsets) {
+                assert!((*a as i32 - *b as i32).abs() <= 1, "{w}x{h}: centroid offset {a} vs {b}");
             }
-            want.veil_source_cd_m2 = stats.veil_source_cd_m2.clone();
+            // (Cells of one pixel, as 8 × 3 at 60° has, have no offset.)
+            assert!(w < 97 || offsets.iter().any(|&o| o != 0), "{w}x{h}: the cells' light is uneven");
+            want.fovea_offsets = stats.fovea_offsets.clone();
             assert_eq!(stats, want, "{w}x{h}");
         }
     }

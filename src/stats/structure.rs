@@ -93,7 +93,7 @@ impl Structure {
     }
 }
 
-/// Quantised values as text: two hex digits a block (small in JSON).
+/// Quantised values as text: two hex digits a value (small in JSON).
 pub(crate) mod hex {
     use serde::{Deserialize, Deserializer, Serializer};
 
@@ -109,13 +109,13 @@ pub(crate) mod hex {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<i8>, D::Error> {
         let t = String::deserialize(d)?;
         if t.len() % 2 != 0 {
-            return Err(serde::de::Error::custom("structure grid: odd number of hex digits"));
+            return Err(serde::de::Error::custom("odd number of hex digits"));
         }
         (0..t.len() / 2)
             .map(|i| {
                 u8::from_str_radix(t.get(2 * i..2 * i + 2).unwrap_or("zz"), 16)
                     .map(|b| b as i8)
-                    .map_err(|_| serde::de::Error::custom("structure grid: not hex"))
+                    .map_err(|_| serde::de::Error::custom("not hex"))
             })
             .collect()
     }
