@@ -21,9 +21,9 @@ use crate::stats::{Analyser, FrameStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Version of the statistics file format: 2 added glare's veil source
-/// ([`FrameStats::veil_source_cd_m2`]), without which a plan would not
-/// give `map`'s bytes.
+/// Version of the statistics file format: 2 added the cells' centroid
+/// offsets ([`FrameStats::fovea_offsets`]) glare's veil is made from,
+/// without which a plan would not give `map`'s bytes.
 pub const STATS_VERSION: u32 = 2;
 /// Version of the state file format.
 pub const STATE_VERSION: u32 = 3;
