@@ -71,6 +71,18 @@ impl View {
         ((cy * self.height).div_ceil(self.cells_y), ((cy + 1) * self.height).div_ceil(self.cells_y))
     }
 
+    /// Pixels in cell `i` (row-major), by [`View::cell_cols`] and [`View::cell_rows`].
+    pub fn cell_pixels(&self, i: usize) -> usize {
+        let ((x0, x1), (y0, y1)) = (self.cell_cols(i % self.cells_x), self.cell_rows(i / self.cells_x));
+        (x1 - x0) * (y1 - y0)
+    }
+
+    /// Cell `i`'s pixels over the mean cell's (`W·H / cells`): whole-pixel
+    /// edges make a cell up to a column and a row off the mean.
+    pub fn relative_cell_area(&self, i: usize) -> f64 {
+        self.cell_pixels(i) as f64 / ((self.width * self.height) as f64 / self.cells() as f64)
+    }
+
     /// Unit view direction of the centre of cell `(cx, cy)`.
     pub fn cell_direction(&self, cx: usize, cy: usize) -> [f64; 3] {
         let tx = (self.fov_x_deg.to_radians() / 2.0).tan();

@@ -42,16 +42,9 @@ pub struct VeilWeights {
     areas: Vec<f64>,
 }
 
-/// Each cell's pixel area over the mean cell's (`W·H / cells`): cells' edges
-/// are whole pixels, so a cell is up to a column and a row off the mean.
+/// [`View::relative_cell_area`] of every cell.
 fn relative_areas(view: &View) -> Vec<f64> {
-    let mean = (view.width * view.height) as f64 / view.cells() as f64;
-    (0..view.cells())
-        .map(|i| {
-            let ((x0, x1), (y0, y1)) = (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
-            ((x1 - x0) * (y1 - y0)) as f64 / mean
-        })
-        .collect()
+    (0..view.cells()).map(|i| view.relative_cell_area(i)).collect()
 }
 
 /// pcond's weight `cos θ / (2 (1 − cos θ))`, 0 at and beyond 90° and for the cell itself.

@@ -70,6 +70,11 @@ impl SamplePattern {
     }
 }
 
+/// The foveal image from each cell's `sums` (`Σ L` over its pixels): their means.
+pub fn cell_means(view: &View, sums: &[f64]) -> Vec<f32> {
+    sums.iter().enumerate().map(|(i, &s)| (s / view.cell_pixels(i).max(1) as f64) as f32).collect()
+}
+
 /// Where each cell's light lies in it, from each cell's `sums` (`Σ L` over
 /// its pixels) and `moments` (`Σ L·x`, `Σ L·y`, pixel centres): the
 /// centroid's offset from the cell's centre across and down, in cell widths
@@ -110,12 +115,10 @@ pub fn veil_source(view: &View, fov: &[f32], offsets: &[i8]) -> Vec<f32> {
     if offsets.len() != 2 * fov.len() || fov.len() != nx * ny {
         return fov.to_vec();
     }
-    let mean_area = (view.width * view.height) as f64 / fov.len() as f64;
     let mut out = vec![0.0f64; fov.len()];
     for (i, (&l, o)) in fov.iter().zip(offsets.chunks_exact(2)).enumerate() {
         let (cx, cy) = (i % nx, i / nx);
-        let ((x0, x1), (y0, y1)) = (view.cell_cols(cx), view.cell_rows(cy));
-        let l = l as f64 * ((x1 - x0) * (y1 - y0)) as f64 / mean_area;
+        let l = l as f64 * view.relative_cell_area(i);
         let (u, v) = (o[0] as f64 / 254.0, o[1] as f64 / 254.0);
         // The neighbour toward the offset on each axis (the cell itself at
         // the border).
@@ -168,15 +171,7 @@ mod tests {
                 (s, m)
             })
             .unzip();
-        let fov: Vec<f32> = sums
-            .iter()
-            .enumerate()
-            .map(|(i, &s)| {
-                let ((x0, x1), (y0, y1)) =
-                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
-                (s / ((x1 - x0) * (y1 - y0)) as f64) as f32
-            })
-            .collect();
+        let fov = cell_means(view, &sums);
         veil_source(view, &fov, &centroid_offsets(view, &sums, &moments))
     }
 
@@ -187,8 +182,7 @@ mod tests {
         let mean_area = (160 * 90) as f64 / v.cells() as f64;
         let even = source(&v, |_, _| 5.0);
         for (i, &s) in even.iter().enumerate() {
-            let ((x0, x1), (y0, y1)) = (v.cell_cols(i % v.cells_x), v.cell_rows(i / v.cells_x));
-            let want = 5.0 * ((x1 - x0) * (y1 - y0)) as f64 / mean_area;
+            let want = 5.0 * v.cell_pixels(i) as f64 / mean_area;
             assert!((s as f64 - want).abs() < 1e-5, "an evenly lit cell keeps its light: {s} vs {want}");
         }
         // One lit pixel moving along a row: the light is all there at every

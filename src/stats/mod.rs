@@ -378,15 +378,7 @@ impl RowStats<'_> {
                 sum
             })
             .collect();
-        let fov: Vec<f32> = sums
-            .iter()
-            .enumerate()
-            .map(|(i, &sum)| {
-                let ((x0, x1), (y0, y1)) =
-                    (view.cell_cols(i % view.cells_x), view.cell_rows(i / view.cells_x));
-                (sum / ((x1 - x0) * (y1 - y0)).max(1) as f64) as f32
-            })
-            .collect();
+        let fov = fovea::cell_means(view, &sums);
         let structure = Structure::from_block_means(nx, ny, &means);
         let sample_rgb = self.rgb_rows.then_some(&self.sample_rgb[..]);
         let offsets = fovea::centroid_offsets(view, &sums, &self.moments);
