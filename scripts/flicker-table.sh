@@ -12,7 +12,7 @@ trap 'rm -rf "$tmp"' EXIT
   echo "# Flicker metrics of eyetone's output on the shipped sequences"
   echo
   echo "Made by \`scripts/flicker-table.sh\` (default options except \`--adaptation\`)."
-  echo "On static input only (README, Measuring flicker): GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS non-smooth ΔL* over static pixels,"
+  echo "On static input only (README, Measuring flicker): GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS non-smooth ΔL* over static pixels (none within two foveal cells of an input change; - where none are left),"
   echo "M3 = fraction of frames with a brightness reversal, M4 = largest back-and-forth curve step in display JNDs (the cut reel: its last shot)."
   echo
   echo "| sequence | adaptation | GBF_hf | GBF_jump | M2 | M3 | M4 |"

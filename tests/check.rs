@@ -29,6 +29,11 @@ fn transitions_pass_check_under_every_temporal_model() {
         ("fast-sunrise", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("sunrise", &["pattanaik00", "krawczyk05", "ev-speed"]),
         ("blink", &["pattanaik00"]),
+        // Cuts between real photographs, each shot a pan: the dark ground
+        // beside a bright edge brightens as the edge's glare comes nearer,
+        // which per-pixel M2 read as flicker (0.605 L* on the fifth shot)
+        // while pixels within two cells of a moving input counted as static.
+        ("cut-reel", &["pattanaik00"]),
     ] {
         for model in models {
             let d = tempfile::tempdir().unwrap();
@@ -41,12 +46,19 @@ fn transitions_pass_check_under_every_temporal_model() {
 
 /// Rewrites the 8-bit RGB PNG at `path`, moving every pixel's L* by `dl`.
 fn shift_lstar(path: &Path, dl: f64) {
+    shift_lstar_where(path, dl, |_, _| true)
+}
+
+/// [`shift_lstar`] of the pixels `(x, y)` that `inside` takes; the others are left.
+fn shift_lstar_where(path: &Path, dl: f64, inside: impl Fn(usize, usize) -> bool) {
     let p = read_png(path);
     assert_eq!(p.channels, 3);
     let data: Vec<u8> = p
         .data
         .chunks(3)
-        .flat_map(|c| {
+        .enumerate()
+        .flat_map(|(i, c)| {
+            let dl = if inside(i % p.width, i / p.width) { dl } else { 0.0 };
             let lin: Vec<f64> = c.iter().map(|&v| eyetone::colour::srgb_eotf(v)).collect();
             let y = 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2];
             let l = eyetone::colour::lstar(y) + dl;
@@ -97,5 +109,26 @@ fn flicker_injected_into_a_passing_output_fails_check() {
         }
     }
     let err = failed_naming_a_frame(&check(&out, "blink", &report));
-    assert!(err.contains("M2"), "{err}");
+    assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
+}
+
+/// A light's own glare moving is not flicker, so M2 leaves out the pixels
+/// within two foveal cells of an input change; flicker beyond them still
+/// fails. The blinking light (x 120–131, y 60–71 of 160 × 90) and ±2 L* on
+/// alternate frames of a 40-pixel patch in the far corner (an eighth of the
+/// frame, as M2 is a 95th percentile): M2 alone sees it (the frame's mean
+/// moves by 0.2 L*).
+#[test]
+fn local_flicker_away_from_a_moving_light_fails_check() {
+    let d = tempfile::tempdir().unwrap();
+    let (out, report) = map(d.path(), "blink", "pattanaik00");
+    assert!(check(&out, "blink", &report).status.success());
+    for n in 1..=48 {
+        let dl = if n % 2 == 0 { 2.0 } else { -2.0 };
+        shift_lstar_where(&d.path().join(format!("f.{n:04}.png")), dl, |x, y| {
+            (4..44).contains(&x) && (4..44).contains(&y)
+        });
+    }
+    let err = failed_naming_a_frame(&check(&out, "blink", &report));
+    assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
 }

@@ -90,7 +90,9 @@ fn a_small_blinking_light_does_not_pump_the_frame() {
     assert!(shot(&m, "gbf_hf") <= 0.5, "GBF_hf {}", shot(&m, "gbf_hf"));
     let m2 = shot(&m, "m2");
     assert!(m2 <= 0.5, "M2 {m2}");
-    assert!(m["shots"][0]["m2_pixels"].as_u64().unwrap() > 14_000, "static pixels found");
+    // Static: every pixel of 160 × 90 but the 12 × 12 light and the two
+    // foveal cells (8 pixels) around it, where its glare blinks with it.
+    assert_eq!(m["shots"][0]["m2_pixels"].as_u64(), Some(160 * 90 - 28 * 28), "static pixels");
     assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
 }
 

@@ -33,7 +33,8 @@ impl Default for Thresholds {
 pub struct Exceeded {
     /// What was exceeded, in words naming the worst frame where there is one.
     pub text: String,
-    /// The metric's worst frame, where the metric has one (all but M2).
+    /// The metric's worst frame, where the metric has one (all but M2, a
+    /// per-pixel measure over a shot, whose text names the shot's frames).
     pub frame: Option<i64>,
 }
 
@@ -60,7 +61,8 @@ impl Thresholds {
             fail(format!("M4 {m4:.3} JND > {}{}", self.max_m4, at(s.m4_frame)), s.m4_frame);
         }
         if let Some(m2) = s.m2.filter(|m| *m > self.max_m2) {
-            fail(format!("M2 {m2:.3} L* > {}", self.max_m2), None);
+            let shot = s.m2_frames.map_or(String::new(), |(a, b)| format!(" (the shot of frames {a}-{b})"));
+            fail(format!("M2 {m2:.3} L* > {}{shot}", self.max_m2), None);
         }
         failed
     }
@@ -140,6 +142,7 @@ mod tests {
             m2: Some(0.1),
             m2_pixels: 10,
             m2_scope: M2Scope::StaticPixels,
+            m2_frames: Some((1, 10)),
             m3: 0.0,
             m3_frames: vec![],
             m4: Some(0.2),
@@ -157,7 +160,7 @@ mod tests {
             (|s| (s.gbf_jump, s.gbf_jump_frame) = (2.0, Some(7)), "GBF_jump 2.000 L* > 1 (worst at frame 7)"),
             (|s| (s.m3, s.m3_frames) = (0.1, vec![4]), "reversals 0.100 > 0 (frames [4])"),
             (|s| s.m4 = Some(1.5), "M4 1.500 JND > 1 (worst at frame 3)"),
-            (|s| s.m2 = Some(0.7), "M2 0.700 L* > 0.5"),
+            (|s| s.m2 = Some(0.7), "M2 0.700 L* > 0.5 (the shot of frames 1-10)"),
         ];
         for (set, want) in cases {
             let mut s = shot();

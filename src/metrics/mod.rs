@@ -14,11 +14,12 @@
 //!   static input ([`non_smooth_step`]: an oscillation's size, or the part
 //!   of a step beyond twice the step before; a one-frame step of `h` reads
 //!   `h`, an adaptation settling reads nothing);
-//! - **M2** per-pixel flicker: over pixels whose input is static, the 95th
-//!   percentile of the RMS non-smooth step of each pixel's L* on static
-//!   input (a smooth global change scores nothing; a whole-frame pump
-//!   scores in every pixel); without the input it is computed over all
-//!   pixels and says so;
+//! - **M2** per-pixel flicker: over pixels whose input is static (and
+//!   every input within [`STATIC_REACH_CELLS`] of them: a moving light's
+//!   glare moves with it), the 95th percentile of the RMS non-smooth step
+//!   of each pixel's L* on static input (a smooth global change scores
+//!   nothing; a whole-frame pump scores in every pixel); without the input
+//!   it is computed over all pixels and says so;
 //! - **M3** brightness reversals: the fraction of frames where the input key
 //!   moves > 0.1 EV, by no less than on the frame before (easing-off frames
 //!   are left out: there a lagging eye legitimately catches up), and the
@@ -57,6 +58,11 @@ pub const REVERSAL_INPUT_EV: f64 = 0.1;
 pub const REVERSAL_OUTPUT_EV: f64 = 0.02;
 /// A pixel is static when its input never changes by more than this (ln units) between frames.
 pub const STATIC_PIXEL_LN: f32 = 0.01;
+/// Nor does a pixel count as static for M2 when an input change lies within
+/// this many foveal cells of it: the veil is made per cell and interpolated
+/// between cell centres, so a light that moves carries its own glare that
+/// far (content, as the light's motion is), and most strongly right there.
+pub const STATIC_REACH_CELLS: f64 = 2.0;
 /// Lowest display luminance (relative) entering the output key; about the first 8-bit code.
 const KEY_FLOOR: f64 = 1e-4;
 
@@ -112,6 +118,10 @@ pub struct ShotMetrics {
     /// Which pixels M2 covers: the static ones (with `--input`) or all.
     #[serde(default)]
     pub m2_scope: M2Scope,
+    /// The first and last frame of the shot M2 is from (in a whole run's
+    /// worst, the worst shot's), where it has frame numbers.
+    #[serde(default)]
+    pub m2_frames: Option<(i64, i64)>,
     /// M3: fraction of frames with a brightness reversal.
     pub m3: f64,
     /// Frames with a reversal.
@@ -163,6 +173,7 @@ impl FlickerReport {
             m2: None,
             m2_pixels: 0,
             m2_scope: M2Scope::StaticPixels,
+            m2_frames: None,
             m3: 0.0,
             m3_frames: vec![],
             m4: None,
@@ -178,7 +189,10 @@ impl FlickerReport {
                 w.gbf_jump_frame = s.gbf_jump_frame;
             }
             if let Some(m) = s.m2 {
-                w.m2 = Some(w.m2.map_or(m, |x: f64| x.max(m)));
+                if w.m2.is_none_or(|x| m > x) {
+                    w.m2 = Some(m);
+                    w.m2_frames = s.m2_frames;
+                }
                 w.m2_pixels += s.m2_pixels;
                 w.m2_scope = s.m2_scope;
             }
@@ -360,6 +374,7 @@ pub fn p95(v: &mut [f64]) -> Option<f64> {
 
 /// A decoded output frame: per-pixel L* and the output key.
 struct Decoded {
+    width: usize,
     lstar: Vec<f32>,
     mean_lstar: f64,
     key_ev: f64,
@@ -399,7 +414,12 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
         sum_l += l;
         sum_ln += y.max(KEY_FLOOR).log2();
     }
-    Ok(Decoded { lstar: lstars, mean_lstar: sum_l / n.max(1) as f64, key_ev: sum_ln / n.max(1) as f64 })
+    Ok(Decoded {
+        width: info.width as usize,
+        lstar: lstars,
+        mean_lstar: sum_l / n.max(1) as f64,
+        key_ev: sum_ln / n.max(1) as f64,
+    })
 }
 
 /// One frame decoded for [`measure`]: its PNG and, with the input, the
@@ -485,19 +505,27 @@ struct PixelFlicker {
     sum_sq: Vec<f64>,
     /// Steps summed so far (the same for every pixel).
     count: usize,
-    /// Per pixel, whether its input stayed within [`STATIC_PIXEL_LN`] on
-    /// every static step.
+    /// Per pixel, whether no input within `reach_px` of it moved by more
+    /// than [`STATIC_PIXEL_LN`] on any static step.
     is_static: Vec<bool>,
+    /// Pixels per row.
+    width: usize,
+    /// [`STATIC_REACH_CELLS`] in pixels.
+    reach_px: usize,
 }
 
 impl PixelFlicker {
-    fn new(n: usize) -> PixelFlicker {
+    /// Accumulators for `n` pixels, `width` a row, whose static pixels keep
+    /// `reach_px` away from any input change.
+    fn new(n: usize, width: usize, reach_px: usize) -> PixelFlicker {
         PixelFlicker {
             prev: [None, None],
             prev_steady: [false, false],
             sum_sq: vec![0.0; n],
             count: 0,
             is_static: vec![true; n],
+            width,
+            reach_px,
         }
     }
 
@@ -515,10 +543,11 @@ impl PixelFlicker {
         self.prev_steady = [self.prev_steady[1], steady];
     }
 
-    /// Marks the pixels whose input moved on a static step.
+    /// Marks the pixels within `reach_px` of an input that moved on a static step.
     fn input_step(&mut self, prev: &[f32], cur: &[f32]) {
-        for ((s, &a), &b) in self.is_static.iter_mut().zip(prev).zip(cur) {
-            if (b - a).abs() > STATIC_PIXEL_LN {
+        let moved: Vec<bool> = prev.iter().zip(cur).map(|(&a, &b)| (b - a).abs() > STATIC_PIXEL_LN).collect();
+        for (s, near) in self.is_static.iter_mut().zip(near_any(&moved, self.width, self.reach_px)) {
+            if near {
                 *s = false;
             }
         }
@@ -540,6 +569,48 @@ impl PixelFlicker {
         let len = rms.len();
         (p95(&mut rms), len)
     }
+}
+
+/// Whether any of `mask` (rows of `width`) is set within `reach` pixels of
+/// each pixel, on both axes (a square of side `2 reach + 1`, cut at the
+/// edges): two passes of running counts, so any reach costs the same.
+pub fn near_any(mask: &[bool], width: usize, reach: usize) -> Vec<bool> {
+    if reach == 0 || width == 0 {
+        return mask.to_vec();
+    }
+    let height = mask.len() / width;
+    // `dst[i]`: whether `src` is set within `reach` of `i` along a line of
+    // `len` samples `step` apart from `start`.
+    let along = |src: &[bool], dst: &mut [bool], start: usize, step: usize, len: usize| {
+        let at = |k: usize| src[start + k * step] as usize;
+        let mut count: usize = (0..reach.min(len)).map(at).sum();
+        for k in 0..len {
+            if k + reach < len {
+                count += at(k + reach);
+            }
+            if k > reach {
+                count -= at(k - reach - 1);
+            }
+            dst[start + k * step] = count > 0;
+        }
+    };
+    let mut rows = vec![false; mask.len()];
+    for y in 0..height {
+        along(mask, &mut rows, y * width, 1, width);
+    }
+    let mut out = vec![false; mask.len()];
+    for x in 0..width {
+        along(&rows, &mut out, x, width, height);
+    }
+    out
+}
+
+/// [`STATIC_REACH_CELLS`] in pixels for frames of `width × height` seen over
+/// `fov_deg` (the larger side of a foveal cell, [`crate::view::View`]).
+fn static_reach_px(width: usize, height: usize, fov_deg: f64) -> usize {
+    let view = crate::view::View::new(width, height, fov_deg);
+    let cell = (width as f64 / view.cells_x as f64).max(height as f64 / view.cells_y as f64);
+    (STATIC_REACH_CELLS * cell).ceil() as usize
 }
 
 /// The M1, M2 and M3 metrics of the shot `f` (its per-pixel accumulator `px`).
@@ -572,6 +643,7 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
         m2,
         m2_pixels,
         m2_scope: if pixel_gated { M2Scope::StaticPixels } else { M2Scope::AllPixels },
+        m2_frames: m2.and(f.first().and_then(|m| m.frame).zip(f.last().and_then(|m| m.frame))),
         m3,
         m3_frames: hits.iter().filter_map(|&t| f[t].frame).collect(),
         m4: None,
@@ -603,6 +675,8 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let mut px: Option<PixelFlicker> = None;
     let mut prev_in: Option<Vec<f32>> = None;
     let pixel_gated = input.is_some();
+    // The view the run was mapped with, for the foveal cell's size.
+    let fov_deg = opts.report.as_ref().map_or(crate::config::Config::default().fov_deg, |r| r.config.fov_deg);
     let mut loaded: std::collections::VecDeque<Loaded> = std::collections::VecDeque::new();
     for (i, sf) in seq.frames.iter().enumerate() {
         let Loaded { png: d, input: inp } = next_loaded(&mut loaded, i, &seq, input.as_ref(), opts)?;
@@ -641,7 +715,10 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             }
             _ => true,
         };
-        let acc = px.get_or_insert_with(|| PixelFlicker::new(d.lstar.len()));
+        let acc = px.get_or_insert_with(|| {
+            let (w, n) = (d.width, d.lstar.len());
+            PixelFlicker::new(n, w, static_reach_px(w, n / w.max(1), fov_deg))
+        });
         if let (Some(pi), Some(ci), true) = (&prev_in, &in_ln, steady) {
             acc.input_step(pi, ci);
         }
@@ -723,6 +800,39 @@ fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn near_any_marks_the_square_around_each_set_pixel_cut_at_the_edges() {
+        let (w, h) = (9usize, 7usize);
+        let mut mask = vec![false; w * h];
+        for (x, y) in [(4, 3), (0, 6)] {
+            mask[y * w + x] = true;
+        }
+        for reach in 0..4usize {
+            let got = near_any(&mask, w, reach);
+            for y in 0..h {
+                for x in 0..w {
+                    let want = [(4usize, 3usize), (0, 6)]
+                        .iter()
+                        .any(|&(cx, cy)| x.abs_diff(cx) <= reach && y.abs_diff(cy) <= reach);
+                    assert_eq!(got[y * w + x], want, "reach {reach} at ({x}, {y})");
+                }
+            }
+        }
+        // One row, one column, and a reach beyond the frame.
+        assert_eq!(near_any(&[false, true, false, false], 4, 1), [true, true, true, false]);
+        assert_eq!(near_any(&[false, false, true], 1, 1), [false, true, true]);
+        assert_eq!(near_any(&[true, false, false], 3, 10), [true; 3]);
+    }
+
+    #[test]
+    fn the_static_reach_is_two_cells_of_the_view() {
+        // 40° across 1920 × 1080: 42 × 23 cells of 45.7 × 47.0 pixels.
+        assert_eq!(static_reach_px(1920, 1080, 40.0), 94);
+        assert_eq!(static_reach_px(160, 90, 40.0), 8);
+        // A narrower view has fewer, larger cells.
+        assert!(static_reach_px(1920, 1080, 20.0) > 94);
+    }
 
     #[test]
     fn constant_sequence_scores_zero() {
