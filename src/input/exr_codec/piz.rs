@@ -22,8 +22,10 @@ const SHORTEST_LONG_RUN: u64 = 2 + LONG_ZEROCODE_RUN - SHORT_ZEROCODE_RUN;
 const MAX_CODE_BITS: u64 = 56;
 /// Marks the run-length symbol's entries in the direct table.
 const RUN: u32 = 0x80;
-/// The direct table's bytes: per entry its code length (0 for a longer
-/// code or none, with [`RUN`] added for the run-length code), then per
+/// The direct table's entry for a longer code or none.
+const LONG: u8 = 0x40;
+/// The direct table's bytes: per entry its code length ([`LONG`] for a
+/// longer code or none, with [`RUN`] added for the run-length code), then per
 /// entry its symbol, 16 bits little-endian. Lengths and symbols apart so
 /// that the length, which the next code waits on, is one byte load.
 const TABLE_BYTES: usize = 3 << TABLE_BITS;
@@ -294,7 +296,7 @@ fn huffman_code<'i>(input: &'i [u8], s: &mut PizScratch) -> Result<(&'i [u8], u6
 /// codes as `hufCanonicalCodeTable` assigns them (the longest codes are
 /// numerically first, a length's codes consecutive in symbol order), the
 /// direct table (`TABLE_BITS` bits, [`TABLE_BYTES`]: a length, with
-/// [`RUN`] added for the run-length symbol `i_max`, 0 for a longer code;
+/// [`RUN`] added for the run-length symbol `i_max`, [`LONG`] for a longer code;
 /// and a symbol), and per longer length its first code and its symbols.
 fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     let mut count = [0u64; 59];
@@ -329,7 +331,7 @@ fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     }
     s.long_syms.clear();
     s.long_syms.resize(start, 0);
-    s.table[..1 << TABLE_BITS].fill(0);
+    s.table[..1 << TABLE_BITS].fill(LONG);
     for &(sym, l) in &s.coded {
         let l = l as usize;
         let code = next[l];
@@ -517,9 +519,28 @@ impl Code<'_> {
 
     /// Up to four short codes, no checks between them
     /// ([`Cursor::can_take_four`] holds); whether all four were short.
+    /// Four are read with one test of their entries' flags after them (a
+    /// flagged entry's shift is garbage, but the buffer is not kept then);
+    /// a group holding a longer code, a run or none is read again one code
+    /// at a time, up to that one.
     #[inline(always)]
     fn four(&self, c: &mut Cursor<'_>, out: &mut [u16]) -> bool {
         let dst = &mut out[c.produced..c.produced + 4];
+        let (mut buf, mut used, mut flags) = (c.r.buf, 0u32, 0u32);
+        for d in dst.iter_mut() {
+            let i = (buf >> (64 - TABLE_BITS)) as usize;
+            let l = self.table[i] as u32;
+            flags |= l;
+            buf = buf.wrapping_shl(l);
+            used += l;
+            *d = self.sym(i);
+        }
+        if flags & (RUN | LONG as u32) == 0 {
+            c.r.buf = buf;
+            c.r.have -= used as u64;
+            c.produced += 4;
+            return true;
+        }
         let mut k = 0;
         while k < 4 {
             let i = (c.r.buf >> (64 - TABLE_BITS)) as usize;
@@ -561,7 +582,7 @@ impl Code<'_> {
         let l = self.table[i] as u32;
         let (sym, len) = if l & RUN != 0 {
             (self.rlc, (l & 0x7f) as u64)
-        } else if l != 0 {
+        } else if l != LONG as u32 {
             (self.sym(i) as u32, l as u64)
         } else {
             self.lengths
