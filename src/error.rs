@@ -138,6 +138,14 @@ pub enum RunDifference {
         /// This eyetone's.
         expected: u32,
     },
+    /// Frames written by an eyetone that writes other bytes.
+    #[error("an eyetone whose output differs (output version {was}; this one writes {now})")]
+    OutputVersion {
+        /// The checkpoint's.
+        was: u32,
+        /// This eyetone's ([`crate::OUTPUT_VERSION`]).
+        now: u32,
+    },
     /// Another input.
     #[error("input {was:?}, not {now:?}")]
     Input {

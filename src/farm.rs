@@ -86,6 +86,11 @@ pub struct StateFile {
     pub version: u32,
     /// eyetone's version.
     pub eyetone: String,
+    /// [`crate::OUTPUT_VERSION`] of the eyetone that planned it (0: a state
+    /// from before it was recorded): `render` refuses another, as its
+    /// chunks would not give `map`'s bytes.
+    #[serde(default)]
+    pub output_version: u32,
     /// What it was made from.
     pub made_from: MadeFrom,
     /// Frames per second used.
@@ -192,6 +197,7 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
     Ok(StateFile {
         version: STATE_VERSION,
         eyetone: env!("CARGO_PKG_VERSION").into(),
+        output_version: crate::OUTPUT_VERSION,
         made_from: MadeFrom {
             input: first.input.clone(),
             width: first.width,
@@ -220,6 +226,14 @@ pub fn render(
     let bad = |reason: String| Error::StateFile { path: state_path.to_path_buf(), reason };
     if state.version != STATE_VERSION {
         return Err(bad(format!("state format {} (this eyetone reads {STATE_VERSION})", state.version)));
+    }
+    if state.output_version != crate::OUTPUT_VERSION {
+        return Err(bad(format!(
+            "planned by an eyetone whose output differs (output version {}; this one writes {}): \
+             plan again with this eyetone, so that every chunk is one version's",
+            state.output_version,
+            crate::OUTPUT_VERSION
+        )));
     }
     let config = &state.made_from.config;
     let seq = Sequence::discover(input, range, true)?;

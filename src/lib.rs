@@ -59,4 +59,12 @@ pub mod stats;
 mod testing;
 pub mod view;
 
+/// The version of what eyetone writes: under one output version, the same
+/// input and options give the same bytes. It goes up with every change
+/// that moves them (the change that re-blesses `tests/golden.rs`'s hashes,
+/// which checks the two go together). Checkpoints and farm state files
+/// record it, so that neither a resumed run nor a farm's chunks mix
+/// frames of two versions.
+pub const OUTPUT_VERSION: u32 = 1;
+
 pub use error::{Error, OptionError, Result, RunDifference, SequenceError, Setting};

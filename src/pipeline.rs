@@ -426,6 +426,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         path: &ckpt_path,
         head: Checkpoint {
             version: CHECKPOINT_VERSION,
+            output_version: crate::OUTPUT_VERSION,
             input: job.input.clone(),
             output: job.output.clone(),
             frames: seq.frames.iter().map(|f| f.number).collect(),

@@ -19,6 +19,10 @@ pub const CHECKPOINT_VERSION: u32 = 1;
 pub struct Checkpoint {
     /// Format version ([`CHECKPOINT_VERSION`]).
     pub version: u32,
+    /// [`crate::OUTPUT_VERSION`] of the eyetone that wrote the frames (0:
+    /// one from before it was recorded).
+    #[serde(default)]
+    pub output_version: u32,
     /// The input as given.
     pub input: String,
     /// The output as given.
@@ -67,6 +71,8 @@ impl Checkpoint {
         let frames: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
         let differs = if self.version != CHECKPOINT_VERSION {
             Some(RunDifference::Version { found: self.version, expected: CHECKPOINT_VERSION })
+        } else if self.output_version != crate::OUTPUT_VERSION {
+            Some(RunDifference::OutputVersion { was: self.output_version, now: crate::OUTPUT_VERSION })
         } else if self.input != input {
             Some(RunDifference::Input { was: self.input.clone(), now: input.into() })
         } else if self.output != output {

@@ -229,3 +229,44 @@ fn statistics_of_an_older_format_are_refused_by_name() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("statistics format 1 (this eyetone reads 2)") && err.contains("s.json"), "{err}");
 }
+
+/// A state planned by an eyetone whose output differs (another
+/// `OUTPUT_VERSION`, or none recorded) is refused, naming the file: its
+/// chunks would mix two versions' frames.
+#[test]
+fn a_state_from_an_eyetone_with_other_output_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    eyetone_ok(&["analyze", &seq("flash"), "--frames", "1-3", "--stats", &p("s.json")]);
+    eyetone_ok(&["plan", &p("s.json"), "--state", &p("state.json")]);
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(p("state.json")).unwrap()).unwrap();
+    assert_eq!(v["output_version"], eyetone::OUTPUT_VERSION, "the state records it");
+    let render = |out: &str| {
+        eyetone(&[
+            "render",
+            &seq("flash"),
+            "--frames",
+            "1-3",
+            "-o",
+            &p(out),
+            "--state",
+            &p("state.json"),
+            "-q",
+        ])
+    };
+    assert_eq!(render("a/f.%04d.png").status.code(), Some(0));
+    for other in [Some(eyetone::OUTPUT_VERSION + 1), None] {
+        match other {
+            Some(n) => v["output_version"] = n.into(),
+            None => drop(v.as_object_mut().unwrap().remove("output_version")),
+        }
+        std::fs::write(p("state.json"), serde_json::to_vec(&v).unwrap()).unwrap();
+        let o = render("b/f.%04d.png");
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("state.json") && err.contains("whose output differs"), "{err}");
+        assert!(
+            !d.path().join("b").exists() || std::fs::read_dir(d.path().join("b")).unwrap().next().is_none()
+        );
+    }
+}

@@ -2,8 +2,11 @@
 //! sequence is mapped with four option sets and the PNG bytes are hashed;
 //! the hashes were made before the refactor and are committed in
 //! `tests/data/golden-hashes.txt`. A change that is meant to change the
-//! output regenerates them with `EYETONE_BLESS=1 cargo test --test golden`
-//! and says why in its commit.
+//! output raises `eyetone::OUTPUT_VERSION`, regenerates them with
+//! `EYETONE_BLESS=1 cargo test --test golden` and says why in its commit.
+//! The file's first line is the output version its hashes are of: blessing
+//! other hashes under the same version fails, so no change of the bytes
+//! leaves checkpoints and farm states of the old ones accepted.
 
 mod util;
 use std::fmt::Write as _;
@@ -54,11 +57,18 @@ fn output_bytes_match_the_committed_hashes() {
         }
     }
     let path = root().join("tests/data/golden-hashes.txt");
+    let committed = std::fs::read_to_string(&path).unwrap();
+    let (head, want) = committed.split_once('\n').unwrap_or_default();
+    let version = eyetone::OUTPUT_VERSION;
     if std::env::var_os("EYETONE_BLESS").is_some() {
-        std::fs::write(&path, &table).unwrap();
+        assert!(
+            want == table || head != format!("output_version {version}"),
+            "the output changed: raise eyetone::OUTPUT_VERSION (now {version}) before blessing"
+        );
+        std::fs::write(&path, format!("output_version {version}\n{table}")).unwrap();
         return;
     }
-    let want = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(head, format!("output_version {version}"), "hashes of another output version: bless them");
     let diff: Vec<String> = want
         .lines()
         .zip(table.lines())

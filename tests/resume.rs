@@ -117,6 +117,26 @@ fn a_killed_run_resumes_where_it_stopped() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--bit-depth or --png-compression"), "{err}");
 
+    // So is one whose frames another eyetone's output wrote (another
+    // OUTPUT_VERSION, or one from before it was recorded).
+    let ckpt = part.join(".eyetone-checkpoint.json");
+    let kept = std::fs::read(&ckpt).unwrap();
+    let mut v: Value = serde_json::from_slice(&kept).unwrap();
+    assert_eq!(v["output_version"], eyetone::OUTPUT_VERSION, "the checkpoint records it");
+    for other in [Some(eyetone::OUTPUT_VERSION + 1), None] {
+        match other {
+            Some(n) => v["output_version"] = n.into(),
+            None => drop(v.as_object_mut().unwrap().remove("output_version")),
+        }
+        std::fs::write(&ckpt, serde_json::to_vec(&v).unwrap()).unwrap();
+        let o = map(&input, &out, &["--resume"]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(".eyetone-checkpoint.json") && err.contains("whose output differs"), "{err}");
+        assert_eq!(stamps(&part), after, "nothing written");
+    }
+    std::fs::write(&ckpt, kept).unwrap();
+
     // Without a checkpoint, the frames on disk are analysed, not rendered.
     std::fs::remove_file(part.join(".eyetone-checkpoint.json")).unwrap();
     for p in &b[FRAMES / 2..] {
