@@ -127,13 +127,38 @@ fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&
         if let Some(c) = &r.calibration {
             row("calibration", format!("{} cd/m² per unit ({:?})", c.nits_per_unit, c.source));
         }
-        if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(&r.config) {
-            for (k, v) in m {
-                row(&k, v.to_string());
-            }
+        if let Ok(config) = serde_json::to_value(&r.config) {
+            setting_rows(&mut row, "", &config);
         }
     }
     h.push_str("</table>");
+}
+
+/// The run's options a row each, nested ones by their dotted path
+/// (`adaptation.model`), as words: no JSON quotes, `–` for none.
+fn setting_rows(row: &mut impl FnMut(&str, String), path: &str, v: &serde_json::Value) {
+    use serde_json::Value;
+    match v {
+        Value::Object(m) => {
+            for (k, v) in m {
+                let key = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                setting_rows(row, &key, v);
+            }
+        }
+        _ => row(path, setting_words(v)),
+    }
+}
+
+/// One option's value in words (see [`setting_rows`]).
+fn setting_words(v: &serde_json::Value) -> String {
+    use serde_json::Value;
+    match v {
+        Value::Null => "–".into(),
+        Value::String(s) => s.clone(),
+        Value::Array(a) if a.is_empty() => "–".into(),
+        Value::Array(a) => a.iter().map(setting_words).collect::<Vec<_>>().join(", "),
+        other => other.to_string(),
+    }
 }
 
 fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {

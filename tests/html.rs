@@ -34,6 +34,14 @@ fn a_run_page_has_three_panels_a_filmstrip_and_one_row_per_shot() {
     assert_eq!(count(&h, "class=\"fail\""), 0);
     assert!(h.contains("<a href=\"out/f.0001.png\">"), "thumbnails link to their PNG, relative to the page");
     assert!(h.contains("pattanaik00"), "the run's settings");
+    // Nested options a row each by their dotted path, in words, not JSON.
+    let settings = &h[h.find("<table class=\"settings\">").unwrap()..];
+    let settings = &settings[..settings.find("</table>").unwrap()];
+    let row = |k: &str, v: &str| format!("<td class=\"key\">{k}</td><td class=\"key\">{v}</td>");
+    assert!(settings.contains(&row("adaptation.model", "pattanaik00")), "{settings}");
+    assert!(settings.contains(&row("display.ld_max_cd_m2", "100.0")), "{settings}");
+    assert!(settings.contains(&row("adaptation.max_speed_ev_per_s", "–")), "{settings}");
+    assert!(!settings.contains("&quot;") && !settings.contains('{'), "no JSON left: {settings}");
     for url in ["://", "src=\"//", "href=\"//", "<script", "<link", "@import", "url("] {
         assert!(!h.contains(url), "{url} in the page");
     }
