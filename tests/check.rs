@@ -87,6 +87,15 @@ fn failed_naming_a_frame(o: &std::process::Output) -> String {
     err
 }
 
+/// The blink sequence mapped into a fresh folder, passing `check`: its
+/// folder, output pattern and report.
+fn passing_blink() -> (tempfile::TempDir, String, String) {
+    let d = tempfile::tempdir().unwrap();
+    let (out, report) = map(d.path(), "blink", "pattanaik00");
+    assert!(check(&out, "blink", &report).status.success());
+    (d, out, report)
+}
+
 #[test]
 fn flicker_injected_into_a_passing_output_fails_check() {
     // ±2 L* on alternate frames of the static stretch after lights-on.
@@ -100,9 +109,7 @@ fn flicker_injected_into_a_passing_output_fails_check() {
     assert!(err.contains("GBF_jump"), "{err}");
 
     // A whole-frame pump of 1 L* following the small blinking light.
-    let d = tempfile::tempdir().unwrap();
-    let (out, report) = map(d.path(), "blink", "pattanaik00");
-    assert!(check(&out, "blink", &report).status.success());
+    let (d, out, report) = passing_blink();
     for t in 0..48usize {
         if (t * 11 / 48) % 2 == 0 {
             shift_lstar(&d.path().join(format!("f.{:04}.png", t + 1)), 1.0);
@@ -120,9 +127,7 @@ fn flicker_injected_into_a_passing_output_fails_check() {
 /// moves by 0.2 L*).
 #[test]
 fn local_flicker_away_from_a_moving_light_fails_check() {
-    let d = tempfile::tempdir().unwrap();
-    let (out, report) = map(d.path(), "blink", "pattanaik00");
-    assert!(check(&out, "blink", &report).status.success());
+    let (d, out, report) = passing_blink();
     for n in 1..=48 {
         let dl = if n % 2 == 0 { 2.0 } else { -2.0 };
         shift_lstar_where(&d.path().join(format!("f.{n:04}.png")), dl, |x, y| {
