@@ -102,6 +102,10 @@ pub enum Note {
     /// M2 is over every pixel: without the input sequence, the pixels
     /// that hold still in it cannot be told.
     M2OverAllPixels,
+    /// M2 could not be measured in some shot (its `m2` is none, shown as
+    /// `-`): no pixel's input, nor any within its reach, held still through
+    /// a static stretch.
+    M2Unmeasured,
 }
 
 impl std::fmt::Display for Note {
@@ -111,6 +115,9 @@ impl std::fmt::Display for Note {
                 "the input's light level is unknown (no input sequence or run report), so light changes count as flicker"
             }
             Note::M2OverAllPixels => "M2 is over all pixels: without the input sequence, static pixels cannot be told",
+            Note::M2Unmeasured => {
+                "M2 is not measured where it reads -: no pixel's input held still there (render noise, a moving camera, or light changing throughout); GBF and M4 still are"
+            }
         })
     }
 }
@@ -123,6 +130,11 @@ pub fn notes(r: &FlickerReport) -> Vec<Note> {
     }
     if r.shots.iter().any(|s| s.m2.is_some() && s.m2_scope == M2Scope::AllPixels) {
         notes.push(Note::M2OverAllPixels);
+    }
+    // A shot of three frames or more has the steps M2 needs.
+    let long = |s: &ShotMetrics| s.first.zip(s.last).is_none_or(|(a, b)| b - a >= 2);
+    if r.shots.iter().any(|s| s.m2.is_none() && s.m2_scope == M2Scope::StaticPixels && long(s)) {
+        notes.push(Note::M2Unmeasured);
     }
     notes
 }
@@ -148,6 +160,18 @@ mod tests {
             m4: Some(0.2),
             m4_frame: Some(3),
         }
+    }
+
+    #[test]
+    fn a_shot_without_static_pixels_gets_a_note_that_m2_is_unmeasured() {
+        let report =
+            |shots: Vec<ShotMetrics>| FlickerReport { fps: 24.0, gated: true, shots, frames: vec![] };
+        assert!(notes(&report(vec![shot()])).is_empty());
+        let none = ShotMetrics { m2: None, m2_pixels: 0, ..shot() };
+        assert_eq!(notes(&report(vec![shot(), none.clone()])), vec![Note::M2Unmeasured]);
+        // A shot of two frames has no step to measure: nothing to say.
+        let short = ShotMetrics { first: Some(4), last: Some(5), ..none };
+        assert!(notes(&report(vec![short])).is_empty());
     }
 
     #[test]
