@@ -391,23 +391,23 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
     let ch = info.color_type.samples();
     let sixteen = info.bit_depth == png::BitDepth::Sixteen;
     let n = info.width as usize * info.height as usize;
-    let sample = |i: usize| -> f64 {
+    // Each code's linear value, from a table made once: the same values as
+    // `srgb_eotf` of the code, without a `powf` a sample (it was a third of
+    // `flicker`'s time).
+    let eotf = if sixteen { eotf_table::<65536>() } else { eotf_table::<256>() };
+    let lin = |i: usize| -> f64 {
         if sixteen {
-            u16::from_be_bytes([buf[2 * i], buf[2 * i + 1]]) as f64 / 65535.0
+            eotf[u16::from_be_bytes([buf[2 * i], buf[2 * i + 1]]) as usize]
         } else {
-            buf[i] as f64 / 255.0
+            eotf[buf[i] as usize]
         }
     };
     let mut lstars = Vec::with_capacity(n);
     let (mut sum_l, mut sum_ln) = (0.0, 0.0);
     for p in 0..n {
         let y = match ch {
-            1 | 2 => srgb_eotf(sample(p * ch)),
-            _ => {
-                let (r, g, b) =
-                    (srgb_eotf(sample(p * ch)), srgb_eotf(sample(p * ch + 1)), srgb_eotf(sample(p * ch + 2)));
-                0.2126 * r + 0.7152 * g + 0.0722 * b
-            }
+            1 | 2 => lin(p * ch),
+            _ => 0.2126 * lin(p * ch) + 0.7152 * lin(p * ch + 1) + 0.0722 * lin(p * ch + 2),
         };
         let l = lstar(y);
         lstars.push(l as f32);
@@ -420,6 +420,15 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
         mean_lstar: sum_l / n.max(1) as f64,
         key_ev: sum_ln / n.max(1) as f64,
     })
+}
+
+/// `srgb_eotf(code / (N − 1))` for every code of an `N`-level PNG sample
+/// (`N` = 256 or 65536), made once.
+fn eotf_table<const N: usize>() -> &'static [f64] {
+    static EIGHT: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    static SIXTEEN: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    let cell = if N == 256 { &EIGHT } else { &SIXTEEN };
+    cell.get_or_init(|| (0..N).map(|c| srgb_eotf(c as f64 / (N - 1) as f64)).collect())
 }
 
 /// One frame decoded for [`measure`]: its PNG and, with the input, the
@@ -488,10 +497,19 @@ fn trimmed_mean(v: &[f32]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
+    // The central 90 % by two selections, not a sort (O(n): a sort of
+    // every frame's pixels was a tenth of `flicker`'s time).
     let mut s = v.to_vec();
-    s.sort_unstable_by(|a, b| a.total_cmp(b));
     let k = s.len() / 20;
-    let mid = &s[k..s.len() - k];
+    let mid = if k == 0 {
+        &mut s[..]
+    } else {
+        s.select_nth_unstable_by(k - 1, |a, b| a.total_cmp(b));
+        let upper = &mut s[k..];
+        let keep = upper.len() - k;
+        upper.select_nth_unstable_by(keep, |a, b| a.total_cmp(b));
+        &mut upper[..keep]
+    };
     mid.iter().map(|&x| x as f64).sum::<f64>() / mid.len().max(1) as f64
 }
 
@@ -800,6 +818,25 @@ fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_trimmed_mean_is_the_mean_of_the_sorted_central_ninety_percent() {
+        let mut x = 12345u64;
+        for n in [0usize, 1, 19, 20, 21, 39, 40, 1000, 1001] {
+            let v: Vec<f32> = (0..n)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    ((x >> 40) % 1000) as f32 / 10.0 - 50.0
+                })
+                .collect();
+            let mut s = v.clone();
+            s.sort_by(|a, b| a.total_cmp(b));
+            let k = n / 20;
+            let mid = &s[k..n - k];
+            let want = mid.iter().map(|&x| x as f64).sum::<f64>() / mid.len().max(1) as f64;
+            assert!((trimmed_mean(&v) - want).abs() < 1e-9, "n {n}: {} against {want}", trimmed_mean(&v));
+        }
+    }
 
     #[test]
     fn near_any_marks_the_square_around_each_set_pixel_cut_at_the_edges() {
