@@ -42,10 +42,11 @@
 pub mod check;
 pub mod svg;
 
+use crate::buffers::Recycler;
 use crate::colour::{lstar, srgb_eotf};
 use crate::curve::tvi::tvi_cd_m2;
 use crate::error::{Error, FrameLabel, Result, SequenceError};
-use crate::input::{read_frame, ReadOptions, Sequence, SequenceFrame};
+use crate::input::{decode_frame_streamed, ReadOptions, Sequence, SequenceFrame};
 use crate::report::Report;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -380,13 +381,13 @@ struct Decoded {
     key_ev: f64,
 }
 
-fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
+fn decode_png(path: &Path, frame: Option<i64>, pools: &LoadPools) -> Result<Decoded> {
     let err = |reason: String| Error::Png { path: path.to_path_buf(), frame: FrameLabel(frame), reason };
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut dec = png::Decoder::new(std::io::BufReader::new(file));
     dec.set_transformations(png::Transformations::EXPAND);
     let mut reader = dec.read_info().map_err(|e| err(e.to_string()))?;
-    let mut buf = vec![0; reader.output_buffer_size()];
+    let mut buf = pools.bytes.take_overwritten(reader.output_buffer_size(), 0);
     let info = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
     let ch = info.color_type.samples();
     let sixteen = info.bit_depth == png::BitDepth::Sixteen;
@@ -402,7 +403,9 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
             eotf[buf[i] as usize]
         }
     };
-    let mut lstars = Vec::with_capacity(n);
+    let mut lstars = pools.rows.take();
+    lstars.clear();
+    lstars.reserve(n);
     let (mut sum_l, mut sum_ln) = (0.0, 0.0);
     for p in 0..n {
         let y = match ch {
@@ -414,6 +417,7 @@ fn decode_png(path: &Path, frame: Option<i64>) -> Result<Decoded> {
         sum_l += l;
         sum_ln += y.max(KEY_FLOOR).log2();
     }
+    pools.bytes.give(buf);
     Ok(Decoded {
         width: info.width as usize,
         lstar: lstars,
@@ -438,12 +442,53 @@ struct Loaded {
     input: Option<(Vec<f32>, f64, f64)>,
 }
 
-fn load(out: &SequenceFrame, input: Option<&SequenceFrame>, opts: &FlickerOptions) -> Result<Loaded> {
-    let png = decode_png(&out.path, out.number)?;
+/// Memory lent to [`load`] from frame to frame, as `map` lends its
+/// stages': with a fresh allocation for every buffer of every frame, a
+/// third of `flicker`'s CPU went on faulting their pages in.
+struct LoadPools {
+    /// File bytes and PNG samples.
+    bytes: Recycler<u8>,
+    /// Decoded planes, and rows of L* and ln L a frame long.
+    rows: Recycler<f32>,
+}
+
+impl LoadPools {
+    /// Pools for `in_flight` frames at a time.
+    fn new(in_flight: usize) -> LoadPools {
+        LoadPools { bytes: Recycler::new(2 * in_flight + 2), rows: Recycler::new(8 * in_flight + 8) }
+    }
+}
+
+fn load(
+    out: &SequenceFrame,
+    input: Option<&SequenceFrame>,
+    opts: &FlickerOptions,
+    pools: &LoadPools,
+) -> Result<Loaded> {
+    use std::io::Read as _;
+    let png = decode_png(&out.path, out.number, pools)?;
     let input = match input {
         Some(f) => {
-            let fr = read_frame(&f.path, f.number, &opts.read)?;
-            let ln: Vec<f32> = fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()).collect();
+            let mut bytes = pools.bytes.take();
+            bytes.clear();
+            std::fs::File::open(&f.path)
+                .and_then(|mut file| file.read_to_end(&mut bytes))
+                .map_err(|e| Error::io(&f.path, e))?;
+            // The luminance comes a row at a time, in order, as `map`'s statistics take it.
+            let mut ln = pools.rows.take();
+            ln.clear();
+            let mut rows =
+                |_: usize, lum: &[f32], _: [&[f32]; 3]| ln.extend(lum.iter().map(|&v| v.max(1e-7).ln()));
+            let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts.read, &pools.rows, &mut rows);
+            pools.bytes.give(bytes);
+            let fr = fr?;
+            if ln.len() != fr.width * fr.height {
+                ln.clear();
+                ln.extend(fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()));
+            }
+            for plane in fr.rgb.into_iter().chain([fr.lum_cd_m2]).chain(fr.alpha) {
+                pools.rows.give(plane);
+            }
             let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
             let level = trimmed_mean(&ln) / std::f64::consts::LN_2;
             Some((ln, mean / std::f64::consts::LN_2, level))
@@ -458,16 +503,16 @@ fn load(out: &SequenceFrame, input: Option<&SequenceFrame>, opts: &FlickerOption
 fn next_loaded(
     loaded: &mut std::collections::VecDeque<Loaded>,
     i: usize,
-    seq: &Sequence,
-    input: Option<&Sequence>,
+    (seq, input): (&Sequence, Option<&Sequence>),
     opts: &FlickerOptions,
+    pools: &LoadPools,
 ) -> Result<Loaded> {
     use rayon::prelude::*;
     if loaded.is_empty() {
         let end = (i + 2 * rayon::current_num_threads().max(1)).min(seq.frames.len());
         let got: Vec<Result<Loaded>> = (i..end)
             .into_par_iter()
-            .map(|j| load(&seq.frames[j], input.map(|s| &s.frames[j]), opts))
+            .map(|j| load(&seq.frames[j], input.map(|s| &s.frames[j]), opts, pools))
             .collect();
         for l in got {
             loaded.push_back(l?);
@@ -547,18 +592,21 @@ impl PixelFlicker {
         }
     }
 
-    /// Takes the next frame's L* and whether the step into it was static.
-    fn push(&mut self, lstar: &[f32], steady: bool) {
+    /// Takes the next frame's L* and whether the step into it was static;
+    /// gives back the L* of the frame it no longer needs.
+    fn push(&mut self, lstar: Vec<f32>, steady: bool) -> Option<Vec<f32>> {
         if let [Some(p2), Some(p1)] = &self.prev {
             if steady && self.prev_steady[1] {
-                for (((s, &a), &m), &c) in self.sum_sq.iter_mut().zip(p2).zip(p1).zip(lstar) {
+                for (((s, &a), &m), &c) in self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar) {
                     *s += non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
                 }
                 self.count += 1;
             }
         }
-        self.prev = [self.prev[1].take(), Some(lstar.to_vec())];
+        let done = self.prev[0].take();
+        self.prev = [self.prev[1].take(), Some(lstar)];
         self.prev_steady = [self.prev_steady[1], steady];
+        done
     }
 
     /// Marks the pixels within `reach_px` of an input that moved on a static step.
@@ -696,8 +744,10 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     // The view the run was mapped with, for the foveal cell's size.
     let fov_deg = opts.report.as_ref().map_or(crate::config::Config::default().fov_deg, |r| r.config.fov_deg);
     let mut loaded: std::collections::VecDeque<Loaded> = std::collections::VecDeque::new();
+    let pools = LoadPools::new(2 * rayon::current_num_threads().max(1));
     for (i, sf) in seq.frames.iter().enumerate() {
-        let Loaded { png: d, input: inp } = next_loaded(&mut loaded, i, &seq, input.as_ref(), opts)?;
+        let Loaded { png: d, input: inp } =
+            next_loaded(&mut loaded, i, (&seq, input.as_ref()), opts, &pools)?;
         let rep = by_frame(sf.number);
         let cut = i > 0 && (rep.is_some_and(|r| r.cut) || sf.number.is_some_and(|n| opts.cuts.contains(&n)));
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
@@ -740,8 +790,10 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         if let (Some(pi), Some(ci), true) = (&prev_in, &in_ln, steady) {
             acc.input_step(pi, ci);
         }
-        acc.push(&d.lstar, steady);
-        prev_in = in_ln;
+        let done = acc.push(d.lstar, steady);
+        for row in done.into_iter().chain(std::mem::replace(&mut prev_in, in_ln)) {
+            pools.rows.give(row);
+        }
         frames.push(FrameMeasure {
             frame: sf.number,
             mean_lstar: d.mean_lstar,
