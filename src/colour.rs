@@ -212,11 +212,12 @@ pub fn lstar(y: f64) -> f64 {
 
 /// The cube root of a positive `y`: a first guess from its bits (the
 /// exponent divided by three), then two Halley steps, each tripling the
-/// correct digits (3 % → 3e-5 → 1e-14 relative). Three to four times as
-/// fast as `f64::cbrt`, which took a quarter of `flicker`'s time.
+/// correct digits (3 % → 3e-5 → 1e-14 relative); faster than `f64::cbrt`
+/// (docs/bench.md, `flicker` on 1080p). Zero, subnormals, ∞ and NaN take
+/// `f64::cbrt`.
 #[inline]
 fn cbrt(y: f64) -> f64 {
-    if !(y.is_normal() && y > 0.0) || y.is_infinite() {
+    if !(y.is_normal() && y > 0.0) {
         return y.cbrt();
     }
     let mut x = f64::from_bits(y.to_bits() / 3 + 0x2A9F_7893_782D_A1CE);

@@ -119,6 +119,23 @@ fn flicker_injected_into_a_passing_output_fails_check() {
     assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
 }
 
+/// Render noise moves every input pixel, so M2 has none to measure: the
+/// table reads - and `check` says why, rather than passing as if measured.
+#[test]
+fn check_says_when_m2_could_not_be_measured() {
+    let d = tempfile::tempdir().unwrap();
+    let (out, report) = map(d.path(), "noisy-static", "pattanaik00");
+    let o = check(&out, "noisy-static", &report);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| - |"), "M2 reads -");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("note: M2 is not measured where it reads -"), "{err}");
+    // Where M2 is measured, no such note.
+    let (_d, out, report) = passing_blink();
+    let err = String::from_utf8_lossy(&check(&out, "blink", &report).stderr).to_string();
+    assert!(!err.contains("M2 is not measured"), "{err}");
+}
+
 /// A light's own glare moving is not flicker, so M2 leaves out the pixels
 /// within two foveal cells of an input change; flicker beyond them still
 /// fails. The blinking light (x 120–131, y 60–71 of 160 × 90) and ±2 L* on

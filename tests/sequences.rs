@@ -93,6 +93,10 @@ fn a_small_blinking_light_does_not_pump_the_frame() {
     // Static: every pixel of 160 × 90 but the 12 × 12 light and the two
     // foveal cells (8 pixels) around it, where its glare blinks with it.
     assert_eq!(m["shots"][0]["m2_pixels"].as_u64(), Some(160 * 90 - 28 * 28), "static pixels");
+    // The cells are the run's (its report's field of view): at 20° they are
+    // 8.2 pixels tall, so two of them reach 17 pixels around the light.
+    let narrow = run("blink", &["--fov", "20"]);
+    assert_eq!(narrow["shots"][0]["m2_pixels"].as_u64(), Some(160 * 90 - 46 * 46), "static pixels at 20°");
     assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
 }
 

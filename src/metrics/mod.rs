@@ -393,8 +393,7 @@ fn decode_png(path: &Path, frame: Option<i64>, pools: &LoadPools) -> Result<Deco
     let sixteen = info.bit_depth == png::BitDepth::Sixteen;
     let n = info.width as usize * info.height as usize;
     // Each code's linear value, from a table made once: the same values as
-    // `srgb_eotf` of the code, without a `powf` a sample (it was a third of
-    // `flicker`'s time).
+    // `srgb_eotf` of the code, without a `powf` a sample.
     let eotf = if sixteen { eotf_table::<65536>() } else { eotf_table::<256>() };
     let lin = |i: usize| -> f64 {
         if sixteen {
@@ -443,8 +442,8 @@ struct Loaded {
 }
 
 /// Memory lent to [`load`] from frame to frame, as `map` lends its
-/// stages': with a fresh allocation for every buffer of every frame, a
-/// third of `flicker`'s CPU went on faulting their pages in.
+/// stages': a fresh allocation for every buffer of every frame faults its
+/// pages in again (docs/bench.md, `flicker` on 1080p).
 struct LoadPools {
     /// File bytes and PNG samples.
     bytes: Recycler<u8>,
@@ -481,16 +480,14 @@ fn load(
                 |_: usize, lum: &[f32], _: [&[f32]; 3]| ln.extend(lum.iter().map(|&v| v.max(1e-7).ln()));
             let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts.read, &pools.rows, &mut rows);
             pools.bytes.give(bytes);
-            let fr = fr?;
-            if ln.len() != fr.width * fr.height {
-                ln.clear();
-                ln.extend(fr.lum_cd_m2.iter().map(|&v| v.max(1e-7).ln()));
-            }
-            for plane in fr.rgb.into_iter().chain([fr.lum_cd_m2]).chain(fr.alpha) {
+            // With a sink the decoder keeps no luminance plane: `ln` is all of it.
+            for plane in fr?.rgb {
                 pools.rows.give(plane);
             }
             let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
-            let level = trimmed_mean(&ln) / std::f64::consts::LN_2;
+            let mut scratch = pools.rows.take();
+            let level = trimmed_mean(&ln, &mut scratch) / std::f64::consts::LN_2;
+            pools.rows.give(scratch);
             Some((ln, mean / std::f64::consts::LN_2, level))
         }
         None => None,
@@ -537,17 +534,19 @@ pub struct FlickerOptions {
     pub cuts: Vec<i64>,
 }
 
-/// Mean of the central 90 % of `v` (5 % trimmed at each end).
-fn trimmed_mean(v: &[f32]) -> f64 {
+/// Mean of the central 90 % of `v` (5 % trimmed at each end), with
+/// `scratch` as working room. The central part by two selections, O(n),
+/// not a sort (docs/bench.md, `flicker` on 1080p).
+fn trimmed_mean(v: &[f32], scratch: &mut Vec<f32>) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
-    // The central 90 % by two selections, not a sort (O(n): a sort of
-    // every frame's pixels was a tenth of `flicker`'s time).
-    let mut s = v.to_vec();
+    scratch.clear();
+    scratch.extend_from_slice(v);
+    let s = &mut scratch[..];
     let k = s.len() / 20;
     let mid = if k == 0 {
-        &mut s[..]
+        s
     } else {
         s.select_nth_unstable_by(k - 1, |a, b| a.total_cmp(b));
         let upper = &mut s[k..];
@@ -568,9 +567,10 @@ struct PixelFlicker {
     sum_sq: Vec<f64>,
     /// Steps summed so far (the same for every pixel).
     count: usize,
-    /// Per pixel, whether no input within `reach_px` of it moved by more
-    /// than [`STATIC_PIXEL_LN`] on any static step.
-    is_static: Vec<bool>,
+    /// Per pixel, whether its input moved by more than [`STATIC_PIXEL_LN`]
+    /// on some static step. A pixel is static when none within `reach_px`
+    /// did: the union is widened once, at the end ([`near_any`]).
+    moved: Vec<bool>,
     /// Pixels per row.
     width: usize,
     /// [`STATIC_REACH_CELLS`] in pixels.
@@ -586,7 +586,7 @@ impl PixelFlicker {
             prev_steady: [false, false],
             sum_sq: vec![0.0; n],
             count: 0,
-            is_static: vec![true; n],
+            moved: vec![false; n],
             width,
             reach_px,
         }
@@ -609,13 +609,10 @@ impl PixelFlicker {
         done
     }
 
-    /// Marks the pixels within `reach_px` of an input that moved on a static step.
+    /// Marks the pixels whose input moved on a static step.
     fn input_step(&mut self, prev: &[f32], cur: &[f32]) {
-        let moved: Vec<bool> = prev.iter().zip(cur).map(|(&a, &b)| (b - a).abs() > STATIC_PIXEL_LN).collect();
-        for (s, near) in self.is_static.iter_mut().zip(near_any(&moved, self.width, self.reach_px)) {
-            if near {
-                *s = false;
-            }
+        for ((m, &a), &b) in self.moved.iter_mut().zip(prev).zip(cur) {
+            *m |= (b - a).abs() > STATIC_PIXEL_LN;
         }
     }
 
@@ -625,12 +622,13 @@ impl PixelFlicker {
             return (None, 0);
         }
         let n = self.count as f64;
+        let near = if gated { near_any(&self.moved, self.width, self.reach_px) } else { Vec::new() };
         let mut rms: Vec<f64> = self
             .sum_sq
             .iter()
-            .zip(&self.is_static)
-            .filter(|(_, s)| !gated || **s)
-            .map(|(v, _)| (v / n).sqrt())
+            .enumerate()
+            .filter(|&(i, _)| !gated || !near[i])
+            .map(|(_, v)| (v / n).sqrt())
             .collect();
         let len = rms.len();
         (p95(&mut rms), len)
@@ -639,34 +637,42 @@ impl PixelFlicker {
 
 /// Whether any of `mask` (rows of `width`) is set within `reach` pixels of
 /// each pixel, on both axes (a square of side `2 reach + 1`, cut at the
-/// edges): two passes of running counts, so any reach costs the same.
+/// edges): running counts along each row, then down the columns a whole
+/// row at a time (so memory is read in order), so any reach costs the same.
 pub fn near_any(mask: &[bool], width: usize, reach: usize) -> Vec<bool> {
     if reach == 0 || width == 0 {
         return mask.to_vec();
     }
     let height = mask.len() / width;
-    // `dst[i]`: whether `src` is set within `reach` of `i` along a line of
-    // `len` samples `step` apart from `start`.
-    let along = |src: &[bool], dst: &mut [bool], start: usize, step: usize, len: usize| {
-        let at = |k: usize| src[start + k * step] as usize;
-        let mut count: usize = (0..reach.min(len)).map(at).sum();
-        for k in 0..len {
-            if k + reach < len {
-                count += at(k + reach);
+    // Along each row: how many set within `reach` of each column.
+    let mut across = vec![0u32; mask.len()];
+    for (src, dst) in mask.chunks_exact(width).zip(across.chunks_exact_mut(width)) {
+        let mut count: u32 = src[..reach.min(width)].iter().map(|&m| m as u32).sum();
+        for x in 0..width {
+            if x + reach < width {
+                count += src[x + reach] as u32;
             }
-            if k > reach {
-                count -= at(k - reach - 1);
+            if x > reach {
+                count -= src[x - reach - 1] as u32;
             }
-            dst[start + k * step] = count > 0;
+            dst[x] = count;
         }
-    };
-    let mut rows = vec![false; mask.len()];
-    for y in 0..height {
-        along(mask, &mut rows, y * width, 1, width);
+    }
+    // Down the columns: the rows within `reach` of each row, summed.
+    let row = |y: usize| &across[y * width..(y + 1) * width];
+    let mut count = vec![0u32; width];
+    for y in 0..reach.min(height) {
+        count.iter_mut().zip(row(y)).for_each(|(c, &a)| *c += a);
     }
     let mut out = vec![false; mask.len()];
-    for x in 0..width {
-        along(&rows, &mut out, x, width, height);
+    for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        if y + reach < height {
+            count.iter_mut().zip(row(y + reach)).for_each(|(c, &a)| *c += a);
+        }
+        if y > reach {
+            count.iter_mut().zip(row(y - reach - 1)).for_each(|(c, &a)| *c -= a);
+        }
+        dst.iter_mut().zip(&count).for_each(|(d, &c)| *d = c > 0);
     }
     out
 }
@@ -886,7 +892,8 @@ mod tests {
             let k = n / 20;
             let mid = &s[k..n - k];
             let want = mid.iter().map(|&x| x as f64).sum::<f64>() / mid.len().max(1) as f64;
-            assert!((trimmed_mean(&v) - want).abs() < 1e-9, "n {n}: {} against {want}", trimmed_mean(&v));
+            let got = trimmed_mean(&v, &mut Vec::new());
+            assert!((got - want).abs() < 1e-9, "n {n}: {got} against {want}");
         }
     }
 
