@@ -225,20 +225,31 @@ fn sequence(name: &str, frames: usize, float: bool, f: impl Fn(usize, usize, usi
 /// A real image from `../shared/corpus` as a 160 × 90 frame: centre crop to
 /// 16:9, box-filtered, its log-mean set to `key_cd_m2`.
 fn corpus_image(file: &str, key_cd_m2: f64) -> Vec<Rgb> {
+    let out = corpus_crop(file, W, H);
+    let lum = |c: &Rgb| (0.2126 * c.0 + 0.7152 * c.1 + 0.0722 * c.2).max(1e-6) as f64;
+    let key = (out.iter().map(|c| lum(c).ln()).sum::<f64>() / out.len() as f64).exp();
+    let k = (key_cd_m2 / key) as f32;
+    out.iter().map(|&c| scale(c, k)).collect()
+}
+
+/// A real image from `../shared/corpus`, centre-cropped to the aspect of
+/// `w × h` and box-filtered to it, its values as in the file.
+fn corpus_crop(file: &str, w: usize, h: usize) -> Vec<Rgb> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
     let path = root.join(file);
     let opts = eyetone::input::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
     let f = eyetone::input::read_frame(&path, None, &opts).unwrap_or_else(|e| panic!("{e}"));
     let (fw, fh) = (f.width as f64, f.height as f64);
-    let (cw, ch) = if fw / fh > 16.0 / 9.0 { (fh * 16.0 / 9.0, fh) } else { (fw, fw * 9.0 / 16.0) };
+    let aspect = w as f64 / h as f64;
+    let (cw, ch) = if fw / fh > aspect { (fh * aspect, fh) } else { (fw, fw / aspect) };
     let (x0, y0) = ((fw - cw) / 2.0, (fh - ch) / 2.0);
-    let mut out = vec![(0.0f32, 0.0f32, 0.0f32); W * H];
-    for y in 0..H {
-        for x in 0..W {
+    let mut out = vec![(0.0f32, 0.0f32, 0.0f32); w * h];
+    for y in 0..h {
+        for x in 0..w {
             let (ax, bx) =
-                ((x0 + cw * x as f64 / W as f64) as usize, (x0 + cw * (x + 1) as f64 / W as f64) as usize);
+                ((x0 + cw * x as f64 / w as f64) as usize, (x0 + cw * (x + 1) as f64 / w as f64) as usize);
             let (ay, by) =
-                ((y0 + ch * y as f64 / H as f64) as usize, (y0 + ch * (y + 1) as f64 / H as f64) as usize);
+                ((y0 + ch * y as f64 / h as f64) as usize, (y0 + ch * (y + 1) as f64 / h as f64) as usize);
             let (mut s, mut n) = ([0.0f64; 3], 0.0);
             for yy in ay..by.max(ay + 1).min(f.height) {
                 for xx in ax..bx.max(ax + 1).min(f.width) {
@@ -248,13 +259,41 @@ fn corpus_image(file: &str, key_cd_m2: f64) -> Vec<Rgb> {
                     n += 1.0;
                 }
             }
-            out[y * W + x] = ((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32);
+            out[y * w + x] = ((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32);
         }
     }
-    let lum = |c: &Rgb| (0.2126 * c.0 + 0.7152 * c.1 + 0.0722 * c.2).max(1e-6) as f64;
-    let key = (out.iter().map(|c| lum(c).ln()).sum::<f64>() / out.len() as f64).exp();
-    let k = (key_cd_m2 / key) as f32;
-    out.iter().map(|&c| scale(c, k)).collect()
+    out
+}
+
+/// The real images the default `cargo test` needs (`tests/data/real/`, see
+/// its SOURCES.md): corpus pictures centre-cropped and box-filtered to
+/// 192 × 108, float, values as in the file, no calibration written.
+pub const REAL_TEST_IMAGES: [(&str, &str); 6] = [
+    ("goldengate", "openexr-images/Tiles/GoldenGate.exr"),
+    ("carrots", "openexr-images/ScanLines/Carrots.exr"),
+    ("cannon", "openexr-images/ScanLines/Cannon.exr"),
+    ("vase", "radiance/test/renders/vase.hdr"),
+    ("flower", "radiance/test/renders/flower.hdr"),
+    ("fog", "openexr-images/MultiView/Fog.exr"),
+];
+
+fn real_test_images() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real");
+    std::fs::create_dir_all(&dir).expect("create tests/data/real");
+    let (w, h) = (192, 108);
+    for (name, file) in REAL_TEST_IMAGES {
+        let img = corpus_crop(file, w, h);
+        let px = |p: Vec2<usize>| img[p.y() * w + p.x()];
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named(""),
+            Encoding::SMALL_LOSSLESS,
+            SpecificChannels::rgb(px),
+        );
+        let out = dir.join(format!("{name}.exr"));
+        Image::from_layer(layer).write().non_parallel().to_file(&out).expect("write test file");
+        println!("tests/data/real/{name}.exr: {w} x {h} from {file}");
+    }
 }
 
 /// `tests/data/carrots-relative.exr`: the corpus' Carrots photograph (a
@@ -288,6 +327,7 @@ fn relative_test_file() {
 
 fn main() {
     relative_test_file();
+    real_test_images();
     // Lights off: the lamp-lit room for 1 s, then everything 1000× darker for 2 s.
     sequence("lights-off", 72, false, |x, y, t| {
         let c = room(x, y);

@@ -1,8 +1,8 @@
-//! Issue 15: cut detection that light changes do not fool. A test set of
-//! light transitions made here (not the shipped sequences), on synthetic
-//! rooms and on real photographs from `../shared/corpus`, none of which
-//! may be taken for a cut; and cuts between every pair of real images,
-//! all of which must be found.
+//! Cut detection that light changes and moving things do not fool: light
+//! transitions made here (not the shipped sequences), on synthetic rooms
+//! and on real photographs (`tests/data/real`), none of which may be taken
+//! for a cut; and cuts between every pair of real images, all of which
+//! must be found.
 
 use eyetone::colour::Chromaticities;
 use eyetone::config::Config;
@@ -43,39 +43,15 @@ fn room(w: usize) -> Image {
         .collect()
 }
 
-/// A real image from the corpus as a `W × H` frame (centre crop, box filter).
-fn corpus(file: &str) -> Option<Image> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus").join(file);
-    let f =
-        read_frame(&path, None, &ReadOptions { nits_per_unit: Some(100.0), ..Default::default() }).ok()?;
-    let (fw, fh) = (f.width as f64, f.height as f64);
-    let (cw, ch) = if fw / fh > W as f64 / H as f64 {
-        (fh * W as f64 / H as f64, fh)
-    } else {
-        (fw, fw * H as f64 / W as f64)
-    };
-    let (x0, y0) = ((fw - cw) / 2.0, (fh - ch) / 2.0);
-    Some(
-        (0..W * H)
-            .map(|i| {
-                let (x, y) = (i % W, i / W);
-                let ax = (x0 + cw * x as f64 / W as f64) as usize;
-                let bx = ((x0 + cw * (x + 1) as f64 / W as f64) as usize).max(ax + 1).min(f.width);
-                let ay = (y0 + ch * y as f64 / H as f64) as usize;
-                let by = ((y0 + ch * (y + 1) as f64 / H as f64) as usize).max(ay + 1).min(f.height);
-                let mut s = [0.0f64; 3];
-                for yy in ay..by {
-                    for xx in ax..bx {
-                        for (c, p) in s.iter_mut().zip(&f.rgb) {
-                            *c += p[yy * f.width + xx] as f64;
-                        }
-                    }
-                }
-                let n = ((bx - ax) * (by - ay)) as f64;
-                [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
-            })
-            .collect(),
-    )
+/// A real picture shipped in `tests/data/real` (see its SOURCES.md): a
+/// corpus image centre-cropped and box-filtered to `W × H`, read at
+/// 1.0 = 100 cd/m².
+fn real(name: &str) -> Image {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real").join(format!("{name}.exr"));
+    let f = read_frame(&path, None, &ReadOptions { nits_per_unit: Some(100.0), ..Default::default() })
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((f.width, f.height), (W, H), "{}", path.display());
+    (0..W * H).map(|i| [f.rgb[0][i], f.rgb[1][i], f.rgb[2][i]]).collect()
 }
 
 fn scaled(img: &Image, k: impl Fn(usize, usize) -> f32) -> Image {
@@ -175,12 +151,56 @@ fn transitions() -> Vec<(String, Vec<Image>)> {
             t48.clone().map(|t| scaled(&base, |x, _| if x < t * W / 47 { 0.05 } else { 1.0 })).collect(),
         ),
     ];
-    for (file, what) in [
-        ("openexr-images/Tiles/GoldenGate.exr", "GoldenGate"),
-        ("openexr-images/ScanLines/Carrots.exr", "Carrots"),
-        ("radiance/test/renders/vase.hdr", "vase"),
-    ] {
-        let Some(img) = corpus(file) else { continue };
+    // Things that move fast over a still background: a ball over black
+    // (as OpenEXR's Beachball), a lamp crossing a dark room, a fast pan.
+    let ball = |t: usize| -> Image {
+        let (cx, cy, r) = (20.0 + 6.0 * t as f32, 30.0 + 1.2 * t as f32, 18.0 + 0.2 * t as f32);
+        (0..W * H)
+            .map(|i| {
+                let (dx, dy) = ((i % W) as f32 - cx, (i / W) as f32 - cy);
+                if dx * dx + dy * dy > r * r {
+                    return [0.0; 3];
+                }
+                // Coloured segments that turn as the ball rolls.
+                let seg = ((dy.atan2(dx) + 0.3 * t as f32).rem_euclid(std::f32::consts::TAU) / 1.05) as usize;
+                [
+                    [0.9, 0.1, 0.1],
+                    [0.9, 0.9, 0.9],
+                    [0.2, 0.3, 0.9],
+                    [0.9, 0.9, 0.2],
+                    [0.1, 0.8, 0.2],
+                    [0.9, 0.3, 0.8],
+                ][seg % 6]
+                    .map(|v: f32| 200.0 * v)
+            })
+            .collect()
+    };
+    v.push(("a ball rolling fast over black".into(), t48.clone().map(ball).collect()));
+    let dark = scaled(&base, |_, _| 1e-2);
+    v.push((
+        "a lamp crossing a dark room".into(),
+        t48.clone()
+            .map(|t| {
+                let mut f = dark.clone();
+                let (lx, ly) = (4 + 3 * t, 20 + t);
+                for y in ly..ly + 3 {
+                    for x in lx..lx + 3 {
+                        f[y * W + x] = [2000.0, 1800.0, 1500.0];
+                    }
+                }
+                f
+            })
+            .collect(),
+    ));
+    let wall = room(W + 480);
+    v.push((
+        "a fast pan over a textured wall".into(),
+        t48.clone()
+            .map(|t| (0..W * H).map(|i| wall[(i / W) * (W + 480) + i % W + 10 * t]).collect())
+            .collect(),
+    ));
+    for what in ["goldengate", "carrots", "vase"] {
+        let img = real(what);
         v.push((
             format!("{what}: exposure drop 1000x"),
             t48.clone().map(|t| scaled(&img, |_, _| if t < 24 { 1.0 } else { 1e-3 })).collect(),
@@ -200,7 +220,7 @@ fn transitions() -> Vec<(String, Vec<Image>)> {
 #[test]
 fn light_transitions_are_not_cuts() {
     let set = transitions();
-    assert!(set.len() >= 12, "{} transitions", set.len());
+    assert_eq!(set.len(), 22, "{} transitions", set.len());
     let mut false_cuts = Vec::new();
     for (name, frames) in &set {
         let (c, hi) = scored(frames);
@@ -214,19 +234,8 @@ fn light_transitions_are_not_cuts() {
 
 #[test]
 fn cuts_between_real_images_are_found() {
-    let files = [
-        "openexr-images/Tiles/GoldenGate.exr",
-        "openexr-images/ScanLines/Carrots.exr",
-        "openexr-images/ScanLines/Cannon.exr",
-        "radiance/test/renders/vase.hdr",
-        "radiance/test/renders/flower.hdr",
-        "openexr-images/MultiView/Fog.exr",
-    ];
-    let images: Vec<Image> = files.iter().filter_map(|f| corpus(f)).collect();
-    if images.len() < 2 {
-        eprintln!("skipped: ../shared/corpus is not here");
-        return;
-    }
+    let files = ["goldengate", "carrots", "cannon", "vase", "flower", "fog"];
+    let images: Vec<Image> = files.iter().map(|f| real(f)).collect();
     let mut missed = Vec::new();
     let mut n = 0;
     for (i, a) in images.iter().enumerate() {

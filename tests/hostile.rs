@@ -6,16 +6,16 @@ mod util;
 use std::path::Path;
 use util::*;
 
-fn corpus(rel: &str) -> Option<Vec<u8>> {
-    std::fs::read(root().join("../shared/corpus").join(rel)).ok()
+/// A DWA file shipped in `tests/data/real` (byte for byte from the exrs
+/// test suite, see its SOURCES.md).
+fn shipped(name: &str) -> Vec<u8> {
+    let path = root().join("tests/data/real").join(name);
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
 fn the_dwa_mutant_that_aborted_is_refused_naming_the_file() {
-    let Some(mut bytes) = corpus("exrs/dwa_csc/y_ry_by_dwaa.exr") else {
-        eprintln!("skipped: ../shared/corpus is not here");
-        return;
-    };
+    let mut bytes = shipped("y_ry_by_dwaa.exr");
     bytes[418] = 0x01;
     let d = tempfile::tempdir().unwrap();
     let input = d.path().join("mutant.exr");
@@ -31,8 +31,8 @@ fn the_dwa_mutant_that_aborted_is_refused_naming_the_file() {
 fn single_byte_mutants_of_dwa_files_decode_or_are_refused() {
     // Every byte of the first kilobyte past the header, set to three values
     // that make sizes absurd: an abort here would take the test down.
-    for rel in ["exrs/dwa_csc/y_ry_by_dwaa.exr", "exrs/compression_methods/f16/dwab.exr"] {
-        let Some(bytes) = corpus(rel) else { continue };
+    for rel in ["y_ry_by_dwaa.exr", "dwab.exr"] {
+        let bytes = shipped(rel);
         let path = Path::new(rel);
         let (mut ok, mut refused) = (0, 0);
         for at in 300..1300.min(bytes.len()) {

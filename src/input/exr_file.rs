@@ -1051,14 +1051,14 @@ mod tests {
         }
     }
 
-    #[test]
-    fn block_decoder_equals_the_image_reader() {
-        // The shipped sequences always; the shared test corpus (tiled, mip
-        // maps, multi-part, data windows, every compression, damaged files)
-        // where this checkout has it.
+    /// Every `.exr` file below `dirs` (relative to the repository).
+    fn exr_files(dirs: &[&str]) -> Vec<std::path::PathBuf> {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let mut files: Vec<std::path::PathBuf> = Vec::new();
-        let mut walk = vec![root.join("sequences"), root.join("../shared/corpus")];
+        let mut files = Vec::new();
+        let mut walk: Vec<_> = dirs.iter().map(|d| root.join(d)).collect();
+        for d in &walk {
+            assert!(d.is_dir(), "{} is not here", d.display());
+        }
         while let Some(dir) = walk.pop() {
             for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
                 let p = e.path();
@@ -1069,8 +1069,14 @@ mod tests {
                 }
             }
         }
+        files
+    }
+
+    /// Each file that takes the block decoder decodes as the image reader
+    /// does; returns (taken, compared).
+    fn block_decoder_matches(files: &[std::path::PathBuf]) -> (usize, usize) {
         let (mut taken, mut compared) = (0, 0);
-        for f in &files {
+        for f in files {
             let bytes = std::fs::read(f).unwrap();
             compared += 1;
             if let Some(same) = compare(&bytes) {
@@ -1079,7 +1085,23 @@ mod tests {
             }
         }
         eprintln!("{taken} of {compared} files took the block decoder and matched");
+        (taken, compared)
+    }
+
+    #[test]
+    fn block_decoder_equals_the_image_reader() {
+        // The shipped sequences and test files (every codec, damaged ones).
+        let (taken, compared) = block_decoder_matches(&exr_files(&["sequences", "tests/data"]));
         assert!(taken >= 6 && taken * 2 > compared, "{taken} of {compared} files took the block decoder");
+    }
+
+    /// The shared test corpus: tiled, mip maps, multi-part, data windows,
+    /// every compression, damaged files (`--features corpus`).
+    #[cfg(feature = "corpus")]
+    #[test]
+    fn block_decoder_equals_the_image_reader_on_the_corpus() {
+        let (taken, compared) = block_decoder_matches(&exr_files(&["../shared/corpus"]));
+        assert!(taken >= 30 && compared >= 60, "{taken} of {compared} corpus files took the block decoder");
     }
 
     /// Chunks of `bytes`' chosen part decoded by eyetone's decoders and by
@@ -1189,16 +1211,14 @@ mod tests {
         assert_eq!(n, 11);
     }
 
+    #[cfg(feature = "corpus")]
     #[test]
     fn corpus_files_of_these_codecs_take_eyetone_s_decoder() {
         // Undamaged corpus files of the codecs: every chunk ours. (Damaged
         // ones may fall back to the exr crate chunk by chunk; the block
         // decoder's equality test above covers them.)
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
-        if !root.is_dir() {
-            eprintln!("skipped: ../shared/corpus is not here");
-            return;
-        }
+        assert!(root.is_dir(), "{} is not here", root.display());
         let mut walk = vec![root];
         let mut by_codec: std::collections::BTreeMap<String, (usize, usize, usize)> = Default::default();
         while let Some(dir) = walk.pop() {

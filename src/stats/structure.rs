@@ -11,8 +11,16 @@ use serde::{Deserialize, Serialize};
 pub const CLAMP_LN: f32 = 2.0;
 /// Quantisation step of the stored high-pass values, ln units.
 const STEP_LN: f32 = CLAMP_LN / 127.0;
-/// Largest shift, in grid blocks, over which two frames are aligned (a pan).
-pub const MAX_SHIFT: i32 = 2;
+/// Largest shift, in grid blocks, over which two frames are aligned (a pan
+/// of up to 3° a frame, 72°/s at 24 fps).
+pub const MAX_SHIFT: i32 = 6;
+/// A block holds an edge when its high-pass value is at least this, ln
+/// (6 %: the fine texture of a photograph, not the flat of a sky or black).
+const EDGE_LN: f32 = 0.06;
+/// A cut replaces the edges of most of the frame: the change counts in full
+/// when at least this fraction of the blocks holds an edge in either frame,
+/// and in proportion below it (a small thing moving over a plain ground).
+pub const FULL_COVERAGE: f64 = 0.3;
 
 /// One frame's high-pass log-luminance grid, quantised to `i8` steps of
 /// [`CLAMP_LN`]`/127` ln.
@@ -52,9 +60,11 @@ impl Structure {
 
     /// How much the structure changed from `prev` to `self`: `1 − r`, where
     /// `r` is the largest correlation of the two grids over shifts of up to
-    /// [`MAX_SHIFT`] blocks each way (0 = the same edges, 1 = unrelated).
-    /// Grids without edges, or of different sizes, score 0: there is
-    /// nothing to compare, and a missed cut costs less than a false one.
+    /// [`MAX_SHIFT`] blocks each way (0 = the same edges, 1 = unrelated),
+    /// times the share of the frame whose edges it is about ([`coverage`]
+    /// over [`FULL_COVERAGE`], at most 1). Grids without edges, or of
+    /// different sizes, score 0: there is nothing to compare, and a missed
+    /// cut costs less than a false one.
     pub fn change_from(&self, prev: &Structure) -> f64 {
         if (self.nx, self.ny) != (prev.nx, prev.ny) || self.values.is_empty() {
             return 0.0;
@@ -86,10 +96,23 @@ impl Structure {
             }
         }
         if best.is_finite() {
-            (1.0 - best).clamp(0.0, 2.0)
+            (1.0 - best).clamp(0.0, 2.0) * (self.coverage(prev) / FULL_COVERAGE).min(1.0)
         } else {
             0.0
         }
+    }
+
+    /// The fraction of blocks that hold an edge ([`EDGE_LN`]) in `self` or
+    /// in `prev` (grids of one size).
+    pub fn coverage(&self, prev: &Structure) -> f64 {
+        let edge = (EDGE_LN / STEP_LN).round() as i32;
+        let n = self
+            .values
+            .iter()
+            .zip(&prev.values)
+            .filter(|(&a, &b)| (a as i32).abs().max((b as i32).abs()) >= edge)
+            .count();
+        n as f64 / self.values.len().max(1) as f64
     }
 }
 
