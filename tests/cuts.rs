@@ -192,11 +192,11 @@ fn transitions() -> Vec<(String, Vec<Image>)> {
             })
             .collect(),
     ));
-    let wall = room(W + 480);
+    let wall = room(W + 660);
     v.push((
         "a fast pan over a textured wall".into(),
         t48.clone()
-            .map(|t| (0..W * H).map(|i| wall[(i / W) * (W + 480) + i % W + 10 * t]).collect())
+            .map(|t| (0..W * H).map(|i| wall[(i / W) * (W + 660) + i % W + 14 * t]).collect())
             .collect(),
     ));
     for what in ["goldengate", "carrots", "vase"] {
