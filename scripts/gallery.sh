@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The gallery of real content (docs/real.md): real EXR and Radiance files
 # from ../shared/corpus under default options, and the 1997 lecture's
-# comparison (ward97, ward94, tumblin99, linear; without and with --human).
+# comparison (ward97, ward94, tumblin99, linear; every effect off, then the
+# defaults, where glare, colour loss and acuity run on auto).
 # Usage: scripts/gallery.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,10 +35,11 @@ done
 cmp=()
 for f in openexr-images/Tiles/GoldenGate.exr radiance/resources/evalglare/testimage.hdr openexr-images/MultiView/Fog.exr; do
   n=$(basename "${f%.*}")
-  for human in "" "--human"; do
+  for effects in "--glare off --scotopic off --acuity off" ""; do
     for op in ward97 ward94 tumblin99 linear; do
-      o="$tmp/$n-$op${human:+-human}.png"
-      "$bin" map "$corpus/$f" -o "$o" -q --operator "$op" $human 2>/dev/null
+      o="$tmp/$n-$op${effects:+-off}.png"
+      # shellcheck disable=SC2086 # the effect flags are words
+      "$bin" map "$corpus/$f" -o "$o" -q --operator "$op" $effects 2>/dev/null
       cmp+=("$o")
     done
   done

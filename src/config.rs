@@ -126,6 +126,10 @@ pub struct Config {
     pub read: ReadOptions,
     /// Horizontal field of view, degrees.
     pub fov_deg: f64,
+    /// A picture's own view (a Radiance `VIEW=` line) sets the field of
+    /// view instead of `fov_deg` (the binary: unless `--fov` is given).
+    #[serde(default)]
+    pub fov_from_file: bool,
     /// The display.
     pub display: Display,
     /// The operator.
@@ -152,6 +156,7 @@ impl Default for Config {
         Config {
             read: ReadOptions::default(),
             fov_deg: 40.0,
+            fov_from_file: true,
             display: Display::default(),
             operator: Operator::Ward97,
             ceiling: Ceiling::Human,
@@ -165,7 +170,46 @@ impl Default for Config {
     }
 }
 
+/// Where a run's field of view came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FovSource {
+    /// The options (`fov_deg` with `fov_from_file` off).
+    Option,
+    /// The first frame's own view.
+    File,
+    /// Neither: `fov_deg` as it is (40° unless set).
+    Default,
+}
+
+/// The field of view a run used, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunView {
+    /// Horizontal field of view, degrees.
+    pub fov_deg: f64,
+    /// Where it came from.
+    pub source: FovSource,
+    /// The first frame's own view options, when it has some (`-vta -vh 182`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file_view: Option<String>,
+}
+
 impl Config {
+    /// Takes the field of view from the first frame's own view when asked
+    /// to and it has one (a parallel view has none); says which was used.
+    pub fn resolve_view(&mut self, file: Option<&crate::input::FileView>) -> RunView {
+        let file_view = file.map(|v| v.text.clone());
+        let source = match file.and_then(|v| v.fov_deg) {
+            Some(fov) if self.fov_from_file => {
+                self.fov_deg = fov;
+                FovSource::File
+            }
+            _ if self.fov_from_file => FovSource::Default,
+            _ => FovSource::Option,
+        };
+        RunView { fov_deg: self.fov_deg, source, file_view }
+    }
+
     /// Checks every option's range; messages state the valid range.
     pub fn validate(&self) -> Result<()> {
         let check = |setting: Setting, ok: bool, valid: &'static str, value: f64| {
@@ -177,7 +221,7 @@ impl Config {
         };
         let positive = |v: f64| v > 0.0 && v.is_finite();
         let fov = self.fov_deg;
-        check(Setting::FovDeg, fov > 0.0 && fov < 180.0, "in (0, 180) degrees", fov)?;
+        check(Setting::FovDeg, fov > 0.0 && fov < 180.0, "in (0, 180) degrees (a perspective view)", fov)?;
         let d = &self.display;
         check(Setting::LdMaxCdM2, positive(d.ld_max_cd_m2), "a positive luminance in cd/m²", d.ld_max_cd_m2)?;
         check(Setting::LdRange, d.ld_range > 1.0 && d.ld_range.is_finite(), "greater than 1", d.ld_range)?;

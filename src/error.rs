@@ -11,7 +11,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A frame file could not be decoded or is of a kind eyetone does not handle.
-    #[error("{path}: frame {frame}: {reason}")]
+    #[error("{path}{}: {reason}", frame.suffix())]
     Decode {
         /// The file.
         path: PathBuf,
@@ -28,7 +28,7 @@ pub enum Error {
     InvalidOption(#[from] OptionError),
     /// A frame is larger than the memory a frame may take
     /// ([`crate::input::ReadOptions::max_frame_bytes`]).
-    #[error("{path}: frame {frame}: a {width} x {height} frame needs about {} MB, over the memory limit of {} MB a frame", need_bytes >> 20, limit_bytes >> 20)]
+    #[error("{path}{}: a {width} x {height} frame needs about {}, over the memory limit of {} a frame", frame.suffix(), megabytes(*need_bytes), megabytes(*limit_bytes))]
     FrameTooLarge {
         /// The file.
         path: PathBuf,
@@ -52,6 +52,24 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// An output folder could not be made.
+    #[error("{path}: cannot create the output folder: {source}{}", folder_hint(source))]
+    CreateFolder {
+        /// The folder.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output folder is there but files cannot be made in it.
+    #[error("{path}: cannot write into the output folder: {source}")]
+    FolderNotWritable {
+        /// The folder.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
     /// A statistics, state or report file is malformed or does not match.
     #[error("{path}: {reason}")]
     StateFile {
@@ -69,7 +87,7 @@ pub enum Error {
         differs: RunDifference,
     },
     /// A PNG could not be encoded or decoded.
-    #[error("{path}: frame {frame}: {reason}")]
+    #[error("{path}{}: {reason}", frame.suffix())]
     Png {
         /// The file.
         path: PathBuf,
@@ -79,7 +97,7 @@ pub enum Error {
         reason: String,
     },
     /// A stage of the pipeline failed on a frame (a panic, caught: a bug).
-    #[error("{path}: frame {frame}: {stage} failed: {reason}")]
+    #[error("{path}{}: {stage} failed: {reason}", frame.suffix())]
     Stage {
         /// The frame's input file.
         path: PathBuf,
@@ -278,7 +296,7 @@ pub enum SequenceError {
         input: String,
     },
     /// A frame range left no frame.
-    #[error("{input}: no frames inside the range {first}-{last}")]
+    #[error("{input}: no frames inside the range {}{}", range_text(*first, *last), held.map_or(String::new(), |(a, b)| format!("; the sequence holds frames {a}-{b}")))]
     EmptyRange {
         /// The input.
         input: String,
@@ -286,6 +304,8 @@ pub enum SequenceError {
         first: i64,
         /// Last frame of the range.
         last: i64,
+        /// The first and last frame the sequence holds, when numbered.
+        held: Option<(i64, i64)>,
     },
     /// Two files carry one frame number.
     #[error("frame {frame} appears twice: {} and {}", first.display(), second.display())]
@@ -361,6 +381,33 @@ pub enum SequenceError {
     },
 }
 
+/// What a failure to make a folder usually means.
+fn folder_hint(e: &std::io::Error) -> &'static str {
+    match e.kind() {
+        std::io::ErrorKind::AlreadyExists | std::io::ErrorKind::NotADirectory => {
+            " (a file of that name, or of a folder above it, is in the way: give another output)"
+        }
+        std::io::ErrorKind::PermissionDenied => " (the folder above it is not writable: give another output)",
+        _ => "",
+    }
+}
+
+/// A size in MB, as a user reads it: `1506 MB`, `0.13 MB`.
+pub fn megabytes(bytes: u64) -> String {
+    let mb = bytes as f64 / (1u64 << 20) as f64;
+    if mb >= 10.0 {
+        format!("{mb:.0} MB")
+    } else {
+        format!("{} MB", format!("{mb:.2}").trim_end_matches('0').trim_end_matches('.'))
+    }
+}
+
+/// A frame range as the user writes it: `10-40`, `10-`, `-40`.
+fn range_text(first: i64, last: i64) -> String {
+    let end = |n: i64, open: i64| if n == open { String::new() } else { n.to_string() };
+    format!("{}-{}", end(first, i64::MIN), end(last, i64::MAX))
+}
+
 /// The message of a caught panic (`catch_unwind`'s payload), or `fallback`.
 pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send), fallback: &str) -> String {
     panic
@@ -373,6 +420,14 @@ pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send), fallback: &str) 
 /// A frame number for messages; `-` when the file carries none.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FrameLabel(pub Option<i64>);
+
+impl FrameLabel {
+    /// `: frame N` after a file's name in a message; nothing for a file
+    /// without a number (a single file).
+    pub fn suffix(self) -> String {
+        self.0.map_or_else(String::new, |n| format!(": frame {n}"))
+    }
+}
 
 impl std::fmt::Display for FrameLabel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -16,7 +16,7 @@ use crate::input::{probe_frame, FrameRange, Sequence};
 use crate::output::EncodeOptions;
 use crate::pipeline::{analyse_frames, stream, Progress};
 use crate::plan::{frame_time_s, FramePlan, Planner};
-use crate::report::FrameReport;
+use crate::report::{absolute, Report, RunCalibration};
 use crate::stats::{Analyser, FrameStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -109,6 +109,10 @@ pub fn analyze(
     config.validate()?;
     let seq = Sequence::discover(input, range, allow_gaps)?;
     let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
+    let mut config = config.clone();
+    config.resolve_view(first.view.as_ref());
+    config.validate()?;
+    let config = &config;
     let analyser = Analyser::new(first.width, first.height, config.fov_deg);
     let frames = analyse_frames(&seq.frames, config, &analyser)?;
     Ok(StatsFile {
@@ -123,10 +127,26 @@ pub fn analyze(
     })
 }
 
-fn analysis_options_match(a: &Config, b: &Config) -> bool {
-    a.read == b.read
-        && a.fov_deg == b.fov_deg
-        && (a.effects.glare == EffectMode::Off) == (b.effects.glare == EffectMode::Off)
+/// The first option the statistics depend on that differs between `a`
+/// (the statistics') and `b`, in words with both values.
+fn analysis_difference(a: &Config, b: &Config) -> Option<String> {
+    let words = |o: Option<String>| o.unwrap_or_else(|| "the file's own".into());
+    let glare = |c: &Config| if c.effects.glare == EffectMode::Off { "off" } else { "on or auto" };
+    if a.read.nits_per_unit != b.read.nits_per_unit {
+        let (x, y) =
+            (a.read.nits_per_unit.map(|v| v.to_string()), b.read.nits_per_unit.map(|v| v.to_string()));
+        Some(format!("calibration (cd/m² per unit {} against {})", words(x), words(y)))
+    } else if a.read.layer != b.read.layer {
+        Some(format!("layer ({} against {})", words(a.read.layer.clone()), words(b.read.layer.clone())))
+    } else if a.read.alpha != b.read.alpha {
+        Some(format!("alpha mode ({:?} against {:?})", a.read.alpha, b.read.alpha))
+    } else if a.fov_deg != b.fov_deg {
+        Some(format!("field of view ({}° against {}°)", a.fov_deg, b.fov_deg))
+    } else if glare(a) != glare(b) {
+        Some(format!("glare setting ({} against {})", glare(a), glare(b)))
+    } else {
+        None
+    }
 }
 
 /// Merges statistics pieces (any order), checks that they cover the shot
@@ -138,6 +158,12 @@ fn analysis_options_match(a: &Config, b: &Config) -> bool {
 pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -> Result<StateFile> {
     config.validate()?;
     let (first_name, first) = pieces.first().ok_or(Error::InvalidOption(OptionError::NoStatistics))?;
+    // The field of view `analyze` took from the pictures' own view.
+    let mut config = config.clone();
+    if config.fov_from_file && first.config.fov_from_file {
+        config.fov_deg = first.config.fov_deg;
+    }
+    let config = &config;
     for (name, p) in pieces {
         let bad = |reason: String| Error::StateFile { path: name.into(), reason };
         if p.version != STATS_VERSION {
@@ -149,11 +175,13 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
                 p.width, p.height, first.width, first.height
             )));
         }
-        if !analysis_options_match(&p.config, &first.config) {
-            return Err(bad(format!("analysed with other options than {first_name}")));
+        if let Some(d) = analysis_difference(&p.config, &first.config) {
+            return Err(bad(format!("analysed with another {d} than {first_name}")));
         }
-        if !analysis_options_match(&p.config, config) {
-            return Err(bad("analysed with other calibration, layer, field of view or glare setting than this plan asks for".into()));
+        if let Some(d) = analysis_difference(&p.config, config) {
+            return Err(bad(format!(
+                "analysed with another {d} than this plan asks for; give plan the options analyze had"
+            )));
         }
     }
     let mut frames: Vec<&FrameStats> = pieces.iter().flat_map(|(_, p)| p.frames.iter()).collect();
@@ -222,7 +250,7 @@ pub fn render(
     encode: EncodeOptions,
     threads: Option<usize>,
     progress: &dyn Progress,
-) -> Result<Vec<FrameReport>> {
+) -> Result<Report> {
     let bad = |reason: String| Error::StateFile { path: state_path.to_path_buf(), reason };
     if state.version != STATE_VERSION {
         return Err(bad(format!("state format {} (this eyetone reads {STATE_VERSION})", state.version)));
@@ -239,6 +267,7 @@ pub fn render(
     let seq = Sequence::discover(input, range, true)?;
     let out = OutputPattern::parse(output, seq.frames.len())?;
     out.check_against(&seq)?;
+    crate::output::prepare_folder(&out.path(seq.frames[0].number))?;
     let plans: std::collections::HashMap<Option<i64>, &StateFrame> =
         state.frames.iter().map(|f| (f.plan.number, f)).collect();
     for f in &seq.frames {
@@ -271,11 +300,20 @@ pub fn render(
         }
         Ok(sf.plan.clone())
     };
-    let mut reports = stream(&seq, &out, config, encode, threads, None, (w, h), &mut plan_fn, progress)?;
+    let mut reports =
+        stream(&seq, &out, config, encode, threads, (None, (w, h)), &mut plan_fn, progress, &|_, _| Ok(()))?;
     for r in &mut reports {
         let sf = plans[&r.frame];
         r.log_mean_cd_m2 = sf.fingerprint_cd_m2;
         [r.lum_min_cd_m2, r.lum_max_cd_m2] = sf.lum_range_cd_m2;
     }
-    Ok(reports)
+    // Each frame was read with its own calibration unless the option set one.
+    let calibration = config.read.nits_per_unit.map(|nits_per_unit| RunCalibration {
+        nits_per_unit,
+        source: crate::input::CalibrationSource::Option,
+        first_frame: absolute(&seq.frames[0].path),
+        disagreeing_frames: Vec::new(),
+    });
+    let paths = (absolute(Path::new(input)), absolute(&out.text()));
+    Ok(Report::of_run(config, (&paths.0, &paths.1), calibration, state.fps, None, reports))
 }

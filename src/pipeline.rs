@@ -21,14 +21,10 @@ use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
-use crate::plan::PlanState;
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::{render_codes_into, CodesTarget, Rows};
-use crate::report::{
-    FrameReport, Report, Resumed, RunCalibration, StageTimes, CURVE_STEP_LN, REPORT_VERSION,
-};
-use crate::resume::{checkpoint_path, Checkpoint, CHECKPOINT_VERSION};
-use crate::stats::histogram::grid_ln_min;
+use crate::report::{absolute, FrameReport, Report, Resumed, RunCalibration, StageTimes};
+use crate::resume::{read_journal, Checkpoint, ResumeFiles, Saver, CHECKPOINT_VERSION};
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::BTreeMap;
@@ -309,13 +305,8 @@ impl Worker<'_> {
         match encoded {
             Ok(bytes) => {
                 times.encode_ms = ms(t);
-                let mut report = FrameReport::new(
-                    &p.stats,
-                    &p.plan,
-                    &sf.path.to_string_lossy(),
-                    &path.to_string_lossy(),
-                    times,
-                );
+                let mut report =
+                    FrameReport::new(&p.stats, &p.plan, &absolute(&sf.path), &absolute(&path), times);
                 report.file_nits_per_unit = file_nits_per_unit;
                 report.alpha_ignored = alpha_ignored;
                 enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
@@ -397,20 +388,35 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     progress.calibration(&seq.frames[0].path, &calibration);
     let mut run_config = config.clone();
     run_config.read.nits_per_unit = Some(calibration.nits_per_unit);
+    let view = run_config.resolve_view(first.view.as_ref());
+    run_config.validate()?;
     let config = &run_config;
     let dt_s = frame_time_s(config.fps, first.fps);
     let analyser = Analyser::new(first.width, first.height, config.fov_deg);
     let size = (first.width, first.height);
     let dts = frame_dts(&seq.frames, dt_s);
-    let ckpt_path = checkpoint_path(&out.path(seq.frames[0].number));
+    crate::output::prepare_folder(&out.path(seq.frames[0].number))?;
+    let files = ResumeFiles::of(&out.text());
     // Resume: the frames whose PNG is on disk (a prefix: frames are written
     // in order) are neither decoded nor rendered again when the checkpoint
-    // covers them; those past it are analysed and planned, not rendered.
-    let (on_disk, checkpoint) = resume_point(job, &seq, &out, config, &ckpt_path)?;
-    let from = checkpoint.as_ref().map_or(0, |c| c.written);
+    // and the journal cover them; those past it are analysed and planned,
+    // not rendered.
+    let (on_disk, checkpoint) = resume_point(job, &seq, &out, config, &files.checkpoint)?;
+    let numbers: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
+    let (checkpoint, mut kept) = match checkpoint {
+        Some(c) => match read_journal(&files.journal, c.written, &numbers) {
+            Some(kept) => (Some(c), kept),
+            None => (None, Vec::new()),
+        },
+        None => (None, Vec::new()),
+    };
+    let from = kept.len();
     let mut planner = start_planner(config, &analyser, &seq, checkpoint)?;
     for (k, s) in analyse_frames(&seq.frames[from..on_disk], config, &analyser)?.iter().enumerate() {
-        planner.plan(s, dts[from + k]);
+        let plan = planner.plan(s, dts[from + k]);
+        let sf = &seq.frames[from + k];
+        let (input, output) = (absolute(&sf.path), absolute(&out.path(sf.number)));
+        kept.push(FrameReport::new(s, &plan, &input, &output, StageTimes::default()));
     }
     let resumed = job.resume.then_some(Resumed {
         on_disk,
@@ -418,43 +424,40 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         reanalysed: on_disk - from,
         rendered: n - on_disk,
     });
-    let rest = Sequence { frames: seq.frames[on_disk..].to_vec(), gaps: seq.gaps.clone() };
-    let states: Mutex<BTreeMap<usize, PlanState>> = Mutex::new(BTreeMap::new());
-    let saver = CheckpointSaver {
-        inner: progress,
-        states: &states,
-        path: &ckpt_path,
-        head: Checkpoint {
-            version: CHECKPOINT_VERSION,
-            output_version: crate::OUTPUT_VERSION,
-            input: job.input.clone(),
-            output: job.output.clone(),
-            frames: seq.frames.iter().map(|f| f.number).collect(),
-            config: config.clone(),
-            encode: job.encode,
-            written: 0,
-            state: planner.state().clone(),
-        },
-        offset: on_disk,
-        next: Mutex::new(0),
-        error: Mutex::new(None),
+    let head = Checkpoint {
+        version: CHECKPOINT_VERSION,
+        output_version: crate::OUTPUT_VERSION,
+        input: job.input.clone(),
+        output: job.output.clone(),
+        frames: numbers,
+        config: config.clone(),
+        encode: job.encode,
+        written: 0,
+        state: planner.state().clone(),
     };
+    let saver = Saver::start(&files, head, &kept)?;
+    let rest = Sequence { frames: seq.frames[on_disk..].to_vec(), gaps: seq.gaps.clone() };
     let mut plan_fn = |i: usize, stats: &FrameStats| {
         let plan = planner.plan(stats, dts[on_disk + i]);
-        if let Ok(mut m) = states.lock() {
+        if let Ok(mut m) = saver.states.lock() {
             m.insert(i, planner.state().clone());
         }
         Ok(plan)
     };
+    let written = |i: usize, r: &FrameReport| saver.frame_written(i, r);
     let reports = if rest.frames.is_empty() {
         Vec::new()
     } else {
-        stream(&rest, &out, config, job.encode, job.threads, Some(&analyser), size, &mut plan_fn, &saver)?
+        let sizes = (Some(&analyser), size);
+        stream(&rest, &out, config, job.encode, job.threads, sizes, &mut plan_fn, progress, &written)?
     };
-    if let Some(e) = saver.error.lock().ok().and_then(|mut e| e.take()) {
-        return Err(e);
-    }
-    Ok(run_report(config, &seq, &calibration, dt_s, resumed, reports))
+    kept.extend(reports);
+    let calibration = run_calibration(&seq, &calibration, &kept);
+    let paths = (absolute(Path::new(&job.input)), absolute(&out.text()));
+    let mut report =
+        Report::of_run(config, (&paths.0, &paths.1), Some(calibration), 1.0 / dt_s, resumed, kept);
+    report.view = Some(view);
+    Ok(report)
 }
 
 /// Where a run starts: how many frames' PNGs are on disk already (a prefix:
@@ -501,89 +504,28 @@ fn start_planner(
     Ok(p)
 }
 
-/// The run's report from its frames' reports.
-fn run_report(
-    config: &Config,
-    seq: &Sequence,
-    calibration: &Calibration,
-    dt_s: f64,
-    resumed: Option<Resumed>,
-    reports: Vec<FrameReport>,
-) -> Report {
-    let cuts = reports.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
-    // Frames whose own calibration is not the one the run took from the first.
+/// The run's calibration record: the first frame's, and the frames whose
+/// own calibration differs from it.
+fn run_calibration(seq: &Sequence, calibration: &Calibration, reports: &[FrameReport]) -> RunCalibration {
     let first_file = reports.first().and_then(|r| r.file_nits_per_unit);
     let disagreeing_frames = match calibration.source {
         CalibrationSource::Option => Vec::new(),
         _ => reports.iter().filter(|r| r.file_nits_per_unit != first_file).filter_map(|r| r.frame).collect(),
     };
-    Report {
-        version: REPORT_VERSION,
-        eyetone: env!("CARGO_PKG_VERSION").into(),
-        calibration: Some(RunCalibration {
-            nits_per_unit: calibration.nits_per_unit,
-            source: calibration.source,
-            first_frame: seq.frames[0].path.to_string_lossy().into(),
-            disagreeing_frames,
-        }),
-        config: config.clone(),
-        resumed,
-        fps: 1.0 / dt_s,
-        curve_ln_start: grid_ln_min(),
-        curve_ln_step: CURVE_STEP_LN,
-        cuts,
-        frames: reports,
-    }
-}
-
-/// Forwards progress, and after each frame written saves the checkpoint
-/// of the plan's state after it (atomically; the first failure is kept).
-struct CheckpointSaver<'a> {
-    inner: &'a dyn Progress,
-    /// The plan's state after each frame planned and not yet written, by
-    /// index in the streamed frames.
-    states: &'a Mutex<BTreeMap<usize, PlanState>>,
-    path: &'a Path,
-    head: Checkpoint,
-    /// Frames of the run before the streamed ones (on disk already).
-    offset: usize,
-    /// Index, in the streamed frames, of the next frame to be written.
-    next: Mutex<usize>,
-    error: Mutex<Option<Error>>,
-}
-
-impl Progress for CheckpointSaver<'_> {
-    fn begin(&self, frames: usize) {
-        self.inner.begin(frames);
-    }
-
-    fn calibration(&self, first: &Path, c: &Calibration) {
-        self.inner.calibration(first, c);
-    }
-
-    fn frame_written(&self, number: Option<i64>, path: &Path) {
-        self.inner.frame_written(number, path);
-        let Ok(mut next) = self.next.lock() else { return };
-        let i = *next;
-        *next += 1;
-        let state = self.states.lock().ok().and_then(|mut m| {
-            let s = m.remove(&i);
-            m.retain(|&k, _| k > i);
-            s
-        });
-        let Some(state) = state else { return };
-        let c = Checkpoint { written: self.offset + i + 1, state, ..self.head.clone() };
-        let saved = serde_json::to_vec(&c)
-            .map_err(|e| Error::StateFile { path: self.path.into(), reason: e.to_string() })
-            .and_then(|bytes| write_atomic(self.path, &bytes, number));
-        if let (Err(e), Ok(mut slot)) = (saved, self.error.lock()) {
-            slot.get_or_insert(e);
-        }
+    RunCalibration {
+        nits_per_unit: calibration.nits_per_unit,
+        source: calibration.source,
+        first_frame: absolute(&seq.frames[0].path),
+        disagreeing_frames,
     }
 }
 
 /// A plan step: frame index and statistics in, plan out (in frame order).
 pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send + 'a;
+
+/// The writer's hook: streamed frame `i` and its report, once its PNG is on
+/// disk (in frame order).
+pub type WrittenFn<'a> = dyn Fn(usize, &FrameReport) -> Result<()> + Sync + 'a;
 
 /// Returns a frame's planes to `pool` when the last holder lets go (the
 /// planner keeps the last frame for a held frame that may follow);
@@ -600,6 +542,8 @@ fn recycle(frame: Arc<Frame>, pool: &Recycler<f32>) {
 /// `analyser` frames are decoded and not analysed: `plan` then gets each
 /// frame's identity and content hash only ([`FrameStats::unmeasured`]), as
 /// the farm's `render` needs, whose plans were made elsewhere.
+/// `written(i, report)` is called after streamed frame `i` is on disk (in
+/// order); its error stops the run.
 #[allow(clippy::too_many_arguments)]
 pub fn stream(
     seq: &Sequence,
@@ -607,10 +551,10 @@ pub fn stream(
     config: &Config,
     encode: EncodeOptions,
     threads: Option<usize>,
-    analyser: Option<&Analyser>,
-    size: (usize, usize),
+    (analyser, size): (Option<&Analyser>, (usize, usize)),
     plan: &mut PlanFn<'_>,
     progress: &dyn Progress,
+    written: &WrittenFn<'_>,
 ) -> Result<Vec<FrameReport>> {
     let n = seq.frames.len();
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
@@ -644,8 +588,10 @@ pub fn stream(
             scope.spawn(move || work(worker, read_rx, plan_rx, dec_tx, enc_tx));
         }
         drop((dec_tx, read_rx, plan_rx, enc_tx));
-        let writer =
-            scope.spawn(move || write_frames(seq, out, failure, &pools.pngs, progress, permit_tx, enc_rx));
+        let writer = scope.spawn(move || {
+            let sink = Sink { progress, written };
+            write_frames(seq, out, failure, &pools.pngs, sink, permit_tx, enc_rx)
+        });
         plan_frames(seq, failure, &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
     });
@@ -742,6 +688,12 @@ fn work(
     }
 }
 
+/// Who hears of each frame written: the progress bar and the writer's hook.
+struct Sink<'a> {
+    progress: &'a dyn Progress,
+    written: &'a WrittenFn<'a>,
+}
+
 /// The writer: puts encoded frames back in order, writes each atomically,
 /// returns its permit and reports progress; gives the frames' reports.
 fn write_frames(
@@ -749,7 +701,7 @@ fn write_frames(
     out: &OutputPattern,
     failure: &Failure,
     pngs: &Recycler<u8>,
-    progress: &dyn Progress,
+    sink: Sink<'_>,
     permit_tx: Sender<()>,
     enc_rx: Receiver<Encoded>,
 ) -> Vec<FrameReport> {
@@ -768,7 +720,11 @@ fn write_frames(
             }
             e.report.times.write_ms = ms(t);
             pngs.give(std::mem::take(&mut e.bytes));
-            progress.frame_written(sf.number, &path);
+            sink.progress.frame_written(sf.number, &path);
+            if let Err(err) = (sink.written)(e.index, &e.report) {
+                failure.set(e.index, err);
+                return done;
+            }
             done.push(e.report);
             next_write += 1;
             let _ = permit_tx.send(());

@@ -179,18 +179,32 @@ pub struct Resumed {
     pub rendered: usize,
 }
 
-/// The whole report.
+/// The whole report. Its paths (`input`, `output`, and each frame's) are
+/// absolute, so that `eyetone report` finds the files from any folder; a
+/// report from before that is read relative to the current folder, then to
+/// the report's own.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     /// Format version.
     pub version: u32,
     /// eyetone's version.
     pub eyetone: String,
+    /// The run's input pattern, folder or file (absent in reports from
+    /// before the field).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub input: String,
+    /// The run's output pattern, in the `####` form, or its one file.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub output: String,
     /// The calibration the input was read with.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<RunCalibration>,
     /// The configuration that ran.
     pub config: Config,
+    /// The field of view used and where it came from (absent in reports
+    /// from before the field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view: Option<crate::config::RunView>,
     /// What `--resume` did (absent without it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resumed: Option<Resumed>,
@@ -207,17 +221,85 @@ pub struct Report {
 }
 
 impl Report {
-    /// One line on what a `map` run did, for the terminal.
+    /// The report of a run from its frames' reports, in order.
+    pub fn of_run(
+        config: &Config,
+        (input, output): (&str, &str),
+        calibration: Option<RunCalibration>,
+        fps: f64,
+        resumed: Option<Resumed>,
+        frames: Vec<FrameReport>,
+    ) -> Report {
+        Report {
+            version: REPORT_VERSION,
+            eyetone: env!("CARGO_PKG_VERSION").into(),
+            input: input.into(),
+            output: output.into(),
+            calibration,
+            config: config.clone(),
+            view: None,
+            resumed,
+            fps,
+            curve_ln_start: grid_ln_min(),
+            curve_ln_step: CURVE_STEP_LN,
+            cuts: frames.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect(),
+            frames,
+        }
+    }
+
+    /// Several reports of one shot (a farm's `render --report` chunks) as
+    /// one, frames in order; refused when they are not of one shot.
+    pub fn merged(mut parts: Vec<(String, Report)>) -> std::result::Result<Report, String> {
+        parts.sort_by_key(|(_, r)| r.frames.first().and_then(|f| f.frame));
+        let mut iter = parts.into_iter();
+        let (first_name, mut all) = iter.next().ok_or("no reports")?;
+        for (name, r) in iter {
+            if r.config != all.config || r.output != all.output {
+                return Err(format!(
+                    "{name} is not of the run of {first_name}: its options or output differ"
+                ));
+            }
+            let last = all.frames.last().and_then(|f| f.frame);
+            if let Some(f) = r.frames.iter().find(|f| f.frame <= last) {
+                return Err(format!(
+                    "{name} holds frame {}, which an earlier report holds too",
+                    frame_text(f.frame)
+                ));
+            }
+            all.frames.extend(r.frames);
+        }
+        all.cuts = all.frames.iter().filter(|r| r.cut).filter_map(|r| r.frame).collect();
+        Ok(all)
+    }
+
+    /// One line on what a `map` run did, for the terminal. A frame "held"
+    /// is a byte-identical copy of the frame before: it was not decoded
+    /// again. A "linear fallback" is a frame mapped by a linear scale, as
+    /// its scene fits the display or the histogram method gave up.
     pub fn summary(&self, output: &str, secs: f64) -> String {
         let n = self.frames.len();
+        let rendered = self.resumed.as_ref().map_or(n, |r| r.rendered);
         let count = |f: &dyn Fn(&FrameReport) -> bool| self.frames.iter().filter(|r| f(r)).count();
+        let kept = match &self.resumed {
+            Some(r) => format!(" ({} of the run's {n} were on disk already)", r.on_disk),
+            None => String::new(),
+        };
+        let plural = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
         format!(
-            "wrote {n} frames to {output} in {secs:.2} s ({:.1} frames/s); {} linear fallback(s), {} cut(s), \
-             {} held frame(s) not decoded again; glare ran on {}, colour loss on {}, acuity on {} frame(s)",
-            n as f64 / secs.max(1e-9),
-            count(&|f| f.fallback),
-            self.cuts.len(),
-            count(&|f| f.times.repeat),
+            "wrote {rendered} frames to {output}{kept} in {secs:.2} s ({:.1} frames/s); {}, {}, {}; \
+             glare ran on {}, colour loss on {}, acuity on {} frame(s)",
+            rendered as f64 / secs.max(1e-9),
+            plural(
+                count(&|f| f.fallback),
+                "frame mapped linearly (its scene fits the display, or the histogram gave up)",
+                "frames mapped linearly (their scene fits the display, or the histogram gave up)"
+            ),
+            plural(self.cuts.len(), "cut", "cuts"),
+            plural(
+                count(&|f| f.times.repeat),
+                "frame identical to the one before, not decoded again",
+                "frames identical to the one before, not decoded again"
+            ),
             count(&|f| f.glare.ran),
             count(&|f| f.scotopic.ran),
             count(&|f| f.acuity.ran),
@@ -250,6 +332,16 @@ impl Report {
         }
         notes
     }
+}
+
+/// A frame number for messages; `-` for none.
+fn frame_text(n: Option<i64>) -> String {
+    n.map_or("-".into(), |n| n.to_string())
+}
+
+/// `path` as an absolute path (not resolving links; as given if it cannot be made so).
+pub fn absolute(path: &std::path::Path) -> String {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf()).to_string_lossy().into_owned()
 }
 
 /// `1, 2, 3, 4, 5, … 40` for a long list of frame numbers.

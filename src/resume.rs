@@ -1,15 +1,22 @@
 //! `map --resume`: a checkpoint of the plan's state, written beside the
 //! output as frames are written (in order, so "the state after the last
 //! frame written" is well defined), from which a killed run continues
-//! without decoding or rendering the frames already on disk.
+//! without decoding or rendering the frames already on disk; and a journal
+//! of the written frames' reports, so that a resumed run's report covers
+//! every frame. Both are named after the output pattern, so two runs into
+//! one folder keep their own.
 
 use crate::config::Config;
 use crate::error::{Error, Result, RunDifference};
 use crate::input::Sequence;
 use crate::output::EncodeOptions;
 use crate::plan::PlanState;
+use crate::report::FrameReport;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Version of the checkpoint format.
 pub const CHECKPOINT_VERSION: u32 = 1;
@@ -39,10 +46,101 @@ pub struct Checkpoint {
     pub state: PlanState,
 }
 
-/// Where the checkpoint of the run writing `first_output` lives: beside it.
-pub fn checkpoint_path(first_output: &Path) -> PathBuf {
-    let dir = first_output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    dir.join(".eyetone-checkpoint.json")
+/// The files a run keeps beside its output, named after its output pattern
+/// (`out/.f.####.png.eyetone-checkpoint.json` for `out/f.%04d.png`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ResumeFiles {
+    /// The checkpoint ([`Checkpoint`]).
+    pub checkpoint: PathBuf,
+    /// The written frames' reports, a JSON line each, in order.
+    pub journal: PathBuf,
+}
+
+impl ResumeFiles {
+    /// The files of the run writing `pattern` (an output in the `####` form,
+    /// or its one file).
+    pub fn of(pattern: &Path) -> ResumeFiles {
+        let dir = pattern.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let name = pattern.file_name().map_or_else(|| "frames".into(), |n| n.to_string_lossy().into_owned());
+        ResumeFiles {
+            checkpoint: dir.join(format!(".{name}.eyetone-checkpoint.json")),
+            journal: dir.join(format!(".{name}.eyetone-frames.jsonl")),
+        }
+    }
+}
+
+/// The first `n` reports of a journal, if it holds them for `frames`' first
+/// `n` frames (a journal cut short or of other frames gives none).
+pub fn read_journal(path: &Path, n: usize, frames: &[Option<i64>]) -> Option<Vec<FrameReport>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let reports: Vec<FrameReport> =
+        text.lines().take(n).map(serde_json::from_str).collect::<std::result::Result<_, _>>().ok()?;
+    let same = reports.len() == n && reports.iter().zip(frames).all(|(r, &f)| r.frame == f);
+    same.then_some(reports)
+}
+
+/// After each frame written, appends its report to the journal and saves
+/// the checkpoint of the plan's state after it (atomically). The journal
+/// line comes first, so the checkpoint never covers a frame the journal
+/// lacks.
+pub(crate) struct Saver<'a> {
+    files: &'a ResumeFiles,
+    /// The checkpoint but for `written` and `state`.
+    head: Checkpoint,
+    /// The plan's state after each frame planned and not yet written, by
+    /// index in the streamed frames (the planner puts them here).
+    pub(crate) states: Mutex<BTreeMap<usize, PlanState>>,
+    /// Frames of the run before the streamed ones (on disk already).
+    offset: usize,
+    journal: Mutex<std::fs::File>,
+}
+
+impl<'a> Saver<'a> {
+    /// Starts the journal with `kept` (the reports of the frames on disk)
+    /// and makes the saver for the frames after them.
+    pub(crate) fn start(files: &'a ResumeFiles, head: Checkpoint, kept: &[FrameReport]) -> Result<Saver<'a>> {
+        let mut lines = Vec::new();
+        for r in kept {
+            lines.extend(
+                serde_json::to_vec(r)
+                    .map_err(|e| Error::StateFile { path: files.journal.clone(), reason: e.to_string() })?,
+            );
+            lines.push(b'\n');
+        }
+        crate::output::write_atomic(&files.journal, &lines, None)?;
+        let journal = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&files.journal)
+            .map_err(|e| Error::io(&files.journal, e))?;
+        Ok(Saver {
+            files,
+            head,
+            states: Mutex::new(BTreeMap::new()),
+            offset: kept.len(),
+            journal: Mutex::new(journal),
+        })
+    }
+
+    /// Streamed frame `i` was written: its report goes to the journal, the
+    /// plan's state after it to the checkpoint.
+    pub(crate) fn frame_written(&self, i: usize, report: &FrameReport) -> Result<()> {
+        let bad =
+            |path: &Path, e: serde_json::Error| Error::StateFile { path: path.into(), reason: e.to_string() };
+        let mut line = serde_json::to_vec(report).map_err(|e| bad(&self.files.journal, e))?;
+        line.push(b'\n');
+        if let Ok(mut j) = self.journal.lock() {
+            j.write_all(&line).map_err(|e| Error::io(&self.files.journal, e))?;
+        }
+        let state = self.states.lock().ok().and_then(|mut m| {
+            let s = m.remove(&i);
+            m.retain(|&k, _| k > i);
+            s
+        });
+        let Some(state) = state else { return Ok(()) };
+        let c = Checkpoint { written: self.offset + i + 1, state, ..self.head.clone() };
+        let bytes = serde_json::to_vec(&c).map_err(|e| bad(&self.files.checkpoint, e))?;
+        crate::output::write_atomic(&self.files.checkpoint, &bytes, report.frame)
+    }
 }
 
 impl Checkpoint {

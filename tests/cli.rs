@@ -21,11 +21,13 @@ fn maps_a_shipped_sequence_to_numbered_pngs() {
     assert!(files[0].ends_with("frame.0001.png") && files[71].ends_with("frame.0072.png"));
     let p = read_png(&files[0]);
     assert_eq!((p.width, p.height, p.channels), (160, 90, 3));
-    // No temporary files left behind (the resume checkpoint stays, on purpose).
-    assert!(dir.path().join(".eyetone-checkpoint.json").exists());
+    // No temporary files left behind (the resume checkpoint and journal
+    // stay, on purpose, named after the output pattern).
+    assert!(dir.path().join(".frame.####.png.eyetone-checkpoint.json").exists());
+    assert!(dir.path().join(".frame.####.png.eyetone-frames.jsonl").exists());
     assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| {
         let name = e.unwrap().file_name().to_string_lossy().to_string();
-        name == ".eyetone-checkpoint.json" || !name.starts_with('.')
+        is_resume_file(&name) || !name.starts_with('.')
     }));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["frames"].as_array().unwrap().len(), 72);

@@ -204,7 +204,8 @@ fn a_farm_render_reports_the_statistics_it_was_planned_from() {
         None,
         &progress,
     )
-    .unwrap();
+    .unwrap()
+    .frames;
     assert_eq!(reports.len(), stats.frames.len());
     for (r, s) in reports.iter().zip(&stats.frames) {
         assert_eq!(r.frame, s.number);

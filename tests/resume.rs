@@ -51,7 +51,10 @@ fn a_killed_run_resumes_where_it_stopped() {
     let input = d.path().join("in.%04d.exr");
     // The uninterrupted run.
     let whole = d.path().join("whole");
-    assert!(map(&input, &whole.join("f.%04d.png"), &[]).status.success());
+    let whole_report = whole.join("r.json");
+    assert!(map(&input, &whole.join("f.%04d.png"), &["--report", whole_report.to_str().unwrap()])
+        .status
+        .success());
     // The same, killed once a few frames are written.
     let part = d.path().join("part");
     std::fs::create_dir_all(&part).unwrap();
@@ -83,7 +86,20 @@ fn a_killed_run_resumes_where_it_stopped() {
     let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["resumed"]["on_disk"].as_u64().unwrap() as usize, before.len());
     assert_eq!(r["resumed"]["rendered"].as_u64().unwrap() as usize, FRAMES - before.len());
-    assert_eq!(r["frames"].as_array().unwrap().len(), FRAMES - before.len());
+    // The report covers the whole run: the frames on disk from the journal
+    // (with the times they took then), the rest as rendered now.
+    let frames = r["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), FRAMES);
+    for (k, f) in frames.iter().enumerate() {
+        assert_eq!(f["frame"], k as u64 + 1);
+    }
+    assert!(frames[0]["times"]["decode_ms"].as_f64().unwrap() > 0.0, "frame 1's times are the first run's");
+    let uninterrupted: Value = serde_json::from_slice(&std::fs::read(whole.join("r.json")).unwrap()).unwrap();
+    for key in ["adaptation_cd_m2", "curve", "cut", "mode", "target_cd_m2"] {
+        for (a, b) in frames.iter().zip(uninterrupted["frames"].as_array().unwrap()) {
+            assert_eq!(a[key], b[key], "frame {}: {key}", a["frame"]);
+        }
+    }
     assert!(
         r["resumed"]["reanalysed"].as_u64().unwrap() <= 1,
         "the checkpoint lags a frame at most: {}",
@@ -119,7 +135,7 @@ fn a_killed_run_resumes_where_it_stopped() {
 
     // So is one whose frames another eyetone's output wrote (another
     // OUTPUT_VERSION, or one from before it was recorded).
-    let ckpt = part.join(".eyetone-checkpoint.json");
+    let ckpt = part.join(".f.####.png.eyetone-checkpoint.json");
     let kept = std::fs::read(&ckpt).unwrap();
     let mut v: Value = serde_json::from_slice(&kept).unwrap();
     assert_eq!(v["output_version"], eyetone::OUTPUT_VERSION, "the checkpoint records it");
@@ -132,13 +148,16 @@ fn a_killed_run_resumes_where_it_stopped() {
         let o = map(&input, &out, &["--resume"]);
         assert_eq!(o.status.code(), Some(1));
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(".eyetone-checkpoint.json") && err.contains("whose output differs"), "{err}");
+        assert!(
+            err.contains(".f.####.png.eyetone-checkpoint.json") && err.contains("whose output differs"),
+            "{err}"
+        );
         assert_eq!(stamps(&part), after, "nothing written");
     }
     std::fs::write(&ckpt, kept).unwrap();
 
     // Without a checkpoint, the frames on disk are analysed, not rendered.
-    std::fs::remove_file(part.join(".eyetone-checkpoint.json")).unwrap();
+    std::fs::remove_file(&ckpt).unwrap();
     for p in &b[FRAMES / 2..] {
         std::fs::remove_file(p).unwrap();
     }

@@ -155,7 +155,7 @@ fn a_frame_that_fails_to_decode_ends_the_run_at_either_end_and_with_any_worker_c
             // decodes (the resume checkpoint stays, on purpose).
             for f in std::fs::read_dir(&out_dir).into_iter().flatten().flatten() {
                 let name = f.file_name().to_string_lossy().to_string();
-                if name == ".eyetone-checkpoint.json" {
+                if is_resume_file(&name) {
                     continue;
                 }
                 assert!(name.ends_with(".png") && !name.starts_with('.'), "left behind: {name}");

@@ -47,12 +47,13 @@ pub(crate) enum Command {
 
 #[derive(Args, Debug)]
 pub(crate) struct ReportArgs {
-    /// The run's report, as written by `map --report`.
-    pub(crate) report: PathBuf,
+    /// The run's report, as written by `map --report`; or a farm's reports, one per `render --report` chunk.
+    #[arg(required = true, value_name = "REPORT.json")]
+    pub(crate) reports: Vec<PathBuf>,
     /// Where to write the page (HTML).
     #[arg(short, long, value_name = "FILE.html")]
     pub(crate) output: PathBuf,
-    /// The input sequence, for the input key and static pixels (default: the report's input folder, when it holds only that sequence).
+    /// The input sequence, for the input key and static pixels (default: the report's input, found from any folder).
     #[arg(long, value_name = "PATTERN")]
     pub(crate) input: Option<String>,
     /// No progress bar.
@@ -99,6 +100,9 @@ pub(crate) struct RenderArgs {
     /// Frames to render, inclusive.
     #[arg(long, value_name = "A-B")]
     pub(crate) frames: Option<FrameRange>,
+    /// Write a JSON report of the chunk's frames, as map --report does (`eyetone report` takes every chunk's).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) report: Option<PathBuf>,
     /// PNG sample depth.
     #[arg(long, value_enum, default_value_t = BitDepth::Eight)]
     pub(crate) bit_depth: BitDepth,
@@ -130,7 +134,7 @@ pub(crate) struct FlickerArgs {
     #[arg(long, value_name = "FILE")]
     pub(crate) cuts: Option<PathBuf>,
     /// cd/m² per unit of the input (as for map).
-    #[arg(long, value_name = "CD/M2")]
+    #[arg(long, value_name = "CD/M2", allow_negative_numbers = true)]
     pub(crate) nits_per_unit: Option<f64>,
     /// Write the metrics as JSON.
     #[arg(long, value_name = "FILE")]
@@ -209,19 +213,19 @@ pub(crate) struct CommonArgs {
     #[arg(long, value_enum, default_value_t = Model::Pattanaik00)]
     pub(crate) adaptation: Model,
     /// Physiology speed-up for artistic use (2 = adapt twice as fast).
-    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR", allow_negative_numbers = true)]
     pub(crate) time_scale: f64,
     /// ev-speed: brightening speed, EV per second.
-    #[arg(long, default_value_t = 3.0, value_name = "EV/S")]
+    #[arg(long, default_value_t = 3.0, value_name = "EV/S", allow_negative_numbers = true)]
     pub(crate) ev_up: f64,
     /// ev-speed: darkening speed, EV per second.
-    #[arg(long, default_value_t = 1.0, value_name = "EV/S")]
+    #[arg(long, default_value_t = 1.0, value_name = "EV/S", allow_negative_numbers = true)]
     pub(crate) ev_down: f64,
     /// Time constant of the histogram-shape smoothing, seconds (noise and small flicker are averaged over it).
-    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    #[arg(long, default_value_t = 1.0, value_name = "S", allow_negative_numbers = true)]
     pub(crate) histogram_tau: f64,
     /// Artistic limit: the displayed adaptation moves at most this many EV per second. Off by default, so the display follows the adaptation model; a limit departs from the model (a lights-off then shows no recovery).
-    #[arg(long, value_name = "EV/S")]
+    #[arg(long, value_name = "EV/S", allow_negative_numbers = true)]
     pub(crate) max_speed: Option<f64>,
     /// Veiling glare: auto runs it only where a bright source needs it.
     #[arg(long, value_enum, default_value_t = EffectMode::Auto)]
@@ -232,23 +236,23 @@ pub(crate) struct CommonArgs {
     /// Acuity loss: auto runs it only where the eye resolves less than the display shows.
     #[arg(long, value_enum, default_value_t = EffectMode::Auto)]
     pub(crate) acuity: EffectMode,
-    /// Shortcut for --glare auto --scotopic auto --acuity auto (overrides them).
+    /// Glare, colour loss and acuity on auto, as pcond's -h: the defaults already, so this only overrides a --glare, --scotopic or --acuity given with it.
     #[arg(long)]
     pub(crate) human: bool,
-    /// Horizontal field of view of the frames, degrees.
-    #[arg(long, default_value_t = 40.0, value_name = "DEG")]
-    pub(crate) fov: f64,
+    /// Horizontal field of view of the frames, degrees. Default: a Radiance picture's own VIEW line (as pcond reads it), else 40.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub(crate) fov: Option<f64>,
     /// Display peak luminance, cd/m².
-    #[arg(long, default_value_t = 100.0, value_name = "CD/M2")]
+    #[arg(long, default_value_t = 100.0, value_name = "CD/M2", allow_negative_numbers = true)]
     pub(crate) ld_max: f64,
     /// Display dynamic range Ldmax/Ldmin.
-    #[arg(long, default_value_t = 100.0, value_name = "RATIO")]
+    #[arg(long, default_value_t = 100.0, value_name = "RATIO", allow_negative_numbers = true)]
     pub(crate) ld_range: f64,
     /// cd/m² per unit of input. Default: the file's own (an EXR's whiteLuminance, 179 for Radiance .hdr); an EXR without one is taken as relative, 1.0 = 100 cd/m² (SDR reference white), and the run says so.
-    #[arg(long, value_name = "CD/M2")]
+    #[arg(long, value_name = "CD/M2", allow_negative_numbers = true)]
     pub(crate) nits_per_unit: Option<f64>,
     /// Frames per second (default: the file's framesPerSecond attribute, else 24).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub(crate) fps: Option<f64>,
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
@@ -281,9 +285,9 @@ pub(crate) struct CommonArgs {
 
 impl CommonArgs {
     /// The library's configuration from these options (validated by the library).
-    pub(crate) fn config(&self) -> eyetone::Result<Config> {
+    pub(crate) fn config(&self) -> anyhow::Result<Config> {
         let cut_frames = match &self.cuts {
-            Some(p) => eyetone::config::read_cut_list(p)?,
+            Some(p) => read_cuts(p)?,
             None => Vec::new(),
         };
         let effects = if self.human {
@@ -300,7 +304,8 @@ impl CommonArgs {
                     self.memory_limit.map_or_else(super::system::half_of_memory, |mb| mb << 20) / 8,
                 ),
             },
-            fov_deg: self.fov,
+            fov_deg: self.fov.unwrap_or(40.0),
+            fov_from_file: self.fov.is_none(),
             display: Display { ld_max_cd_m2: self.ld_max, ld_range: self.ld_range },
             operator: self.operator,
             ceiling: self.ceiling,
@@ -319,4 +324,18 @@ impl CommonArgs {
             quality: self.quality,
         })
     }
+}
+
+/// The `--cuts` file's frames; a file that cannot be read is named as the
+/// `--cuts` file.
+pub(crate) fn read_cuts(path: &std::path::Path) -> anyhow::Result<Vec<i64>> {
+    eyetone::config::read_cut_list(path).map_err(|e| match e {
+        eyetone::Error::Io { source, .. } => {
+            anyhow::anyhow!(
+                "the --cuts file {}: {source} (a list of frame numbers that start a shot)",
+                path.display()
+            )
+        }
+        e => e.into(),
+    })
 }

@@ -37,7 +37,10 @@ pub(crate) fn message(e: &anyhow::Error) -> String {
         Error::Sequence(SequenceError::StatisticsGap { .. }) => {
             format!("{lib} (pass --allow-gaps to plan across the gap)")
         }
-        Error::FrameTooLarge { .. } => format!("{lib}; raise it with --memory-limit"),
+        Error::FrameTooLarge { limit_bytes, .. } => format!(
+            "{lib}: a frame may take an eighth of --memory-limit, here {}; raise it with --memory-limit MB",
+            eyetone::error::megabytes(limit_bytes * 8)
+        ),
         Error::StaleCheckpoint { path, differs: RunDifference::Encoding } => format!(
             "{}: this checkpoint was made for other PNG options (--bit-depth or --png-compression); \
              remove it to start again, or run without --resume",

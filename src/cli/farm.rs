@@ -33,10 +33,16 @@ pub(crate) fn render(a: &RenderArgs) -> anyhow::Result<()> {
     let state: StateFile = pipeline::read_json(&a.state)?;
     let bar = Bar::new(a.quiet);
     let encode = EncodeOptions { bit_depth: a.bit_depth, compression: a.png_compression };
-    let reports = farm::render(&a.input, &a.output, &state, &a.state, a.frames, encode, a.threads, &bar)?;
+    if let Some(p) = &a.report {
+        super::map::check_writable(p, "--report")?;
+    }
+    let report = farm::render(&a.input, &a.output, &state, &a.state, a.frames, encode, a.threads, &bar)?;
     bar.finish();
+    if let Some(p) = &a.report {
+        pipeline::write_json(p, &report)?;
+    }
     if !a.quiet {
-        eprintln!("rendered {} frames to {}", reports.len(), a.output);
+        eprintln!("rendered {} frames to {}", report.frames.len(), a.output);
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ use eyetone::metrics::{self, check, FlickerReport};
 use eyetone::pipeline;
 use eyetone::report::Report;
 use std::io::IsTerminal;
+use std::path::Path;
 
 /// Measures, prints the table and notes, and writes `--json` and `--plot`.
 pub(crate) fn flicker(a: &FlickerArgs) -> anyhow::Result<FlickerReport> {
@@ -16,7 +17,8 @@ pub(crate) fn flicker(a: &FlickerArgs) -> anyhow::Result<FlickerReport> {
         read: ReadOptions { nits_per_unit: a.nits_per_unit, ..Default::default() },
         report: run.clone(),
         fps: a.fps,
-        cuts: a.cuts.as_deref().map(eyetone::config::read_cut_list).transpose()?.unwrap_or_default(),
+        cuts: a.cuts.as_deref().map(super::args::read_cuts).transpose()?.unwrap_or_default(),
+        frames: None,
     };
     let r = metrics::measure(&a.output, &opts)?;
     print!("{}", check::markdown_table(&r));
@@ -62,17 +64,30 @@ pub(crate) fn write_page(
     Ok(())
 }
 
-/// `eyetone report`: the page of a `map --report` run.
+/// `eyetone report`: the page of a `map --report` run, or of a farm's
+/// `render --report` chunks. The report's paths are absolute; older
+/// reports' relative paths are found from the current folder, else from the
+/// report's.
 pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
-    let run: Report = pipeline::read_json(&a.report)?;
-    let first = run
-        .frames
-        .first()
-        .ok_or_else(|| anyhow::anyhow!("{}: the report has no frames", a.report.display()))?;
-    let folder = |p: &str| {
-        std::path::Path::new(p).parent().map_or_else(|| ".".to_string(), |d| d.to_string_lossy().into_owned())
+    let mut parts = Vec::new();
+    for p in &a.reports {
+        parts.push((p.display().to_string(), read_run_report(p)?));
+    }
+    let json_dir = a.reports[0].parent().map(Path::to_path_buf).unwrap_or_default();
+    let run = Report::merged(parts).map_err(|e| anyhow::anyhow!(e))?;
+    let (first, last) = match (run.frames.first(), run.frames.last()) {
+        (Some(f), Some(l)) => (f, l),
+        _ => anyhow::bail!("{}: the report has no frames", a.reports[0].display()),
     };
-    let output = folder(&first.output);
+    let frames = match (first.frame, last.frame) {
+        (Some(first), Some(last)) => Some(eyetone::input::FrameRange { first, last }),
+        _ => None,
+    };
+    // Reports from before the run's patterns were kept: the folders.
+    let folder =
+        |p: &str| Path::new(p).parent().map_or_else(|| ".".into(), |d| d.to_string_lossy().into_owned());
+    let output = if run.output.is_empty() { folder(&first.output) } else { run.output.clone() };
+    let output = found(&output, &json_dir);
     let measure = |input: Option<String>| {
         let opts = metrics::FlickerOptions {
             input,
@@ -83,17 +98,21 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
             report: Some(run.clone()),
             fps: None,
             cuts: vec![],
+            frames,
         };
         metrics::measure(&output, &opts)
     };
-    // The given input, else the report's input folder when it holds only
-    // that sequence, else none (the report's levels still gate the metrics).
+    let input = match &a.input {
+        Some(i) => i.clone(),
+        None if run.input.is_empty() => found(&folder(&first.input), &json_dir),
+        None => found(&run.input, &json_dir),
+    };
     let r = match &a.input {
-        Some(i) => measure(Some(i.clone()))?,
-        None => measure(Some(folder(&first.input))).or_else(|e| {
+        Some(_) => measure(Some(input))?,
+        None => measure(Some(input.clone())).or_else(|e| {
             eprintln!(
-                "eyetone: note: the input folder cannot be measured ({e}): the metrics are gated on the report's levels, \
-                 and M2 is over all pixels; give --input"
+                "eyetone: note: the run's input {input} cannot be measured ({e}): the metrics are gated on the \
+                 report's levels, and M2 is over all pixels; give --input"
             );
             measure(None)
         })?,
@@ -103,6 +122,35 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
         eprintln!("wrote {}", a.output.display());
     }
     Ok(())
+}
+
+/// A report written by `map --report` or `render --report`; a farm's state
+/// or statistics file is named as what it is.
+fn read_run_report(path: &Path) -> anyhow::Result<Report> {
+    let v: serde_json::Value = pipeline::read_json(path)?;
+    if v.get("made_from").is_some()
+        || v.get("width").is_some() && v.get("config").is_some() && v.get("fps").is_none()
+    {
+        anyhow::bail!(
+            "{}: this is a farm's state or statistics file, not a run's report; give the reports of \
+             `eyetone render --report FILE` (one per chunk)",
+            path.display()
+        );
+    }
+    serde_json::from_value(v)
+        .with_context(|| format!("{}: not a report of map --report or render --report", path.display()))
+}
+
+/// `path` as given when it (or, for a pattern, its folder) is there from
+/// the current folder, else relative to `dir` (the report's folder).
+fn found(path: &str, dir: &Path) -> String {
+    let p = Path::new(path);
+    let here = |p: &Path| p.exists() || p.parent().is_some_and(|d| !d.as_os_str().is_empty() && d.is_dir());
+    if p.is_absolute() || here(p) || !here(&dir.join(p)) {
+        path.to_string()
+    } else {
+        dir.join(p).to_string_lossy().into_owned()
+    }
 }
 
 /// `flicker`, then exit 1 naming the worst frame of each limit exceeded.

@@ -30,9 +30,15 @@ impl Progress for Bar {
             b.set_length(frames as u64);
             b.set_style(
                 indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}  {msg}",
+                    "{bar:40} {pos}/{len} frames  {rate}  ETA {eta}  {msg}",
                 )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .with_key(
+                    "rate",
+                    |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", rate_text(s.per_sec()));
+                    },
+                ),
             );
         }
     }
@@ -59,5 +65,26 @@ impl Progress for Bar {
                 None => eprintln!("{note}"),
             }
         }
+    }
+}
+
+/// Frames a second as the bar shows them: `6.7 frames/s`, `0.25 frames/s`.
+fn rate_text(per_s: f64) -> String {
+    if per_s >= 10.0 {
+        format!("{per_s:.0} frames/s")
+    } else if per_s >= 1.0 {
+        format!("{per_s:.1} frames/s")
+    } else {
+        format!("{per_s:.2} frames/s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_rate_has_a_few_digits() {
+        assert_eq!(super::rate_text(6.6958), "6.7 frames/s");
+        assert_eq!(super::rate_text(123.4), "123 frames/s");
+        assert_eq!(super::rate_text(0.254), "0.25 frames/s");
     }
 }

@@ -22,6 +22,9 @@ struct Candidate {
     part_name: Option<String>,
     prefix: String,
     kind: Kind,
+    /// The view of a multi-view part (`multiView`) the channels are of: the
+    /// unprefixed ones are the first, default view's.
+    view: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +47,8 @@ fn candidates(meta: &exr::meta::MetaData) -> Vec<Candidate> {
         if header.deep {
             continue;
         }
+        let views: Vec<String> =
+            header.own_attributes.multi_view_names.iter().flatten().map(|t| t.to_string()).collect();
         let mut prefixes: Vec<String> =
             header.channels.list.iter().map(|c| split_channel(&c.name.to_string()).0.to_string()).collect();
         prefixes.sort();
@@ -65,11 +70,16 @@ fn candidates(meta: &exr::meta::MetaData) -> Vec<Candidate> {
             } else {
                 continue;
             };
+            let view = match prefix.as_str() {
+                "" => views.first().cloned(),
+                p => views.iter().find(|v| *v == p).cloned(),
+            };
             out.push(Candidate {
                 part,
                 part_name: header.own_attributes.layer_name.as_ref().map(|t| t.to_string()),
                 prefix,
                 kind,
+                view,
             });
         }
     }
@@ -87,18 +97,25 @@ fn choose(cands: &[Candidate], layer: Option<&str>) -> Option<Candidate> {
                     Some(p) => p.clone(),
                     None => c.prefix.clone(),
                 };
-                full == want || c.prefix == want || c.part_name.as_deref() == Some(want)
+                full == want
+                    || c.prefix == want
+                    || c.part_name.as_deref() == Some(want)
+                    || c.view.as_deref() == Some(want)
             })
             .cloned(),
     }
 }
 
 fn describe(c: &Candidate) -> String {
-    match (&c.part_name, c.prefix.as_str()) {
+    let name = match (&c.part_name, c.prefix.as_str()) {
         (Some(p), "") => p.clone(),
         (Some(p), q) => format!("{p}.{q}"),
         (None, "") => "(default)".into(),
         (None, q) => q.into(),
+    };
+    match &c.view {
+        Some(v) if c.prefix.is_empty() => format!("{name} (view {v})"),
+        _ => name,
     }
 }
 
@@ -121,7 +138,7 @@ struct Header {
 pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
     let h = header(file)?;
     let calibration = super::Calibration::resolve(file.opts.nits_per_unit, h.white_luminance);
-    Ok(super::FrameInfo { width: h.size.0, height: h.size.1, fps: h.fps, calibration })
+    Ok(super::FrameInfo { width: h.size.0, height: h.size.1, fps: h.fps, calibration, view: None })
 }
 
 /// Reads and checks an OpenEXR file's header.

@@ -20,6 +20,8 @@ struct Header {
     exposure: f64,
     primaries: Chromaticities,
     xyze: bool,
+    /// The `VIEW=` lines' view.
+    view: Option<super::FileView>,
 }
 
 /// The frame a Radiance file holds, from its header alone.
@@ -27,7 +29,7 @@ pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
     let h = header(file)?;
     let calibration =
         super::Calibration::resolve(file.opts.nits_per_unit, Some(super::RADIANCE_NITS_PER_UNIT));
-    Ok(super::FrameInfo { width: h.width, height: h.height, fps: None, calibration })
+    Ok(super::FrameInfo { width: h.width, height: h.height, fps: None, calibration, view: h.view })
 }
 
 /// Reads and checks a Radiance file's header.
@@ -44,6 +46,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     let mut exposure = 1.0f64;
     let mut primaries = Chromaticities::RADIANCE;
     let mut xyze = false;
+    let mut view_options = String::new();
     loop {
         let l = line().ok_or_else(|| err("truncated Radiance header".into()))?;
         if l.is_empty() {
@@ -61,6 +64,9 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
                 return Err(err(format!("bad EXPOSURE value {e}")));
             }
             exposure *= e;
+        } else if let Some(v) = l.strip_prefix("VIEW=") {
+            view_options.push(' ');
+            view_options.push_str(v.trim());
         } else if let Some(v) = l.strip_prefix("PRIMARIES=") {
             let p: Vec<f64> = v.split_whitespace().filter_map(|s| s.parse().ok()).collect();
             if p.len() == 8 {
@@ -96,14 +102,16 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
         return Err(err(format!("picture of {w} x {h} pixels is empty or too large")));
     }
     super::check_budget(path, number, (w, h), file.opts)?;
-    Ok(Header { data_at: pos, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze })
+    let view = super::FileView::from_radiance(&view_options);
+    Ok(Header { data_at: pos, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze, view })
 }
 
 /// Decodes a Radiance file.
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
-    let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze } = header(file)?;
+    let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze, .. } =
+        header(file)?;
     let data = &bytes[data_at..];
     let mut scan = vec![[0u8; 4]; w];
     // A picture its data could plausibly hold (new-style run-length coding

@@ -569,7 +569,7 @@ pub(crate) struct Pixels {
 /// What a frame file holds, from its header alone: the size and frame rate
 /// the whole sequence is set up with, without decoding a frame's pixels
 /// (which the pipeline then decodes in parallel).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FrameInfo {
     /// Width in pixels.
     pub width: usize,
@@ -579,6 +579,51 @@ pub struct FrameInfo {
     pub fps: Option<f64>,
     /// The calibration the frame is read with (the options' and the file's).
     pub calibration: Calibration,
+    /// The picture's own view (a Radiance `VIEW=` line), if it has one.
+    pub view: Option<FileView>,
+}
+
+/// A picture's own view, as its header gives it (a Radiance `VIEW=` line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileView {
+    /// The view's options as written (`-vta -vh 182`).
+    pub text: String,
+    /// The horizontal field of view of the perspective view that has the
+    /// picture's 1° cell grid, degrees (pcond's reading: a fisheye's angle
+    /// is laid on the tangent plane), or `None` for a parallel view.
+    pub fov_deg: Option<f64>,
+}
+
+impl FileView {
+    /// From Radiance view options (`-vt?`, `-vh`; later ones win, as in
+    /// Radiance). The cell grid is pcond's: `|hvec|` is `2 tan(vh/2)` for a
+    /// perspective view, the angle in radians for an angular fisheye, a
+    /// cylinder or a planisphere, `2 sin(vh/2)` for a hemispherical fisheye;
+    /// the perspective field of that extent is `2 atan(|hvec| / 2)`.
+    pub fn from_radiance(options: &str) -> Option<FileView> {
+        let (mut kind, mut vh) = ('v', 45.0f64);
+        let words: Vec<&str> = options.split_whitespace().collect();
+        let mut seen = false;
+        for (i, w) in words.iter().enumerate() {
+            if let Some(t) = w.strip_prefix("-vt") {
+                kind = t.chars().next().unwrap_or('v');
+                seen = true;
+            } else if *w == "-vh" {
+                vh = words.get(i + 1).and_then(|v| v.parse().ok()).filter(|v: &f64| v.is_finite())?;
+                seen = true;
+            }
+        }
+        if !seen {
+            return None;
+        }
+        let half_extent = match kind {
+            'v' if vh > 0.0 && vh < 180.0 => (vh.to_radians() / 2.0).tan(),
+            'a' | 'c' | 's' if vh > 0.0 => vh.to_radians() / 2.0,
+            'h' if vh > 0.0 => (vh.min(180.0).to_radians() / 2.0).sin(),
+            _ => return Some(FileView { text: options.trim().into(), fov_deg: None }),
+        };
+        Some(FileView { text: options.trim().into(), fov_deg: Some(2.0 * half_extent.atan().to_degrees()) })
+    }
 }
 
 /// Reads one frame file's header (the checks of [`read_frame`] that need no

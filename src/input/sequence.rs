@@ -82,6 +82,12 @@ impl Pattern {
         (format!("{:0w$}", n, w = self.width) == mid).then_some(n)
     }
 
+    /// The pattern in the `####` form (`%d`, unpadded, as it is).
+    pub fn text(&self) -> String {
+        let slot = if self.width == 0 { "%d".to_string() } else { "#".repeat(self.width) };
+        format!("{}{slot}{}", self.prefix, self.suffix)
+    }
+
     /// The folder the pattern's files live in.
     pub fn folder(&self) -> PathBuf {
         let p = Path::new(&self.prefix);
@@ -139,6 +145,11 @@ impl Sequence {
         Self::discover_filtered(input, None, true, extensions)
     }
 
+    /// [`Sequence::discover_with`] inside `range`.
+    pub fn discover_in(input: &str, range: Option<FrameRange>, extensions: &[&str]) -> Result<Sequence> {
+        Self::discover_filtered(input, range, true, extensions)
+    }
+
     fn discover_filtered(
         input: &str,
         range: Option<FrameRange>,
@@ -170,18 +181,18 @@ impl Sequence {
         } else if path.is_dir() {
             Self::from_folder(path, extensions)?
         } else if path.is_file() {
-            let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-            vec![SequenceFrame { number: split_number(&name).map(|s| s.2), path: path.to_path_buf() }]
+            // One file is one frame: digits in its name are not a frame number.
+            vec![SequenceFrame { number: None, path: path.to_path_buf() }]
         } else {
             return Err(SequenceError::NotFound { input: input.into() }.into());
         };
         frames.sort_by_key(|f| f.number);
         if let Some(r) = range {
+            let held = frames.first().and_then(|a| Some((a.number?, frames.last()?.number?)));
             frames.retain(|f| f.number.is_none_or(|n| n >= r.first && n <= r.last));
             if frames.is_empty() {
-                return Err(
-                    SequenceError::EmptyRange { input: input.into(), first: r.first, last: r.last }.into()
-                );
+                let (first, last) = (r.first, r.last);
+                return Err(SequenceError::EmptyRange { input: input.into(), first, last, held }.into());
             }
         }
         let mut gaps = Vec::new();
@@ -258,6 +269,14 @@ impl OutputPattern {
     pub fn path(&self, number: Option<i64>) -> PathBuf {
         match &self.pattern {
             Some(p) => p.format(number.unwrap_or(0)),
+            None => self.single.clone(),
+        }
+    }
+
+    /// The pattern in the `####` form, or the one file, as a path.
+    pub fn text(&self) -> PathBuf {
+        match &self.pattern {
+            Some(p) => PathBuf::from(p.text()),
             None => self.single.clone(),
         }
     }

@@ -532,6 +532,8 @@ pub struct FlickerOptions {
     pub fps: Option<f64>,
     /// Extra cut frames.
     pub cuts: Vec<i64>,
+    /// Only these frames of the output and the input (default: all).
+    pub frames: Option<crate::input::FrameRange>,
 }
 
 /// Mean of the central 90 % of `v` (5 % trimmed at each end), with
@@ -725,10 +727,10 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
 
 /// Measures a written PNG sequence.
 pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
-    let seq = Sequence::discover_with(output, &["png"])?;
+    let seq = Sequence::discover_in(output, opts.frames, &["png"])?;
     let fps = opts.fps.or(opts.report.as_ref().map(|r| r.fps)).unwrap_or(24.0);
     let input = match &opts.input {
-        Some(i) => Some(Sequence::discover(i, None, true)?),
+        Some(i) => Some(Sequence::discover(i, opts.frames, true)?),
         None => None,
     };
     if let Some(inp) = &input {

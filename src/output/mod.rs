@@ -174,6 +174,24 @@ fn write_idat_fast(codes: &Codes, buf: &mut Vec<u8>) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Makes the folder `path` will be written in, and checks that files can be
+/// made there, before any work is done.
+pub fn prepare_folder(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).map_err(|source| Error::CreateFolder { path: dir.clone(), source })?;
+    let probe = dir.join(format!(".eyetone-probe.{}.tmp", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create(true).truncate(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(source) => Err(Error::FolderNotWritable { path: dir, source }),
+    }
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
 /// flushed, then renamed over the destination.
 pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()> {
@@ -181,7 +199,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()>
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    std::fs::create_dir_all(&dir).map_err(|source| Error::CreateFolder { path: dir.clone(), source })?;
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {

@@ -14,6 +14,13 @@ pub fn seq(name: &str) -> String {
     root().join("sequences").join(name).join("frame.%04d.exr").to_string_lossy().to_string()
 }
 
+/// Whether `name` is one of the files `map` keeps beside its output for
+/// `--resume` (its checkpoint and its journal of frame reports).
+pub fn is_resume_file(name: &str) -> bool {
+    name.starts_with('.')
+        && (name.ends_with(".eyetone-checkpoint.json") || name.ends_with(".eyetone-frames.jsonl"))
+}
+
 /// Runs the `eyetone` binary with `args`.
 pub fn eyetone(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_eyetone")).args(args).output().expect("run eyetone")
