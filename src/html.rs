@@ -46,7 +46,7 @@ impl Default for PageOptions {
             thresholds: Thresholds::default(),
             filmstrip: 12,
             thumb_width: 192,
-            large_width: 640,
+            large_width: 1100,
             page_path: PathBuf::from("report.html"),
             title: "eyetone shot".into(),
         }
@@ -60,7 +60,21 @@ const STYLE: &str = "body{font-family:sans-serif;margin:24px;color:#222;max-widt
 table{border-collapse:collapse;margin:8px 0 20px}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}\
 th{background:#f3f3f3}td.key{text-align:left}.pass{color:#17702a}.fail{color:#b00020;font-weight:bold}\
 .filmstrip{display:flex;flex-wrap:wrap;gap:8px}figure{margin:0;font-size:12px}figure img{display:block;border:1px solid #999}\
-.worst figcaption{color:#b00020}.pair{display:flex;gap:12px}.note{color:#666}";
+.worst figcaption{color:#b00020}.pair figure{margin:0 0 12px}.pair img{width:100%;height:auto;image-rendering:pixelated}.note{color:#666}\
+td.unmeasured{color:#666;font-style:italic}dl.legend{font-size:13px;margin:0 0 20px}dl.legend dt{font-weight:bold;margin-top:6px}\
+dl.legend dd{margin:0 0 0 16px}details.settings summary{cursor:pointer;font-size:1.3em;font-weight:bold;margin:16px 0 8px}";
+
+/// Each metric's name, what it is, its unit and `check`'s limit, in table
+/// order (the page's legend and its column tooltips).
+fn metric_legend(t: &Thresholds) -> [(&'static str, String); 5] {
+    [
+        ("GBF_hf", format!("global brightness flicker: the RMS of the frame's mean L* around its local quadratic trend over ±0.25 s, over stretches whose input is static. L*; check's limit {}.", t.max_gbf_hf)),
+        ("GBF_jump", format!("the largest step of the mean L* on static input that a smooth change does not explain (a step that turns back counts its size). L*; limit {}.", t.max_gbf_jump)),
+        ("M2 p95", format!("per-pixel flicker: over the pixels whose input held still (and lie two foveal cells or more from any change), the 95th percentile of each pixel's RMS non-smooth L* step. L*; limit {}.", t.max_m2)),
+        ("M3 reversals", format!("the fraction of frames whose output brightness moves against a brightening or darkening input. A fraction of frames; limit {}.", t.max_reversals)),
+        ("M4 (JND)", format!("the largest step of the tone curve that undoes the step before, at the luminances present, in display just-noticeable differences (needs the run's report). JND; limit {}.", t.max_m4)),
+    ]
+}
 
 /// Builds the page for the written PNGs `output` (pattern, folder or file)
 /// measured as `metrics`, with the run's report when there is one.
@@ -79,7 +93,6 @@ pub fn shot_page(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>{STYLE}</style></head><body><h1>{t}</h1>",
         t = escape(&opts.title)
     );
-    settings(&mut h, output, metrics, run);
     shots_table(&mut h, metrics, &opts.thresholds);
     h.push_str("<h2>Through time</h2><div class=\"plots\">");
     h.push_str(&plots(metrics, run));
@@ -104,6 +117,7 @@ pub fn shot_page(
         }
         h.push_str("</div>");
     }
+    settings(&mut h, output, metrics, run);
     h.push_str("</body></html>\n");
     Ok(h)
 }
@@ -112,8 +126,9 @@ fn frames_mismatch(output: &str) -> Error {
     SequenceError::NotTheMeasuredFrames { output: output.into() }.into()
 }
 
+/// The run's settings, collapsed, each once.
 fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&Report>) {
-    h.push_str("<h2>Settings</h2><table class=\"settings\">");
+    h.push_str("<details class=\"settings\"><summary>Settings</summary><table class=\"settings\">");
     let mut row = |k: &str, v: String| {
         let _ =
             write!(h, "<tr><td class=\"key\">{}</td><td class=\"key\">{}</td></tr>", escape(k), escape(&v));
@@ -127,11 +142,21 @@ fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&
         if let Some(c) = &r.calibration {
             row("calibration", format!("{} cd/m² per unit ({:?})", c.nits_per_unit, c.source));
         }
-        if let Ok(config) = serde_json::to_value(&r.config) {
+        if let Some(v) = &r.view {
+            let from = v.file_view.as_ref().map_or(String::new(), |t| format!(", the file's view {t}"));
+            row("field of view", format!("{:.1}° ({:?}{from})", v.fov_deg, v.source));
+        }
+        if let Ok(mut config) = serde_json::to_value(&r.config) {
+            // Shown above as used: the fps the run took, the view it took.
+            if let Some(m) = config.as_object_mut() {
+                for shown in ["fps", "fov_deg", "fov_from_file"] {
+                    m.remove(shown);
+                }
+            }
             setting_rows(&mut row, "", &config);
         }
     }
-    h.push_str("</table>");
+    h.push_str("</table></details>");
 }
 
 /// The run's options a row each, nested ones by their dotted path
@@ -162,7 +187,12 @@ fn setting_words(v: &serde_json::Value) -> String {
 }
 
 fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {
-    h.push_str("<h2>Flicker per shot</h2><table class=\"shots\"><tr><th>shot</th><th>frames</th><th>GBF_hf (L*)</th><th>GBF_jump (L*)</th><th>M2 p95 (L*)</th><th>M3 reversals</th><th>M4 (JND)</th></tr>");
+    let legend = metric_legend(t);
+    h.push_str("<h2>Flicker per shot</h2><table class=\"shots\"><tr><th>shot</th><th>frames</th>");
+    for (name, what) in &legend {
+        let _ = write!(h, "<th title=\"{}\">{name}</th>", escape(what));
+    }
+    h.push_str("</tr>");
     for (k, s) in metrics.shots.iter().enumerate() {
         let _ = write!(
             h,
@@ -171,25 +201,58 @@ fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {
             FrameLabel(s.first),
             FrameLabel(s.last)
         );
-        for (value, pass) in verdicts(s, t) {
-            let (class, mark) = if pass { ("pass", "✓") } else { ("fail", "✗") };
-            let _ = write!(h, "<td class=\"{class}\">{value} {mark}</td>");
+        for verdict in verdicts(s, t) {
+            let _ = match verdict {
+                Verdict::Measured(value, true) => write!(h, "<td class=\"pass\">{value} ✓</td>"),
+                Verdict::Measured(value, false) => write!(h, "<td class=\"fail\">{value} ✗</td>"),
+                Verdict::NotMeasured(why) => {
+                    write!(
+                        h,
+                        "<td class=\"unmeasured\" title=\"{}\">not measured: {}</td>",
+                        escape(why),
+                        escape(why)
+                    )
+                }
+            };
         }
         h.push_str("</tr>");
     }
-    h.push_str("</table>");
+    h.push_str("</table><dl class=\"legend\">");
+    for (name, what) in &legend {
+        let _ = write!(h, "<dt>{name}</dt><dd>{}</dd>", escape(what));
+    }
+    h.push_str("</dl>");
 }
 
-/// Each metric's value and whether it is within its limit, in table order.
-fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [(String, bool); 5] {
-    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
-    [
-        (format!("{:.3}", s.gbf_hf), s.gbf_hf <= t.max_gbf_hf),
-        (format!("{:.3}", s.gbf_jump), s.gbf_jump <= t.max_gbf_jump),
-        (opt(s.m2), s.m2.is_none_or(|m| m <= t.max_m2)),
-        (format!("{:.3}", s.m3), s.m3 <= t.max_reversals),
-        (opt(s.m4), s.m4.is_none_or(|m| m <= t.max_m4)),
-    ]
+/// A metric of a shot: its value and whether it is within its limit, or
+/// why it could not be measured.
+enum Verdict {
+    Measured(String, bool),
+    NotMeasured(&'static str),
+}
+
+/// Each metric of `s` in table order.
+fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [Verdict; 5] {
+    let one_frame = s.first.is_some() && s.first == s.last;
+    let value = |v: f64, limit: f64| {
+        if one_frame {
+            Verdict::NotMeasured("a shot of one frame has no change to measure")
+        } else {
+            Verdict::Measured(format!("{v:.3}"), v <= limit)
+        }
+    };
+    let m2 = match s.m2 {
+        Some(m) => value(m, t.max_m2),
+        None if one_frame => value(0.0, 0.0),
+        None => Verdict::NotMeasured(
+            "no pixel held still through the shot (render noise, a pan, a light change everywhere)",
+        ),
+    };
+    let m4 = match s.m4 {
+        Some(m) => value(m, t.max_m4),
+        None => Verdict::NotMeasured("no tone curves: it needs the run's report"),
+    };
+    [value(s.gbf_hf, t.max_gbf_hf), value(s.gbf_jump, t.max_gbf_jump), m2, value(s.m3, t.max_reversals), m4]
 }
 
 /// The time plots ([`time_panels`]), thinned to about [`MAX_POINTS`] a series.

@@ -1,5 +1,5 @@
-//! Issue 20: the shot page. Its structure on shipped sequences: panels,
-//! thumbnails, one row per shot, pass/fail marks, and no URL anywhere.
+//! The shot page (`eyetone report`, `flicker --html`): panels, thumbnails,
+//! one row per shot, pass/fail marks, what each metric means, and no URL.
 
 mod util;
 use util::*;
@@ -42,6 +42,34 @@ fn a_run_page_has_three_panels_a_filmstrip_and_one_row_per_shot() {
     assert!(settings.contains(&row("display.ld_max_cd_m2", "100.0")), "{settings}");
     assert!(settings.contains(&row("adaptation.max_speed_ev_per_s", "–")), "{settings}");
     assert!(!settings.contains("&quot;") && !settings.contains('{'), "no JSON left: {settings}");
+    // Each setting once: the fps the run took, not the option's "–" too.
+    assert_eq!(count(settings, "<td class=\"key\">fps</td>"), 1, "{settings}");
+    assert!(settings.contains(&row("fps", "24")), "{settings}");
+    assert!(settings.contains("field of view</td><td class=\"key\">40.0° (Default)"), "{settings}");
+    // The shots, the plots and the filmstrip come first; the settings
+    // last, collapsed.
+    let at = |needle: &str| h.find(needle).unwrap_or_else(|| panic!("{needle} not in the page"));
+    assert!(at("<table class=\"shots\">") < at("<g class=\"panel\">"));
+    assert!(at("<g class=\"panel\">") < at("class=\"filmstrip\""));
+    assert!(at("class=\"filmstrip\"") < at("<details class=\"settings\"><summary>Settings</summary>"));
+    assert!(!h.contains("<details class=\"settings\" open"), "collapsed");
+    // Every metric has its definition, unit and limit, in a legend and as
+    // its column's tooltip.
+    for (name, limit) in [
+        ("GBF_hf", "limit 0.5"),
+        ("GBF_jump", "limit 1."),
+        ("M2 p95", "limit 0.5"),
+        ("M3 reversals", "limit 0."),
+        ("M4 (JND)", "limit 1."),
+    ] {
+        let dd = &h[at(&format!("<dt>{name}</dt><dd>"))..];
+        let dd = &dd[..dd.find("</dd>").unwrap()];
+        assert!(
+            dd.contains(limit) && (dd.contains("L*") || dd.contains("JND") || dd.contains("fraction")),
+            "{dd}"
+        );
+        assert!(h.contains(&format!("\">{name}</th>")) && h.contains("<th title=\""), "{name}'s tooltip");
+    }
     for url in ["://", "src=\"//", "href=\"//", "<script", "<link", "@import", "url("] {
         assert!(!h.contains(url), "{url} in the page");
     }
@@ -98,6 +126,10 @@ fn check_html_marks_a_failure_and_shows_the_pair() {
         "the pair"
     );
     assert_eq!(count(&h, "<g class=\"panel\">"), 2, "no effects panel without a run report");
+    // The pair at the page's full width, one above the other.
+    let pair = &h[h.find("<div class=\"pair\">").unwrap()..];
+    assert_eq!(count(&pair[..pair.find("</div>").unwrap()], "<figure"), 2);
+    assert!(h.contains(".pair img{width:100%"), "full width");
 }
 
 /// `report --input` is the sequence measured against: another sequence's
@@ -133,4 +165,63 @@ fn a_report_from_before_the_decision_values_still_reads() {
         }
         assert_eq!(a["mode"], b["mode"]);
     }
+}
+
+/// A metric that could not be measured says so, and why, with no mark: a
+/// shot of one frame, M2 where no pixel held still, M4 without curves.
+#[test]
+fn a_metric_not_measured_says_why_and_is_not_passed() {
+    // Render noise moves every pixel: M2 cannot be measured.
+    let (_d, h) = page("noisy-static", &[]);
+    let row = &h[h.find("<tr class=\"shot\">").unwrap()..];
+    let row = &row[..row.find("</tr>").unwrap()];
+    assert!(row.contains("<td class=\"unmeasured\""), "{row}");
+    assert!(row.contains("not measured: no pixel held still"), "{row}");
+    assert_eq!(count(row, "✓"), 4, "M2 has no mark: {row}");
+    assert!(!row.contains(">– "), "no bare dash: {row}");
+    // Without a run's report there are no tone curves: M4 is not measured.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("f.%04d.png");
+    eyetone_ok(&["map", &seq("flash"), "-o", out.to_str().unwrap(), "-q"]);
+    let page = d.path().join("p.html");
+    eyetone_ok(&[
+        "flicker",
+        out.to_str().unwrap(),
+        "--input",
+        &seq("flash"),
+        "--html",
+        page.to_str().unwrap(),
+    ]);
+    let h = std::fs::read_to_string(&page).unwrap();
+    assert!(h.contains("not measured: no tone curves"), "M4");
+    // A shot of one frame: nothing to measure, nothing passed.
+    let cuts = d.path().join("cuts.txt");
+    std::fs::write(&cuts, "48\n").unwrap();
+    let page = d.path().join("q.html");
+    let cut_out = d.path().join("c/f.%04d.png");
+    eyetone_ok(&[
+        "map",
+        &seq("flash"),
+        "-o",
+        cut_out.to_str().unwrap(),
+        "-q",
+        "--cuts",
+        cuts.to_str().unwrap(),
+    ]);
+    let args = [
+        "flicker",
+        cut_out.to_str().unwrap(),
+        "--cuts",
+        cuts.to_str().unwrap(),
+        "--html",
+        page.to_str().unwrap(),
+    ];
+    eyetone_ok(&args);
+    let h = std::fs::read_to_string(&page).unwrap();
+    let last = &h[h.rfind("<tr class=\"shot\">").unwrap()..];
+    let last = &last[..last.find("</tr>").unwrap()];
+    assert!(last.contains("<td>48–48</td>"), "{last}");
+    assert_eq!(count(last, "class=\"unmeasured\""), 5, "{last}");
+    assert!(last.contains("not measured: a shot of one frame"), "{last}");
+    assert_eq!(count(last, "✓") + count(last, "✗"), 0, "{last}");
 }

@@ -394,6 +394,35 @@ mod tests {
     }
 
     #[test]
+    fn every_line_stays_inside_its_plot_frame() {
+        // A line at the range's edge (the page's linear fallback, 1.05 of
+        // 1.1) and one far beyond it: both inside the plotting area, which
+        // starts at the panel's top margin and ends above its axis labels.
+        let p = Panel {
+            y_label: "effects",
+            y_range: Some((0.0, 1.1)),
+            series: vec![
+                Series {
+                    name: "edge",
+                    colour: "#000000",
+                    points: vec![(0.0, 0.0), (0.5, 1.05), (1.0, 1.05)],
+                },
+                Series { name: "beyond", colour: "#ff0000", points: vec![(0.0, 5.0), (1.0, -3.0)] },
+            ],
+        };
+        let svg = panel(&p, (0.0, 1.0), &[], "");
+        let lines: Vec<&str> = svg.split("<polyline").filter(|l| l.contains("stroke-width=\"2\"")).collect();
+        assert_eq!(lines.len(), 2, "{svg}");
+        for l in lines {
+            let pts = l.split("points=\"").nth(1).unwrap().split('"').next().unwrap();
+            for xy in pts.split_whitespace() {
+                let y: f64 = xy.split(',').nth(1).unwrap().parse().unwrap();
+                assert!((16.0..=(PANEL_HEIGHT - 22) as f64).contains(&y), "y {y} outside the frame: {l}");
+            }
+        }
+    }
+
+    #[test]
     fn one_panel_group_per_panel_and_a_line_per_cut() {
         let p = |label| Panel {
             y_label: label,
