@@ -206,3 +206,102 @@ fn flicker_says_which_flags_supply_what_it_could_not_measure() {
     let r = eyetone(&["flicker", &out, "--input", &seq("blink")]);
     assert!(!String::from_utf8_lossy(&r.stderr).contains("note:"), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+/// The README's order: two runs into one folder, then `report` from
+/// another folder. Each run keeps its own checkpoint and journal, and the
+/// page measures exactly the run's pattern, found from anywhere.
+#[test]
+fn a_report_opens_from_any_folder_after_two_runs_into_one() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+            .args(args)
+            .current_dir(d.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    let input = seq("lights-off");
+    run(&["map", &input, "-o", "out/lights-off/frame.%04d.png", "--report", "out/lights-off.json", "-q"]);
+    run(&[
+        "map",
+        &input,
+        "-o",
+        "out/lights-off/f.%04d.png",
+        "--report",
+        "lights-off.json",
+        "-q",
+        "--operator",
+        "linear",
+    ]);
+    let folder = d.path().join("out/lights-off");
+    for name in ["frame", "f"] {
+        assert!(
+            folder.join(format!(".{name}.####.png.eyetone-checkpoint.json")).exists(),
+            "{name}'s checkpoint"
+        );
+    }
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("lights-off.json")).unwrap()).unwrap();
+    assert!(std::path::Path::new(r["output"].as_str().unwrap()).is_absolute(), "{}", r["output"]);
+    assert!(r["output"].as_str().unwrap().ends_with("out/lights-off/f.####.png"), "{}", r["output"]);
+    assert!(std::path::Path::new(r["frames"][0]["output"].as_str().unwrap()).is_absolute());
+    // From another folder: the page of the second run, the linear one.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let page = elsewhere.path().join("page.html");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+        .args([
+            "report",
+            d.path().join("lights-off.json").to_str().unwrap(),
+            "-o",
+            page.to_str().unwrap(),
+            "-q",
+        ])
+        .current_dir(elsewhere.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("cannot be measured"), "the input was found");
+    let h = std::fs::read_to_string(&page).unwrap();
+    assert!(h.contains("<td class=\"key\">operator</td><td class=\"key\">linear</td>"));
+    assert!(h.contains("f.0001.png") && !h.contains("frame.0001.png"), "the run's own frames");
+    // A report whose folder moved with its frames (relative paths, as an
+    // older eyetone wrote them) is read relative to the report.
+    let mut old = r.clone();
+    old.as_object_mut().unwrap().remove("output");
+    old.as_object_mut().unwrap().remove("input");
+    for f in old["frames"].as_array_mut().unwrap() {
+        f["output"] = "out/lights-off/f.0001.png".into();
+        f["input"] = "nowhere/frame.0001.exr".into();
+    }
+    std::fs::write(d.path().join("old.json"), serde_json::to_vec(&old).unwrap()).unwrap();
+    std::fs::remove_file(folder.join("frame.0001.png")).unwrap();
+    for k in 2..=72 {
+        std::fs::remove_file(folder.join(format!("frame.{k:04}.png"))).unwrap();
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_eyetone"))
+        .args(["report", d.path().join("old.json").to_str().unwrap(), "-o", page.to_str().unwrap(), "-q"])
+        .current_dir(elsewhere.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `--human` is the defaults (the effects on auto, as pcond's -h), and
+/// overrides an effect turned off beside it.
+#[test]
+fn human_is_the_defaults_and_overrides_an_effect_turned_off() {
+    let d = tempfile::tempdir().unwrap();
+    let input = seq("night-street");
+    let hashes = |name: &str, extra: &[&str]| -> Vec<Vec<u8>> {
+        let out = d.path().join(name).join("f.%04d.png");
+        let mut args = vec!["map", input.as_str(), "-o", out.to_str().unwrap(), "-q"];
+        args.extend_from_slice(extra);
+        eyetone_ok(&args);
+        pngs(&d.path().join(name)).iter().map(|p| std::fs::read(p).unwrap()).collect()
+    };
+    let default = hashes("default", &[]);
+    assert_eq!(hashes("human-off", &["--human", "--glare", "off"]), default);
+    assert_ne!(hashes("glare-off", &["--glare", "off"]), default, "glare runs on night-street");
+}

@@ -32,3 +32,38 @@ fn a_ball_moving_over_black_is_no_cut() {
         assert_eq!(cuts_of(pattern.to_str().unwrap()), Vec::<i64>::new(), "{name}");
     }
 }
+
+#[test]
+fn fogs_default_view_is_its_left_one_by_name() {
+    // Fog.exr: channels Y and right.Y, multiView [left, right].
+    let fog = corpus("openexr-images/MultiView/Fog.exr");
+    let read = |layer: Option<&str>| {
+        let opts = eyetone::input::ReadOptions { layer: layer.map(String::from), ..Default::default() };
+        eyetone::input::read_frame(&fog, None, &opts).unwrap_or_else(|e| panic!("{layer:?}: {e}")).rgb[1]
+            .clone()
+    };
+    let (default, left, right) = (read(None), read(Some("left")), read(Some("right")));
+    assert!(default == left, "left is the default view");
+    assert!(left != right, "the right view is another picture");
+}
+
+#[test]
+fn the_evalglare_fisheye_is_not_a_forty_degree_picture() {
+    // VIEW= -vta -vv 182 -vh 182: pcond's cell grid of a 182° angle.
+    let pic = corpus("radiance/resources/evalglare/testimage.hdr");
+    let d = tempfile::tempdir().unwrap();
+    let report = d.path().join("r.json");
+    let out = d.path().join("o.png");
+    eyetone_ok(&[
+        "map",
+        pic.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["view"]["source"], "file");
+    assert!((r["view"]["fov_deg"].as_f64().unwrap() - 115.6).abs() < 0.1, "{}", r["view"]);
+}

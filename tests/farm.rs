@@ -30,11 +30,54 @@ fn four_uneven_chunks_in_separate_processes_match_one_map() {
     // Pieces in any order.
     let state = p("state.json");
     eyetone_ok(&["plan", &stats[2], &stats[0], &stats[3], &stats[1], "--state", &state]);
+    let mut reports = Vec::new();
     for c in ["27-48", "1-5", "24-26", "6-23"] {
-        eyetone_ok(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &state, "--frames", c, "-q"]);
+        let r = p(&format!("r{c}.json"));
+        eyetone_ok(&[
+            "render",
+            &input,
+            "-o",
+            &p("farm/f.%04d.png"),
+            "--state",
+            &state,
+            "--frames",
+            c,
+            "-q",
+            "--report",
+            &r,
+        ]);
+        reports.push(r);
     }
-    eyetone_ok(&["map", &input, "-o", &p("map/f.%04d.png"), "-q"]);
+    eyetone_ok(&["map", &input, "-o", &p("map/f.%04d.png"), "-q", "--report", &p("map.json")]);
     same_tree(&d.path().join("farm"), &d.path().join("map"));
+    // Each chunk's report holds its frames, with map's eye and curves; the
+    // page takes them all, in any order, as one shot.
+    let read = |f: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap() };
+    let (chunk, whole) = (read(&reports[0]), read(&p("map.json")));
+    assert_eq!(chunk["frames"].as_array().unwrap().len(), 22);
+    for (a, b) in chunk["frames"].as_array().unwrap().iter().zip(&whole["frames"].as_array().unwrap()[26..]) {
+        assert_eq!(a["frame"], b["frame"]);
+        assert_eq!(a["curve"], b["curve"]);
+        assert_eq!(a["adaptation_cd_m2"], b["adaptation_cd_m2"]);
+    }
+    let mut args = vec!["report".to_string()];
+    args.extend(reports.iter().cloned());
+    args.extend(["-o".into(), p("farm.html"), "-q".into()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = eyetone(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let h = std::fs::read_to_string(p("farm.html")).unwrap();
+    assert!(h.contains("<td>1–48</td>"), "one shot of every chunk's frames");
+    // Two chunks holding one frame are not one run.
+    let o = eyetone(&["report", &reports[1], &reports[1], "-o", &p("x.html"), "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("which an earlier report holds too"));
+    // The state is not a report, and is named as what it is.
+    let o = eyetone(&["report", &state, "-o", &p("x.html"), "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("a farm's state or statistics file, not a run's report")
+    );
 
     // Gaps and overlaps between pieces are refused.
     let out = eyetone(&["plan", &stats[0], &stats[2], "--state", &p("x.json")]);

@@ -76,7 +76,12 @@ fn candidates(meta: &exr::meta::MetaData) -> Vec<Candidate> {
             };
             out.push(Candidate {
                 part,
-                part_name: header.own_attributes.layer_name.as_ref().map(|t| t.to_string()),
+                part_name: header
+                    .own_attributes
+                    .layer_name
+                    .as_ref()
+                    .map(|t| t.to_string())
+                    .filter(|n| !n.is_empty()),
                 prefix,
                 kind,
                 view,

@@ -617,7 +617,9 @@ impl FileView {
             return None;
         }
         let half_extent = match kind {
-            'v' if vh > 0.0 && vh < 180.0 => (vh.to_radians() / 2.0).tan(),
+            'v' if vh > 0.0 && vh < 180.0 => {
+                return Some(FileView { text: options.trim().into(), fov_deg: Some(vh) })
+            }
             'a' | 'c' | 's' if vh > 0.0 => vh.to_radians() / 2.0,
             'h' if vh > 0.0 => (vh.min(180.0).to_radians() / 2.0).sin(),
             _ => return Some(FileView { text: options.trim().into(), fov_deg: None }),
