@@ -61,8 +61,14 @@ impl Thresholds {
             fail(format!("M4 {m4:.3} JND > {}{}", self.max_m4, at(s.m4_frame)), s.m4_frame);
         }
         if let Some(m2) = s.m2.filter(|m| *m > self.max_m2) {
-            let shot = s.m2_frames.map_or(String::new(), |(a, b)| format!(" (the shot of frames {a}-{b})"));
-            fail(format!("M2 {m2:.3} L* > {}{shot}", self.max_m2), None);
+            let shot = s.m2_frames.map_or(String::new(), |(a, b)| format!(" (the shot of frames {a}-{b}"));
+            let worst = match (s.m2_frame, shot.is_empty()) {
+                (Some(f), true) => format!(" (worst at frame {f})"),
+                (Some(f), false) => format!("{shot}, worst at frame {f})"),
+                (None, false) => format!("{shot})"),
+                (None, true) => String::new(),
+            };
+            fail(format!("M2 {m2:.3} L* > {}{worst}", self.max_m2), s.m2_frame);
         }
         failed
     }
@@ -155,6 +161,7 @@ mod tests {
             m2_pixels: 10,
             m2_scope: M2Scope::StaticPixels,
             m2_frames: Some((1, 10)),
+            m2_frame: None,
             m3: 0.0,
             m3_frames: vec![],
             m4: Some(0.2),
@@ -165,7 +172,7 @@ mod tests {
     #[test]
     fn a_shot_without_static_pixels_gets_a_note_that_m2_is_unmeasured() {
         let report =
-            |shots: Vec<ShotMetrics>| FlickerReport { fps: 24.0, gated: true, shots, frames: vec![] };
+            |shots: Vec<ShotMetrics>| FlickerReport { fps: 24.0, gated: true, explained: false, shots, frames: vec![] };
         assert!(notes(&report(vec![shot()])).is_empty());
         let none = ShotMetrics { m2: None, m2_pixels: 0, ..shot() };
         assert_eq!(notes(&report(vec![shot(), none.clone()])), vec![Note::M2Unmeasured]);
@@ -179,12 +186,13 @@ mod tests {
         let t = Thresholds::default();
         assert!(t.failures(&shot()).is_empty());
         type Case = (fn(&mut ShotMetrics), &'static str);
-        let cases: [Case; 5] = [
+        let cases: [Case; 6] = [
             (|s| s.gbf_hf = 0.6, "GBF_hf 0.600 L* > 0.5"),
             (|s| (s.gbf_jump, s.gbf_jump_frame) = (2.0, Some(7)), "GBF_jump 2.000 L* > 1 (worst at frame 7)"),
             (|s| (s.m3, s.m3_frames) = (0.1, vec![4]), "reversals 0.100 > 0 (frames [4])"),
             (|s| s.m4 = Some(1.5), "M4 1.500 JND > 1 (worst at frame 3)"),
             (|s| s.m2 = Some(0.7), "M2 0.700 L* > 0.5 (the shot of frames 1-10)"),
+            (|s| (s.m2, s.m2_frame) = (Some(0.7), Some(6)), "M2 0.700 L* > 0.5 (the shot of frames 1-10, worst at frame 6)"),
         ];
         for (set, want) in cases {
             let mut s = shot();

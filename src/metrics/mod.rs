@@ -91,6 +91,10 @@ pub struct FrameMeasure {
     /// log2 of the rods' adaptation (scotopic cd/m²) from the report, if known.
     #[serde(default)]
     pub rod_ev: Option<f64>,
+    /// Mean L* of the frame's input through the frame's own reported tone
+    /// curve: what the eye's state explains (with `--input` and `--report`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predicted_lstar: Option<f64>,
     /// This frame starts a shot.
     pub cut: bool,
 }
@@ -123,6 +127,10 @@ pub struct ShotMetrics {
     /// worst, the worst shot's), where it has frame numbers.
     #[serde(default)]
     pub m2_frames: Option<(i64, i64)>,
+    /// The frame whose step in contributes most to M2 (over the pixels
+    /// whose input has not moved so far).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m2_frame: Option<i64>,
     /// M3: fraction of frames with a brightness reversal.
     pub m3: f64,
     /// Frames with a reversal.
@@ -155,6 +163,11 @@ pub struct FlickerReport {
     /// false they count light changes as flicker.
     #[serde(default)]
     pub gated: bool,
+    /// The output was measured against what the run's own tone curves
+    /// predict for its input (with `--input` and a report of every frame):
+    /// GBF and M2 count only what the eye's state does not explain.
+    #[serde(default)]
+    pub explained: bool,
     /// Per shot.
     pub shots: Vec<ShotMetrics>,
     /// Per frame.
@@ -175,6 +188,7 @@ impl FlickerReport {
             m2_pixels: 0,
             m2_scope: M2Scope::StaticPixels,
             m2_frames: None,
+            m2_frame: None,
             m3: 0.0,
             m3_frames: vec![],
             m4: None,
@@ -193,6 +207,7 @@ impl FlickerReport {
                 if w.m2.is_none_or(|x| m > x) {
                     w.m2 = Some(m);
                     w.m2_frames = s.m2_frames;
+                    w.m2_frame = s.m2_frame;
                 }
                 w.m2_pixels += s.m2_pixels;
                 w.m2_scope = s.m2_scope;
@@ -569,6 +584,11 @@ struct PixelFlicker {
     sum_sq: Vec<f64>,
     /// Steps summed so far (the same for every pixel).
     count: usize,
+    /// The step that added most over the pixels not yet moved: its frame
+    /// index in the shot and what it added.
+    worst: (usize, f64),
+    /// Frames pushed so far.
+    frames: usize,
     /// Per pixel, whether its input moved by more than [`STATIC_PIXEL_LN`]
     /// on some static step. A pixel is static when none within `reach_px`
     /// did: the union is widened once, at the end ([`near_any`]).
@@ -588,6 +608,8 @@ impl PixelFlicker {
             prev_steady: [false, false],
             sum_sq: vec![0.0; n],
             count: 0,
+            worst: (0, 0.0),
+            frames: 0,
             moved: vec![false; n],
             width,
             reach_px,
@@ -599,16 +621,31 @@ impl PixelFlicker {
     fn push(&mut self, lstar: Vec<f32>, steady: bool) -> Option<Vec<f32>> {
         if let [Some(p2), Some(p1)] = &self.prev {
             if steady && self.prev_steady[1] {
-                for (((s, &a), &m), &c) in self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar) {
-                    *s += non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
+                let mut added = 0.0;
+                for ((((s, &a), &m), &c), &moved) in
+                    self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar).zip(&self.moved)
+                {
+                    let d = non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
+                    *s += d;
+                    added += if moved { 0.0 } else { d };
                 }
                 self.count += 1;
+                if added > self.worst.1 {
+                    // The step that reads the frame after is the one into it.
+                    self.worst = (self.frames, added);
+                }
             }
         }
+        self.frames += 1;
         let done = self.prev[0].take();
         self.prev = [self.prev[1].take(), Some(lstar)];
         self.prev_steady = [self.prev_steady[1], steady];
         done
+    }
+
+    /// The index in the shot of the frame whose step added most, if any did.
+    fn worst_frame(&self) -> Option<usize> {
+        (self.worst.1 > 0.0).then_some(self.worst.0)
     }
 
     /// Marks the pixels whose input moved on a static step.
@@ -689,7 +726,8 @@ fn static_reach_px(width: usize, height: usize, fov_deg: f64) -> usize {
 
 /// The M1, M2 and M3 metrics of the shot `f` (its per-pixel accumulator `px`).
 fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bool) -> ShotMetrics {
-    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar).collect();
+    // The output's mean L*, less what the frames' own curves predict when known.
+    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar - m.predicted_lstar.unwrap_or(0.0)).collect();
     let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
     let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
     let level: Option<Vec<f64>> = f.iter().map(|m| m.input_level_ev).collect();
@@ -718,6 +756,7 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
         m2_pixels,
         m2_scope: if pixel_gated { M2Scope::StaticPixels } else { M2Scope::AllPixels },
         m2_frames: m2.and(f.first().and_then(|m| m.frame).zip(f.last().and_then(|m| m.frame))),
+        m2_frame: m2.and(px.worst_frame()).and_then(|t| f.get(t)).and_then(|m| m.frame),
         m3,
         m3_frames: hits.iter().filter_map(|&t| f[t].frame).collect(),
         m4: None,
@@ -727,6 +766,10 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
 
 /// Measures a written PNG sequence.
 pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
+    // The input is read with the run's calibration unless told otherwise.
+    let run_nits = opts.report.as_ref().and_then(|r| r.calibration.as_ref()).map(|c| c.nits_per_unit);
+    let read = ReadOptions { nits_per_unit: opts.read.nits_per_unit.or(run_nits), ..opts.read.clone() };
+    let opts = &FlickerOptions { read, ..opts.clone() };
     let seq = Sequence::discover_in(output, opts.frames, &["png"])?;
     let fps = opts.fps.or(opts.report.as_ref().map(|r| r.fps)).unwrap_or(24.0);
     let input = match &opts.input {
@@ -743,6 +786,10 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let by_number: std::collections::HashMap<Option<i64>, &crate::report::FrameReport> =
         opts.report.iter().flat_map(|r| r.frames.iter().rev().map(|f| (f.frame, f))).collect();
     let by_frame = |n: Option<i64>| by_number.get(&n).copied();
+    // With the input and a report of every frame, each frame is measured
+    // against its input through its own curve (docs/science.md §6).
+    let explained = input.is_some() && seq.frames.iter().all(|f| by_frame(f.number).is_some());
+    let curve_grid = opts.report.as_ref().map_or((0.0, 1.0), |r| (r.curve_ln_start, r.curve_ln_step));
     let mut frames: Vec<FrameMeasure> = Vec::with_capacity(seq.frames.len());
     let mut shots: Vec<ShotMetrics> = Vec::new();
     let mut shot_start = 0usize;
@@ -761,6 +808,8 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
         let mut input_level_ev = rep.map(|r| r.target_cd_m2.max(1e-7).log2());
         let mut in_ln: Option<Vec<f32>> = None;
+        let mut d = d;
+        let mut predicted_lstar = None;
         if let Some((ln, key_ev, level_ev)) = inp {
             if ln.len() != d.lstar.len() {
                 let f = input.as_ref().map_or(&sf.path, |s| &s.frames[i].path);
@@ -768,6 +817,9 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             }
             input_key_ev = Some(key_ev);
             input_level_ev = Some(level_ev);
+            if let Some(r) = rep.filter(|_| explained) {
+                predicted_lstar = Some(subtract_prediction(&mut d.lstar, &ln, &r.curve, curve_grid));
+            }
             in_ln = Some(ln);
         }
         if cut {
@@ -811,6 +863,7 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             adaptation_ev: rep.map(|r| r.adaptation_cd_m2.max(1e-7).log2()),
             cone_ev: rep.map(|r| r.cone_cd_m2.max(1e-7).log2()),
             rod_ev: rep.map(|r| r.rod_cd_m2.max(1e-7).log2()),
+            predicted_lstar,
             cut,
         });
     }
@@ -821,7 +874,31 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         curve_jitter(r, &opts.cuts, &mut shots);
     }
     let gated = frames.iter().all(|f| f.input_level_ev.is_some());
-    Ok(FlickerReport { fps, gated, shots, frames })
+    Ok(FlickerReport { fps, gated, explained, shots, frames })
+}
+
+/// Takes from each pixel's output L* what the frame's tone curve (display
+/// values at `ln L = start + k · step`, 1 = the display's white) gives its
+/// input luminance `ln_cd_m2`: what is left is the change the eye's state
+/// does not explain. Returns the mean L* taken.
+fn subtract_prediction(lstar_out: &mut [f32], ln_cd_m2: &[f32], curve: &[f32], (start, step): (f64, f64)) -> f64 {
+    if curve.is_empty() {
+        return 0.0;
+    }
+    // L* of the curve's samples, interpolated in ln L between them.
+    let at: Vec<f32> = curve.iter().map(|&v| lstar((v as f64).clamp(0.0, 1.0)) as f32).collect();
+    let last = (at.len() - 1) as f32;
+    let (start, inv) = (start as f32, 1.0 / step as f32);
+    let mut sum = 0.0f64;
+    for (o, &ln) in lstar_out.iter_mut().zip(ln_cd_m2) {
+        let x = ((ln - start) * inv).clamp(0.0, last);
+        let k = (x as usize).min(at.len().saturating_sub(2));
+        let f = x - k as f32;
+        let p = at[k] + (at[(k + 1).min(at.len() - 1)] - at[k]) * f;
+        *o -= p;
+        sum += p as f64;
+    }
+    sum / lstar_out.len().max(1) as f64
 }
 
 /// M4 from the report's curves: per shot, the largest [`turn_back`] in
