@@ -205,14 +205,12 @@ fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {
             let _ = match verdict {
                 Verdict::Measured(value, true) => write!(h, "<td class=\"pass\">{value} ✓</td>"),
                 Verdict::Measured(value, false) => write!(h, "<td class=\"fail\">{value} ✗</td>"),
-                Verdict::NotMeasured(why) => {
-                    write!(
-                        h,
-                        "<td class=\"unmeasured\" title=\"{}\">not measured: {}</td>",
-                        escape(why),
-                        escape(why)
-                    )
-                }
+                Verdict::NotMeasured((short, why)) => write!(
+                    h,
+                    "<td class=\"unmeasured\" title=\"{}\">not measured: {}</td>",
+                    escape(why),
+                    escape(short)
+                ),
             };
         }
         h.push_str("</tr>");
@@ -228,7 +226,8 @@ fn shots_table(h: &mut String, metrics: &FlickerReport, t: &Thresholds) {
 /// why it could not be measured.
 enum Verdict {
     Measured(String, bool),
-    NotMeasured(&'static str),
+    /// Why, in a few words and in full.
+    NotMeasured((&'static str, &'static str)),
 }
 
 /// Each metric of `s` in table order.
@@ -236,7 +235,7 @@ fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [Verdict; 5] {
     let one_frame = s.first.is_some() && s.first == s.last;
     let value = |v: f64, limit: f64| {
         if one_frame {
-            Verdict::NotMeasured("a shot of one frame has no change to measure")
+            Verdict::NotMeasured(("a shot of one frame", "a shot of one frame has no change to measure"))
         } else {
             Verdict::Measured(format!("{v:.3}"), v <= limit)
         }
@@ -244,13 +243,14 @@ fn verdicts(s: &ShotMetrics, t: &Thresholds) -> [Verdict; 5] {
     let m2 = match s.m2 {
         Some(m) => value(m, t.max_m2),
         None if one_frame => value(0.0, 0.0),
-        None => Verdict::NotMeasured(
+        None => Verdict::NotMeasured((
+            "no pixel held still",
             "no pixel held still through the shot (render noise, a pan, a light change everywhere)",
-        ),
+        )),
     };
     let m4 = match s.m4 {
         Some(m) => value(m, t.max_m4),
-        None => Verdict::NotMeasured("no tone curves: it needs the run's report"),
+        None => Verdict::NotMeasured(("no tone curves", "no tone curves: it needs the run's report")),
     };
     [value(s.gbf_hf, t.max_gbf_hf), value(s.gbf_jump, t.max_gbf_jump), m2, value(s.m3, t.max_reversals), m4]
 }
@@ -272,7 +272,9 @@ fn filmstrip_frames(m: &FlickerReport, n: usize) -> Vec<(usize, String)> {
             picks.push((i, why));
         }
     };
-    for k in 0..n.min(len) {
+    // Every frame of a shot shorter than the strip.
+    let n = n.min(len);
+    for k in 0..n {
         let i = if n > 1 { k * (len - 1) / (n - 1) } else { 0 };
         add(i, String::new());
     }

@@ -119,7 +119,11 @@ fn flicker_injected_into_a_passing_output_fails_check() {
     }
     let o = check(&out, "blink", &report);
     let err = failed_naming_a_frame(&o);
-    assert!(err.contains("GBF_jump 1.0") && err.contains("worst at frame 6"), "{err} {}", String::from_utf8_lossy(&o.stdout));
+    assert!(
+        err.contains("GBF_jump 1.0") && err.contains("worst at frame 6"),
+        "{err} {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 /// Render noise moves every input pixel, so M2 has none to measure: the

@@ -225,3 +225,12 @@ fn a_metric_not_measured_says_why_and_is_not_passed() {
     assert!(last.contains("not measured: a shot of one frame"), "{last}");
     assert_eq!(count(last, "✓") + count(last, "✗"), 0, "{last}");
 }
+
+/// A shot shorter than the filmstrip shows every frame.
+#[test]
+fn a_short_shot_shows_every_frame_in_the_filmstrip() {
+    let (_d, h) = page("flash", &["--frames", "1-8"]);
+    for n in 1..=8 {
+        assert!(h.contains(&format!("<figcaption>frame {n}</figcaption>")), "frame {n} in the strip");
+    }
+}

@@ -171,8 +171,13 @@ mod tests {
 
     #[test]
     fn a_shot_without_static_pixels_gets_a_note_that_m2_is_unmeasured() {
-        let report =
-            |shots: Vec<ShotMetrics>| FlickerReport { fps: 24.0, gated: true, explained: false, shots, frames: vec![] };
+        let report = |shots: Vec<ShotMetrics>| FlickerReport {
+            fps: 24.0,
+            gated: true,
+            explained: false,
+            shots,
+            frames: vec![],
+        };
         assert!(notes(&report(vec![shot()])).is_empty());
         let none = ShotMetrics { m2: None, m2_pixels: 0, ..shot() };
         assert_eq!(notes(&report(vec![shot(), none.clone()])), vec![Note::M2Unmeasured]);
@@ -192,7 +197,10 @@ mod tests {
             (|s| (s.m3, s.m3_frames) = (0.1, vec![4]), "reversals 0.100 > 0 (frames [4])"),
             (|s| s.m4 = Some(1.5), "M4 1.500 JND > 1 (worst at frame 3)"),
             (|s| s.m2 = Some(0.7), "M2 0.700 L* > 0.5 (the shot of frames 1-10)"),
-            (|s| (s.m2, s.m2_frame) = (Some(0.7), Some(6)), "M2 0.700 L* > 0.5 (the shot of frames 1-10, worst at frame 6)"),
+            (
+                |s| (s.m2, s.m2_frame) = (Some(0.7), Some(6)),
+                "M2 0.700 L* > 0.5 (the shot of frames 1-10, worst at frame 6)",
+            ),
         ];
         for (set, want) in cases {
             let mut s = shot();

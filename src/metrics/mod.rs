@@ -881,7 +881,12 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
 /// values at `ln L = start + k · step`, 1 = the display's white) gives its
 /// input luminance `ln_cd_m2`: what is left is the change the eye's state
 /// does not explain. Returns the mean L* taken.
-fn subtract_prediction(lstar_out: &mut [f32], ln_cd_m2: &[f32], curve: &[f32], (start, step): (f64, f64)) -> f64 {
+fn subtract_prediction(
+    lstar_out: &mut [f32],
+    ln_cd_m2: &[f32],
+    curve: &[f32],
+    (start, step): (f64, f64),
+) -> f64 {
     if curve.is_empty() {
         return 0.0;
     }
