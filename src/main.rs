@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     cli::system::fixed_mmap_threshold();
+    cli::system::quiet_panics();
     let parsed = match cli::args::Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -17,7 +18,12 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    match cli::run(parsed) {
+    // A panic outside the library's stages is a bug: one line, no backtrace.
+    let ran = std::panic::catch_unwind(|| cli::run(parsed)).unwrap_or_else(|p| {
+        let text = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
+        Err(anyhow::anyhow!("internal error (a bug, please report it): {}", text.unwrap_or_default()))
+    });
+    match ran {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let said = cli::errors::message(&e);

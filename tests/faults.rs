@@ -49,6 +49,14 @@ fn a_fault_in_any_stage_ends_the_run_naming_the_frame() {
                 std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
                 assert_eq!(status.code(), Some(1), "{stage} {how} {threads}: {err}");
                 assert!(err.contains("frame 5") && err.contains(stage), "{stage} {how} {threads}: {err}");
+                // One clean line naming the file and frame, with the panic's
+                // text: no panic report, no backtrace.
+                assert_eq!(err.lines().filter(|l| !l.starts_with("eyetone: note")).count(), 1, "{err}");
+                assert!(err.contains("in.0005.exr: frame 5"), "{err}");
+                if how == "panic" {
+                    assert!(err.contains(&format!("injected panic in {stage}")), "the panic's text: {err}");
+                }
+                assert!(!err.contains("panicked at") && !err.contains("backtrace"), "{err}");
                 // Only whole frames, and none from the failed one on.
                 for p in pngs(&out) {
                     let n: usize = p.file_stem().unwrap().to_string_lossy()[2..].parse().unwrap();

@@ -24,3 +24,14 @@ pub(crate) fn fixed_mmap_threshold() {
         libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
     }
 }
+
+/// Panics say themselves once, in the error's own words: a panic inside a
+/// stage is caught by the library and reported as that stage's error, with
+/// the panic's text, naming the file and frame. So the default hook's text
+/// and backtrace are printed only when `RUST_BACKTRACE` asks for them.
+pub(crate) fn quiet_panics() {
+    let wanted = std::env::var("RUST_BACKTRACE").is_ok_and(|v| !v.is_empty() && v != "0");
+    if !wanted {
+        std::panic::set_hook(Box::new(|_| {}));
+    }
+}
