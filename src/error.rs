@@ -70,6 +70,20 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// Another run holds the lock of these output frames.
+    #[error("{}: another eyetone run (process {pid} on {host}, started {started}) is writing these frames; wait for it to end, or, if it is gone, remove its lock {}", output.display(), lock.display())]
+    OutputLocked {
+        /// The output pattern.
+        output: PathBuf,
+        /// The other run's lock file.
+        lock: PathBuf,
+        /// Its process id.
+        pid: u32,
+        /// Its machine.
+        host: String,
+        /// When it started, as text.
+        started: String,
+    },
     /// A statistics, state or report file is malformed or does not match.
     #[error("{path}: {reason}")]
     StateFile {

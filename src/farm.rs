@@ -268,6 +268,9 @@ pub fn render(
     let out = OutputPattern::parse(output, seq.frames.len())?;
     out.check_against(&seq)?;
     crate::output::prepare_folder(&out.path(seq.frames[0].number))?;
+    let span = crate::pipeline::frame_span(&seq);
+    let _lock = crate::output::lock::OutputLock::acquire(&out.text(), span)?;
+    crate::output::lock::remove_stale_temporaries(&out.text(), span);
     let plans: std::collections::HashMap<Option<i64>, &StateFrame> =
         state.frames.iter().map(|f| (f.plan.number, f)).collect();
     for f in &seq.frames {

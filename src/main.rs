@@ -20,7 +20,8 @@ fn main() -> ExitCode {
     };
     // A panic outside the library's stages is a bug: one line, no backtrace.
     let ran = std::panic::catch_unwind(|| cli::run(parsed)).unwrap_or_else(|p| {
-        let text = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
+        let text =
+            p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
         Err(anyhow::anyhow!("internal error (a bug, please report it): {}", text.unwrap_or_default()))
     });
     match ran {

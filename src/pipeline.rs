@@ -20,6 +20,7 @@ use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
+use crate::output::lock::{remove_stale_temporaries, OutputLock};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::{render_codes_into, CodesTarget, Rows};
@@ -92,15 +93,20 @@ fn guarded<T>(stage: &'static str, sf: &SequenceFrame, f: impl FnOnce() -> Resul
     }
 }
 
-/// Test builds only: `EYETONE_FAULT=STAGE:N[:error]` makes stage `STAGE`
-/// of frame number `N` panic (or fail), so the tests can prove every
-/// failure ends the run (tests/faults.rs). Release builds compile it out.
+/// Test builds only: `EYETONE_FAULT=STAGE:N[:error|:sleep]` makes stage
+/// `STAGE` of frame number `N` panic (or fail, or take two seconds), so the
+/// tests can prove every failure ends the run (tests/faults.rs) and hold a
+/// run mid-way (tests/lock.rs). Release builds compile it out.
 #[cfg(debug_assertions)]
 fn fault(stage: &'static str, sf: &SequenceFrame) -> Result<()> {
     let Ok(spec) = std::env::var("EYETONE_FAULT") else { return Ok(()) };
     let mut it = spec.split(':');
     let (want, n, how) = (it.next(), it.next().and_then(|v| v.parse::<i64>().ok()), it.next());
     if want == Some(stage) && n == sf.number.or(Some(0)) {
+        if how == Some("sleep") {
+            std::thread::sleep(std::time::Duration::from_secs(2));
+            return Ok(());
+        }
         if how == Some("error") {
             return Err(Error::Stage {
                 path: sf.path.clone(),
@@ -396,6 +402,9 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     let size = (first.width, first.height);
     let dts = frame_dts(&seq.frames, dt_s);
     crate::output::prepare_folder(&out.path(seq.frames[0].number))?;
+    let span = frame_span(&seq);
+    let _lock = OutputLock::acquire(&out.text(), span)?;
+    remove_stale_temporaries(&out.text(), span);
     let files = ResumeFiles::of(&out.text());
     // Resume: the frames whose PNG is on disk (a prefix: frames are written
     // in order) are neither decoded nor rendered again when the checkpoint
@@ -458,6 +467,12 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
         Report::of_run(config, (&paths.0, &paths.1), Some(calibration), 1.0 / dt_s, resumed, kept);
     report.view = Some(view);
     Ok(report)
+}
+
+/// The first and last frame number of a sequence (0 for unnumbered).
+pub(crate) fn frame_span(seq: &Sequence) -> (i64, i64) {
+    let n = |f: Option<&SequenceFrame>| f.and_then(|f| f.number).unwrap_or(0);
+    (n(seq.frames.first()), n(seq.frames.last()))
 }
 
 /// Where a run starts: how many frames' PNGs are on disk already (a prefix:

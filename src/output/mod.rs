@@ -11,6 +11,7 @@ use std::io::Write;
 use std::path::Path;
 
 mod literal_deflate;
+pub mod lock;
 
 /// Deflate effort.
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
