@@ -108,22 +108,15 @@ fn flicker_injected_into_a_passing_output_fails_check() {
     let err = failed_naming_a_frame(&check(&out, "lights-on", &report));
     assert!(err.contains("GBF_jump"), "{err}");
 
-    // A whole-frame pump of 1 L* following the small blinking light: the
-    // run's curves do not explain it, so the frame's mean L* steps by it
-    // (GBF_jump, the global metric, names the frame).
+    // A whole-frame pump of 1 L* following the small blinking light.
     let (d, out, report) = passing_blink();
     for t in 0..48usize {
         if (t * 11 / 48) % 2 == 0 {
             shift_lstar(&d.path().join(format!("f.{:04}.png", t + 1)), 1.0);
         }
     }
-    let o = check(&out, "blink", &report);
-    let err = failed_naming_a_frame(&o);
-    assert!(
-        err.contains("GBF_jump 1.0") && err.contains("worst at frame 6"),
-        "{err} {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    let err = failed_naming_a_frame(&check(&out, "blink", &report));
+    assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
 }
 
 /// Render noise moves every input pixel, so M2 has none to measure: the

@@ -79,12 +79,9 @@ fn noisy_static_holds_still_and_per_frame_mapping_does_not() {
     let hf = shot(&m, "gbf_hf");
     assert!(hf <= 0.1, "GBF_hf {hf}");
     assert!(shot(&m, "m4") <= 1.0);
-    // Per-frame mapping's curve follows the noise: with the run's report
-    // the output is measured against its own curves, so the flicker shows
-    // where it is, in the curve (M4).
     let none = run("noisy-static", &["--adaptation", "none"]);
-    let (m4, m4_none) = (shot(&m, "m4"), shot(&none, "m4"));
-    assert!(m4_none >= 5.0 * m4.max(0.05), "per-frame mapping's curve should jitter more: {m4_none} vs {m4}");
+    let hf_none = shot(&none, "gbf_hf");
+    assert!(hf_none >= 2.0 * hf, "per-frame mapping should flicker more: {hf_none} vs {hf}");
 }
 
 #[test]

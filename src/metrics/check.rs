@@ -171,13 +171,8 @@ mod tests {
 
     #[test]
     fn a_shot_without_static_pixels_gets_a_note_that_m2_is_unmeasured() {
-        let report = |shots: Vec<ShotMetrics>| FlickerReport {
-            fps: 24.0,
-            gated: true,
-            explained: false,
-            shots,
-            frames: vec![],
-        };
+        let report =
+            |shots: Vec<ShotMetrics>| FlickerReport { fps: 24.0, gated: true, shots, frames: vec![] };
         assert!(notes(&report(vec![shot()])).is_empty());
         let none = ShotMetrics { m2: None, m2_pixels: 0, ..shot() };
         assert_eq!(notes(&report(vec![shot(), none.clone()])), vec![Note::M2Unmeasured]);

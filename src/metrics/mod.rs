@@ -91,10 +91,6 @@ pub struct FrameMeasure {
     /// log2 of the rods' adaptation (scotopic cd/m²) from the report, if known.
     #[serde(default)]
     pub rod_ev: Option<f64>,
-    /// Mean L* of the frame's input through the frame's own reported tone
-    /// curve: what the eye's state explains (with `--input` and `--report`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub predicted_lstar: Option<f64>,
     /// This frame starts a shot.
     pub cut: bool,
 }
@@ -163,11 +159,6 @@ pub struct FlickerReport {
     /// false they count light changes as flicker.
     #[serde(default)]
     pub gated: bool,
-    /// The output was measured against what the run's own tone curves
-    /// predict for its input (with `--input` and a report of every frame):
-    /// GBF and M2 count only what the eye's state does not explain.
-    #[serde(default)]
-    pub explained: bool,
     /// Per shot.
     pub shots: Vec<ShotMetrics>,
     /// Per frame.
@@ -726,8 +717,7 @@ fn static_reach_px(width: usize, height: usize, fov_deg: f64) -> usize {
 
 /// The M1, M2 and M3 metrics of the shot `f` (its per-pixel accumulator `px`).
 fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bool) -> ShotMetrics {
-    // The output's mean L*, less what the frames' own curves predict when known.
-    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar - m.predicted_lstar.unwrap_or(0.0)).collect();
+    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar).collect();
     let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
     let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
     let level: Option<Vec<f64>> = f.iter().map(|m| m.input_level_ev).collect();
@@ -786,10 +776,6 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let by_number: std::collections::HashMap<Option<i64>, &crate::report::FrameReport> =
         opts.report.iter().flat_map(|r| r.frames.iter().rev().map(|f| (f.frame, f))).collect();
     let by_frame = |n: Option<i64>| by_number.get(&n).copied();
-    // With the input and a report of every frame, each frame is measured
-    // against its input through its own curve (docs/science.md §6).
-    let explained = input.is_some() && seq.frames.iter().all(|f| by_frame(f.number).is_some());
-    let curve_grid = opts.report.as_ref().map_or((0.0, 1.0), |r| (r.curve_ln_start, r.curve_ln_step));
     let mut frames: Vec<FrameMeasure> = Vec::with_capacity(seq.frames.len());
     let mut shots: Vec<ShotMetrics> = Vec::new();
     let mut shot_start = 0usize;
@@ -808,8 +794,6 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
         let mut input_level_ev = rep.map(|r| r.target_cd_m2.max(1e-7).log2());
         let mut in_ln: Option<Vec<f32>> = None;
-        let mut d = d;
-        let mut predicted_lstar = None;
         if let Some((ln, key_ev, level_ev)) = inp {
             if ln.len() != d.lstar.len() {
                 let f = input.as_ref().map_or(&sf.path, |s| &s.frames[i].path);
@@ -817,9 +801,6 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             }
             input_key_ev = Some(key_ev);
             input_level_ev = Some(level_ev);
-            if let Some(r) = rep.filter(|_| explained) {
-                predicted_lstar = Some(subtract_prediction(&mut d.lstar, &ln, &r.curve, curve_grid));
-            }
             in_ln = Some(ln);
         }
         if cut {
@@ -863,7 +844,6 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             adaptation_ev: rep.map(|r| r.adaptation_cd_m2.max(1e-7).log2()),
             cone_ev: rep.map(|r| r.cone_cd_m2.max(1e-7).log2()),
             rod_ev: rep.map(|r| r.rod_cd_m2.max(1e-7).log2()),
-            predicted_lstar,
             cut,
         });
     }
@@ -874,36 +854,7 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         curve_jitter(r, &opts.cuts, &mut shots);
     }
     let gated = frames.iter().all(|f| f.input_level_ev.is_some());
-    Ok(FlickerReport { fps, gated, explained, shots, frames })
-}
-
-/// Takes from each pixel's output L* what the frame's tone curve (display
-/// values at `ln L = start + k · step`, 1 = the display's white) gives its
-/// input luminance `ln_cd_m2`: what is left is the change the eye's state
-/// does not explain. Returns the mean L* taken.
-fn subtract_prediction(
-    lstar_out: &mut [f32],
-    ln_cd_m2: &[f32],
-    curve: &[f32],
-    (start, step): (f64, f64),
-) -> f64 {
-    if curve.is_empty() {
-        return 0.0;
-    }
-    // L* of the curve's samples, interpolated in ln L between them.
-    let at: Vec<f32> = curve.iter().map(|&v| lstar((v as f64).clamp(0.0, 1.0)) as f32).collect();
-    let last = (at.len() - 1) as f32;
-    let (start, inv) = (start as f32, 1.0 / step as f32);
-    let mut sum = 0.0f64;
-    for (o, &ln) in lstar_out.iter_mut().zip(ln_cd_m2) {
-        let x = ((ln - start) * inv).clamp(0.0, last);
-        let k = (x as usize).min(at.len().saturating_sub(2));
-        let f = x - k as f32;
-        let p = at[k] + (at[(k + 1).min(at.len() - 1)] - at[k]) * f;
-        *o -= p;
-        sum += p as f64;
-    }
-    sum / lstar_out.len().max(1) as f64
+    Ok(FlickerReport { fps, gated, shots, frames })
 }
 
 /// M4 from the report's curves: per shot, the largest [`turn_back`] in
