@@ -105,6 +105,10 @@ pub struct FrameReport {
     /// left out: the frame was written opaque.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub alpha_ignored: bool,
+    /// The frame had no valid sample (NaN, infinite or negative where it was
+    /// not black): shown black, and the eye held its state through it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub eye_held: bool,
 }
 
 impl FrameReport {
@@ -148,6 +152,7 @@ impl FrameReport {
             times,
             file_nits_per_unit: None,
             alpha_ignored: false,
+            eye_held: plan.eye_held,
         }
     }
 }
@@ -320,6 +325,32 @@ impl Report {
                 } else {
                     format!(" (frames {})", frame_list(&ignored))
                 }
+            ));
+        }
+        let held: Vec<i64> = self.frames.iter().filter(|f| f.eye_held).filter_map(|f| f.frame).collect();
+        if self.frames.iter().any(|f| f.eye_held) {
+            notes.push(format!(
+                "{} frame(s) hold no valid pixel, only NaN, infinite or negative ones ({}): shown black, \
+                 and the eye held its state through them, as a failed render is missing data, not darkness",
+                self.frames.iter().filter(|f| f.eye_held).count(),
+                if held.is_empty() { "a single file".into() } else { frame_list(&held) }
+            ));
+        }
+        let damaged: Vec<&FrameReport> = self
+            .frames
+            .iter()
+            .filter(|f| !f.eye_held && f.bad_pixels.nan + f.bad_pixels.inf + f.bad_pixels.negative > 0)
+            .collect();
+        if !damaged.is_empty() {
+            let sum = |k: fn(&BadPixels) -> u64| damaged.iter().map(|f| k(&f.bad_pixels)).sum::<u64>();
+            let numbers: Vec<i64> = damaged.iter().filter_map(|f| f.frame).collect();
+            notes.push(format!(
+                "{} frame(s) have bad pixels ({} NaN, {} infinite, {} negative in all; frames {}): read as 0",
+                damaged.len(),
+                sum(|b| b.nan),
+                sum(|b| b.inf),
+                sum(|b| b.negative),
+                frame_list(&numbers)
             ));
         }
         if let Some(c) = self.calibration.as_ref().filter(|c| !c.disagreeing_frames.is_empty()) {

@@ -122,6 +122,9 @@ pub struct FramePlan {
     /// acuity runs.
     #[serde(default, skip_serializing_if = "Option::is_none", with = "cells_base64")]
     pub acuity_rate: Option<Vec<f32>>,
+    /// The frame had no valid sample: the eye held its state through it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub eye_held: bool,
 }
 
 /// Per-cell values in state files as base64 of their little-endian bytes:
@@ -582,7 +585,24 @@ impl Planner {
     /// the step: the displayed adaptation level is the model's
     /// ([`FramePlan::display_adaptation_cd_m2`]), with no limit on top
     /// unless `--max-speed` asks for one.
+    ///
+    /// A frame without one valid sample (every pixel NaN, infinite or
+    /// negative: a render's failed frame) is missing data, not darkness:
+    /// it is shown black, and the eye holds its state through it, so the
+    /// frames after it are planned as if it were not there
+    /// ([`FramePlan::eye_held`], docs/science.md §0).
     pub fn plan(&mut self, stats: &FrameStats, dt_s: f64) -> FramePlan {
+        if stats.has_no_valid_samples() {
+            let kept = self.state.clone();
+            let mut plan = self.plan_step(stats, 0.0);
+            self.state = kept;
+            plan.eye_held = true;
+            return plan;
+        }
+        self.plan_step(stats, dt_s)
+    }
+
+    fn plan_step(&mut self, stats: &FrameStats, dt_s: f64) -> FramePlan {
         let first = self.state.eye.is_none();
         let cut_score = if first { 0.0 } else { stats.structure.change_from(&self.state.prev_structure) };
         let cut = !first && self.is_cut_scored(stats, cut_score);
@@ -660,6 +680,7 @@ impl Planner {
             cells: [self.view.cells_x, self.view.cells_y],
             veil_cd_m2: None,
             acuity_rate: None,
+            eye_held: false,
         };
         (plan.veil_cd_m2, plan.acuity_rate) =
             cell_effects(&plan, stats, &self.view, veiled.map(|v| v.veil_cd_m2));

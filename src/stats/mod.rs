@@ -123,6 +123,14 @@ pub struct Analyser {
 }
 
 impl FrameStats {
+    /// Whether the frame holds no light but sanitised pixels (NaN,
+    /// infinite or negative, read as 0): a failed render, nothing to adapt
+    /// to. A frame that is black and has no bad pixel is darkness.
+    pub fn has_no_valid_samples(&self) -> bool {
+        let bad = self.bad.nan + self.bad.inf + self.bad.negative;
+        bad > 0 && self.lum_max_cd_m2 <= 0.0
+    }
+
     /// A frame's identity (number, size, sanitised pixels, content hash)
     /// with no statistics, for a stage whose plans were made from the
     /// frame's statistics elsewhere (the farm's `render`).
