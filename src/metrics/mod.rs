@@ -754,12 +754,16 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     }
 }
 
-/// Measures a written PNG sequence.
-pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
-    // The input is read with the run's calibration unless told otherwise.
+/// `opts` reading the input with the run's calibration unless they say otherwise.
+fn with_run_calibration(opts: &FlickerOptions) -> FlickerOptions {
     let run_nits = opts.report.as_ref().and_then(|r| r.calibration.as_ref()).map(|c| c.nits_per_unit);
     let read = ReadOptions { nits_per_unit: opts.read.nits_per_unit.or(run_nits), ..opts.read.clone() };
-    let opts = &FlickerOptions { read, ..opts.clone() };
+    FlickerOptions { read, ..opts.clone() }
+}
+
+/// Measures a written PNG sequence.
+pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
+    let opts = &with_run_calibration(opts);
     let seq = Sequence::discover_in(output, opts.frames, &["png"])?;
     let fps = opts.fps.or(opts.report.as_ref().map(|r| r.fps)).unwrap_or(24.0);
     let input = match &opts.input {
