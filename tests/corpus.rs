@@ -15,11 +15,7 @@ fn corpus(rel: &str) -> PathBuf {
 
 /// The frames `map` (default options) starts a shot at, from its report.
 fn cuts_of(input: &str) -> Vec<i64> {
-    let d = tempfile::tempdir().unwrap();
-    let report = d.path().join("r.json");
-    let out = d.path().join("f.%04d.png");
-    eyetone_ok(&["map", input, "-o", out.to_str().unwrap(), "--report", report.to_str().unwrap(), "-q"]);
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let (r, _) = map_report(input, &[]);
     r["cuts"].as_array().unwrap().iter().map(|c| c.as_i64().unwrap()).collect()
 }
 
@@ -51,19 +47,7 @@ fn fogs_default_view_is_its_left_one_by_name() {
 fn the_evalglare_fisheye_is_not_a_forty_degree_picture() {
     // VIEW= -vta -vv 182 -vh 182: pcond's cell grid of a 182° angle.
     let pic = corpus("radiance/resources/evalglare/testimage.hdr");
-    let d = tempfile::tempdir().unwrap();
-    let report = d.path().join("r.json");
-    let out = d.path().join("o.png");
-    eyetone_ok(&[
-        "map",
-        pic.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let (r, _) = map_report(pic.to_str().unwrap(), &[]);
     assert_eq!(r["view"]["source"], "file");
     assert!((r["view"]["fov_deg"].as_f64().unwrap() - 115.6).abs() < 0.1, "{}", r["view"]);
 }

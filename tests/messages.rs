@@ -153,18 +153,8 @@ fn a_single_files_digits_are_no_frame_number() {
     let d = tempfile::tempdir().unwrap();
     let file = d.path().join("Rec709_YC.exr");
     std::fs::copy(seq("flash").replace("%04d", "0003"), &file).unwrap();
-    let report = d.path().join("r.json");
+    let (r, _) = map_report(file.to_str().unwrap(), &[]);
     let out = d.path().join("o.png");
-    eyetone_ok(&[
-        "map",
-        file.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert!(r["frames"][0]["frame"].is_null(), "{}", r["frames"][0]["frame"]);
     // A message about it names the file, and no frame 709.
     std::fs::write(&file, b"v/1\x01 not an exr").unwrap();

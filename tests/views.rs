@@ -71,21 +71,10 @@ fn write_radiance(path: &Path, view: &str, (w, h): (usize, usize)) {
 
 /// The run's field of view and its source, from `map --report`.
 fn view_of(file: &Path, extra: &[&str]) -> (f64, String, String) {
-    let d = tempfile::tempdir().unwrap();
-    let report = d.path().join("r.json");
-    let out = d.path().join("o.png");
-    let mut args = vec!["map", file.to_str().unwrap(), "-o", out.to_str().unwrap()];
-    args.extend_from_slice(&["-q", "--report", report.to_str().unwrap()]);
-    args.extend_from_slice(extra);
-    let o = eyetone_ok(&args);
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let (r, err) = map_report(file.to_str().unwrap(), extra);
     let v = &r["view"];
     assert_eq!(v["fov_deg"], r["config"]["fov_deg"], "the run used it");
-    (
-        v["fov_deg"].as_f64().unwrap(),
-        v["source"].as_str().unwrap().to_string(),
-        String::from_utf8_lossy(&o.stderr).into(),
-    )
+    (v["fov_deg"].as_f64().unwrap(), v["source"].as_str().unwrap().to_string(), err)
 }
 
 #[test]

@@ -33,6 +33,19 @@ pub fn eyetone_ok(args: &[&str]) -> Output {
     out
 }
 
+/// Maps `input` with `extra` options into a fresh folder (frames as
+/// `f.%04d.png`); gives the run's `--report` and its stderr.
+pub fn map_report(input: &str, extra: &[&str]) -> (serde_json::Value, String) {
+    let d = tempfile::tempdir().unwrap();
+    let (out, report) = (d.path().join("f.%04d.png"), d.path().join("r.json"));
+    let mut args =
+        vec!["map", input, "-o", out.to_str().unwrap(), "-q", "--report", report.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = eyetone_ok(&args);
+    let r = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    (r, String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
 /// A decoded PNG: width, height, channels, samples scaled to [0, 1].
 pub struct Png {
     pub width: usize,
