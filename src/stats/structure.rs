@@ -61,7 +61,7 @@ impl Structure {
     /// How much the structure changed from `prev` to `self`: `1 − r`, where
     /// `r` is the largest correlation of the two grids over shifts of up to
     /// [`MAX_SHIFT`] blocks each way (0 = the same edges, 1 = unrelated),
-    /// times the share of the frame whose edges it is about ([`coverage`]
+    /// times the share of the frame whose edges it is about ([`Structure::coverage`]
     /// over [`FULL_COVERAGE`], at most 1). Grids without edges, or of
     /// different sizes, score 0: there is nothing to compare, and a missed
     /// cut costs less than a false one.
@@ -102,7 +102,7 @@ impl Structure {
         }
     }
 
-    /// The fraction of blocks that hold an edge ([`EDGE_LN`]) in `self` or
+    /// The fraction of blocks that hold an edge (high-pass at least 0.06 ln) in `self` or
     /// in `prev` (grids of one size).
     pub fn coverage(&self, prev: &Structure) -> f64 {
         let edge = (EDGE_LN / STEP_LN).round() as i32;
