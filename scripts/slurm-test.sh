@@ -114,8 +114,8 @@ for f in ok.analyze.0 ok.analyze.1 ok.analyze.2 ok.analyze.3 ok.plan ok.render.0
 done
 if [ $fail -ne 0 ]; then cat "$work/log/"*.out "$work/log/slurmctld.log" 2>/dev/null | tail -40; exit 1; fi
 "$bin" map "$input" -o "$out/map/f.%04d.png" -q
-# map keeps its resume checkpoint beside the frames; the farm has none.
-if diff -r -x .eyetone-checkpoint.json "$out/farm" "$out/map" >/dev/null; then
+# map keeps its resume checkpoint and journal beside the frames; the farm has none.
+if diff -r -x '*.eyetone-checkpoint.json' -x '*.eyetone-frames.jsonl' "$out/farm" "$out/map" >/dev/null; then
     echo "slurm: $(ls "$out/farm" | wc -l) frames from 4+1+4 jobs are byte-identical to eyetone map"
 else
     echo "slurm: outputs differ from eyetone map"; exit 1
