@@ -53,14 +53,6 @@ fn single_byte_mutants_of_dwa_files_decode_or_are_refused() {
     }
 }
 
-/// Peak resident memory of the children waited for so far, bytes.
-fn children_peak_rss() -> u64 {
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: getrusage writes one rusage into the struct we own.
-    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) };
-    u.ru_maxrss as u64 * 1024
-}
-
 #[test]
 fn a_tiny_file_declaring_a_huge_frame_is_refused_before_allocating() {
     let d = tempfile::tempdir().unwrap();

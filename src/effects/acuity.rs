@@ -93,8 +93,10 @@ pub struct Blur {
     /// which saves a pass over the frame and a quarter frame of memory.
     banded: bool,
     top: usize,
+    /// Where each level is tapped for each full-resolution column (a row's
+    /// tap is made as the row is: a level of taps a frame tall would cost
+    /// more than the frame on a tall, thin one).
     col_taps: Vec<Vec<Tap>>,
-    row_taps: Vec<Vec<Tap>>,
     up: CellUpsampler,
     rate: Vec<f32>,
 }
@@ -160,14 +162,13 @@ impl Blur {
                 })
                 .collect()
         };
-        let (col_taps, row_taps) = (taps(width, |l| l.w), taps(height, |l| l.h));
+        let col_taps = taps(width, |l| l.w);
         Some(Blur {
             width,
             top: levels.len() - 1,
             levels,
             banded,
             col_taps,
-            row_taps,
             up: CellUpsampler::new(nx, ny, width, height),
             rate: rate.to_vec(),
         })
@@ -269,7 +270,8 @@ impl Blur {
         if e_max > 0 {
             let first = (e_min as usize - 1).max(1);
             for (e, dst) in rows.iter_mut().enumerate().take(e_max as usize + 1).skip(first) {
-                let (l, tap) = (&self.levels[e], self.row_taps[e][y]);
+                let l = &self.levels[e];
+                let tap = Tap::new((y as f32 + 0.5) / (1usize << e) as f32 - 0.5, l.h);
                 let (i0, i1) = (tap.i0 as usize, tap.i1 as usize);
                 let lerp = |d: &mut Vec<f32>, a: &[f32], b: &[f32]| {
                     d.clear();

@@ -21,6 +21,16 @@ pub fn is_resume_file(name: &str) -> bool {
         && (name.ends_with(".eyetone-checkpoint.json") || name.ends_with(".eyetone-frames.jsonl"))
 }
 
+/// Peak resident memory of the children waited for so far, bytes (the
+/// largest child's: tests in one binary share it, so a binary holds tests
+/// of one scale).
+pub fn children_peak_rss() -> u64 {
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage writes one rusage into the struct we own.
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) };
+    u.ru_maxrss as u64 * 1024
+}
+
 /// Runs the `eyetone` binary with `args`.
 pub fn eyetone(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_eyetone")).args(args).output().expect("run eyetone")
