@@ -26,6 +26,15 @@ fn spawn(args: &[&str], hold: Option<i64>) -> Child {
     c.spawn().unwrap()
 }
 
+/// Whether this build has the fault hook that holds a run (debug
+/// assertions, as `cargo test` builds); says so when it has not.
+fn held_runs_possible() -> bool {
+    if !cfg!(debug_assertions) {
+        eprintln!("not run: a build without debug assertions has no hook to hold a run");
+    }
+    cfg!(debug_assertions)
+}
+
 fn finish(c: Child) -> (Option<i32>, String) {
     let o = c.wait_with_output().unwrap();
     (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
@@ -51,8 +60,8 @@ fn wait_for(what: &str, f: impl Fn() -> bool) {
 
 #[test]
 fn a_second_run_into_a_live_runs_frames_is_refused_naming_it() {
-    if !cfg!(debug_assertions) {
-        return; // the hold needs the test build's fault hook
+    if !held_runs_possible() {
+        return;
     }
     let d = tempfile::tempdir().unwrap();
     let input = input(d.path());
@@ -82,7 +91,7 @@ fn a_second_run_into_a_live_runs_frames_is_refused_naming_it() {
 
 #[test]
 fn two_runs_started_together_one_writes() {
-    if !cfg!(debug_assertions) {
+    if !held_runs_possible() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
@@ -138,7 +147,7 @@ fn a_killed_runs_lock_and_temporaries_are_taken_over() {
 
 #[test]
 fn farm_chunks_of_other_ranges_render_side_by_side() {
-    if !cfg!(debug_assertions) {
+    if !held_runs_possible() {
         return;
     }
     let d = tempfile::tempdir().unwrap();

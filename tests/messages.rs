@@ -123,6 +123,8 @@ fn an_output_that_cannot_be_made_says_which_folder_and_why() {
         assert_eq!(o.status.code(), Some(1));
         let e = stderr(&o);
         assert!(e.contains("ro/sub: cannot create the output folder") && e.contains("not writable"), "{e}");
+    } else {
+        eprintln!("not run: this user (root) can write into a read-only folder");
     }
 }
 
