@@ -122,7 +122,15 @@ fn io_floor(input: &str, out: &Path) -> f64 {
         for p in fr.rgb {
             planes.give(p);
         }
-        let c = Codes { width, height, bit_depth: BitDepth::Eight, data, channels: 3 };
+        let c = Codes {
+            width,
+            height,
+            bit_depth: BitDepth::Eight,
+            data,
+            channels: 3,
+            colour: Default::default(),
+            gamut_mapped_px: 0,
+        };
         let png = encode_codes_into(&c, eyetone::output::Compression::Fast, pngs.take()).unwrap();
         codes.give(c.data);
         write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &png, f.number).unwrap();

@@ -342,6 +342,7 @@ pub fn thumbnail(png: &Path, number: Option<i64>, width: usize) -> Result<Vec<u8
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = dec.read_info().map_err(|e| err(e.to_string()))?;
     let mut buf = vec![0; reader.output_buffer_size()];
+    let colour = crate::colour::display::PngColour::of_png(reader.info());
     let info = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
     let (w, h, ch) = (info.width as usize, info.height as usize, info.color_type.samples());
     let k = w.div_ceil(width.max(1)).max(1);
@@ -370,6 +371,8 @@ pub fn thumbnail(png: &Path, number: Option<i64>, width: usize) -> Result<Vec<u8
         bit_depth: crate::quantise::BitDepth::Eight,
         data: out,
         channels: 3,
+        colour,
+        gamut_mapped_px: 0,
     };
     crate::output::encode_codes(&codes, crate::output::Compression::Balanced).map_err(err)
 }

@@ -24,7 +24,7 @@ use crate::output::lock::{remove_stale_temporaries, OutputLock};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::{frame_time_s, FramePlan, Planner};
 use crate::render::{render_codes_into, CodesTarget, Rows};
-use crate::report::{absolute, FrameReport, Report, Resumed, RunCalibration, StageTimes};
+use crate::report::{absolute, FrameColour, FrameReport, Report, Resumed, RunCalibration, StageTimes};
 use crate::resume::{read_journal, Checkpoint, ResumeFiles, Saver, CHECKPOINT_VERSION};
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
@@ -294,6 +294,7 @@ impl Worker<'_> {
         let codes = render_codes_into(&p.frame, &p.plan, target);
         times.render_ms = ms(t);
         let (file_nits_per_unit, alpha_ignored) = (p.frame.file_nits_per_unit, p.frame.alpha_ignored);
+        let colour = FrameColour::new(&p.frame.colour, codes.gamut_mapped_px, codes.width * codes.height);
         recycle(p.frame, &self.pools.planes);
         let t = Instant::now();
         let sf = &self.seq.frames[p.index];
@@ -315,6 +316,7 @@ impl Worker<'_> {
                     FrameReport::new(&p.stats, &p.plan, &absolute(&sf.path), &absolute(&path), times);
                 report.file_nits_per_unit = file_nits_per_unit;
                 report.alpha_ignored = alpha_ignored;
+                report.colour = Some(colour);
                 enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
             }
             Err(reason) => {

@@ -2,18 +2,24 @@
 //! bits), exact to the curve by table (the render stage's last step and the
 //! PNG encoder's input). A leaf module: rendering and output both use it.
 
+use crate::colour::display::{PngColour, Transfer};
 use crate::colour::srgb_oetf;
 use serde::{Deserialize, Serialize};
 
-/// Display-linear RGB of one frame, interleaved, 1.0 = the display's peak.
+/// Display-linear RGB of one frame, interleaved, in the display's primaries
+/// and gamut: 1.0 = the display's peak for sRGB and Display P3; for
+/// Rec.2100 PQ light over 10,000 cd/m², for HLG scene light (what the
+/// display's transfer function encodes).
 #[derive(Debug, Clone)]
 pub struct DisplayImage {
     /// Width in pixels.
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// `R, G, B` per pixel, display-linear, not clipped.
+    /// `R, G, B` per pixel.
     pub rgb: Vec<f32>,
+    /// The display the image is for.
+    pub colour: PngColour,
 }
 
 /// PNG sample depth.
@@ -66,10 +72,10 @@ impl Quantiser {
     /// A quantiser to `max_code` with buckets of `2^shift` float steps from
     /// the first edge's bucket up to 1.0, or (`whole`) from 0 over every
     /// non-negative float up to +∞ and beyond.
-    fn new(max_code: u32, shift: u32, whole: bool) -> Quantiser {
+    fn new(max_code: u32, shift: u32, whole: bool, eotf: fn(f64) -> f64) -> Quantiser {
         let mut edges: Vec<f32> = (1..=max_code)
             .map(|k| {
-                let e = crate::colour::srgb_eotf((k as f64 - 0.5) / max_code as f64);
+                let e = eotf((k as f64 - 0.5) / max_code as f64);
                 let f = e as f32;
                 if (f as f64) < e {
                     f32::from_bits(f.to_bits() + 1) // the next float up (e > 0)
@@ -150,11 +156,28 @@ fn planar8([r, g, b]: [&[f32]; 3], out: &mut [u8], code: impl Fn(f32) -> u32) {
 }
 
 fn quantiser(bits: BitDepth) -> &'static Quantiser {
-    static Q8: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
-    static Q16: std::sync::OnceLock<Quantiser> = std::sync::OnceLock::new();
+    quantiser_for(Transfer::Srgb, bits)
+}
+
+/// The quantiser of a transfer function at a depth, made once.
+fn quantiser_for(transfer: Transfer, bits: BitDepth) -> &'static Quantiser {
+    use std::sync::OnceLock;
+    static TABLES: [OnceLock<Quantiser>; 6] = [const { OnceLock::new() }; 6];
+    let eotf: fn(f64) -> f64 = match transfer {
+        Transfer::Srgb => crate::colour::srgb_eotf,
+        Transfer::Pq => crate::colour::display::pq_decode,
+        Transfer::Hlg => crate::colour::display::hlg_inverse_oetf,
+    };
+    let t = match transfer {
+        Transfer::Srgb => 0,
+        Transfer::Pq => 2,
+        Transfer::Hlg => 4,
+    };
     match bits {
-        BitDepth::Eight => Q8.get_or_init(|| Quantiser::new(255, 15, true)),
-        BitDepth::Sixteen => Q16.get_or_init(|| Quantiser::new(65535, 11, false)),
+        BitDepth::Eight => {
+            TABLES[t].get_or_init(|| Quantiser::new(255, 15, transfer == Transfer::Srgb, eotf))
+        }
+        BitDepth::Sixteen => TABLES[t + 1].get_or_init(|| Quantiser::new(65535, 11, false, eotf)),
     }
 }
 
@@ -187,6 +210,10 @@ pub struct Codes {
     pub data: Vec<u8>,
     /// 3 (RGB) or 4 (RGB and straight alpha).
     pub channels: usize,
+    /// The display the codes are for (which chunks the PNG carries).
+    pub colour: PngColour,
+    /// Pixels that gamut mapping moved when the codes were rendered.
+    pub gamut_mapped_px: u64,
 }
 
 impl Codes {
@@ -253,6 +280,32 @@ pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut 
     }
 }
 
+/// [`quantise_clean_planar_into`] for a display's transfer function.
+pub(crate) fn quantise_display_row(
+    rgb: &[Vec<f32>; 3],
+    transfer: Transfer,
+    bit_depth: BitDepth,
+    out: &mut [u8],
+) {
+    if transfer == Transfer::Srgb {
+        return quantise_clean_planar_into(rgb, bit_depth, out);
+    }
+    let q = quantiser_for(transfer, bit_depth);
+    let [r, g, b] = rgb;
+    let px = r.iter().zip(g).zip(b);
+    match bit_depth {
+        BitDepth::Eight => planar8([r, g, b], out, |v| q.code(v)),
+        BitDepth::Sixteen => {
+            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
+                let [r, g, b] = [q.code(r) as u16, q.code(g) as u16, q.code(b) as u16];
+                o[..2].copy_from_slice(&r.to_be_bytes());
+                o[2..4].copy_from_slice(&g.to_be_bytes());
+                o[4..].copy_from_slice(&b.to_be_bytes());
+            }
+        }
+    }
+}
+
 /// [`quantise_planar_into`] of samples that are all +0 or positive, none
 /// NaN (as the renderer's scaling leaves them): the same codes, with a
 /// compare and select less per 8-bit sample. Scalar: one 8-byte table load
@@ -270,16 +323,35 @@ pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDept
     }
 }
 
-/// Quantises a display-linear image (in parallel).
+/// Quantises a display image (in parallel) by its display's transfer function.
 pub fn quantise(img: &DisplayImage, bit_depth: BitDepth) -> Codes {
     use rayon::prelude::*;
     const CHUNK: usize = 1 << 14;
     let b = bit_depth.bytes();
     let mut data = vec![0u8; img.rgb.len() * b];
-    data.par_chunks_mut(CHUNK * b)
-        .zip(img.rgb.par_chunks(CHUNK))
-        .for_each(|(o, v)| quantise_into(v, bit_depth, o));
-    Codes { width: img.width, height: img.height, bit_depth, data, channels: 3 }
+    let transfer = img.colour.space.transfer();
+    data.par_chunks_mut(CHUNK * b).zip(img.rgb.par_chunks(CHUNK)).for_each(|(o, v)| {
+        if transfer == Transfer::Srgb {
+            quantise_into(v, bit_depth, o)
+        } else {
+            let q = quantiser_for(transfer, bit_depth);
+            for (o, &v) in o.chunks_exact_mut(b).zip(v) {
+                match bit_depth {
+                    BitDepth::Eight => o[0] = q.code(v) as u8,
+                    BitDepth::Sixteen => o.copy_from_slice(&(q.code(v) as u16).to_be_bytes()),
+                }
+            }
+        }
+    });
+    Codes {
+        width: img.width,
+        height: img.height,
+        bit_depth,
+        data,
+        channels: 3,
+        colour: img.colour,
+        gamut_mapped_px: 0,
+    }
 }
 
 #[cfg(test)]

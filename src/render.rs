@@ -1,9 +1,11 @@
 //! Rendering one frame from its plan: acuity blur → veil → colour loss →
-//! tone curve (docs/science.md §4 order), giving display-linear RGB (1.0 = Ldmax).
+//! tone curve (docs/science.md §4 order) → the display's primaries, gamut
+//! and transfer, giving display-linear RGB (1.0 = Ldmax) or its codes.
 //! A pure function of the frame, its statistics and its plan, so any frame
 //! can be rendered alone and gives the same bytes (docs/architecture.md).
 
 use crate::buffers::{Buffers, Recycler};
+use crate::colour::display::{Finish, PngColour};
 use crate::config::Quality;
 use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
@@ -11,9 +13,10 @@ use crate::effects::{acuity, glare, scotopic};
 use crate::input::Frame;
 use crate::plan::FramePlan;
 pub use crate::quantise::DisplayImage;
-use crate::quantise::{quantise_clean_planar_into, BitDepth, Codes};
+use crate::quantise::{quantise_display_row, BitDepth, Codes};
 pub use crate::rows::Rows;
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The tone curve as rendering evaluates it: by formula (`exact`) or from a
 /// table indexed by the float's bits (`balanced`, `fast`); gives `display value / L`.
@@ -130,6 +133,7 @@ pub fn render(frame: &Frame, plan: &FramePlan) -> DisplayImage {
     let r = Renderer::new(frame, plan, Buffers::FRESH, Rows::Parallel, crate::simd::avx2());
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
+    let colour = r.png_colour(plan);
     Rows::Parallel.for_each_init(
         &mut out,
         w * 3,
@@ -142,7 +146,7 @@ pub fn render(frame: &Frame, plan: &FramePlan) -> DisplayImage {
             }
         },
     );
-    DisplayImage { width: w, height: frame.height, rgb: out }
+    DisplayImage { width: w, height: frame.height, rgb: out, colour }
 }
 
 /// Renders and quantises in one pass, row by row, so the display-linear
@@ -205,13 +209,16 @@ fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, a
         || r.scratch(),
         |scratch, y, out| {
             r.row(y, scratch);
-            quantise_clean_planar_into(&scratch.rgb, bit_depth, out);
+            quantise_display_row(&scratch.rgb, r.finish.transfer(), bit_depth, out);
         },
     );
+    let colour = r.png_colour(plan);
+    let gamut_mapped_px = r.gamut_mapped_px.into_inner();
     if let Some(blur) = r.blur {
         blur.recycle(pyramid);
     }
-    let codes = Codes { width: w, height: frame.height, bit_depth, data, channels: 3 };
+    let codes =
+        Codes { width: w, height: frame.height, bit_depth, data, channels: 3, colour, gamut_mapped_px };
     match r.alpha {
         Some(alpha) => codes.with_alpha(alpha),
         None => codes,
@@ -250,6 +257,10 @@ struct Renderer<'a> {
     colour_scale: f32,
     weights: [f32; 3],
     curve: CurveEval<'a>,
+    /// The display's primaries, gamut and transfer.
+    finish: Finish,
+    /// Pixels the gamut mapping moved, over the rows so far.
+    gamut_mapped_px: AtomicU64,
     /// Rows with AVX2 (only ever true when the CPU has it).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     avx2: bool,
@@ -287,6 +298,13 @@ impl<'a> Renderer<'a> {
             colour_scale: plan.colour_lum_scale as f32,
             weights: frame.scotopic_weights,
             curve: CurveEval::new(&plan.curve, plan.quality),
+            finish: Finish::new(
+                plan.display.space,
+                plan.display.gamut,
+                plan.display.ld_max_cd_m2,
+                plan.curve.display_black_cd_m2(),
+            ),
+            gamut_mapped_px: AtomicU64::new(0),
             avx2: avx2 && crate::simd::avx2(),
         }
     }
@@ -381,26 +399,23 @@ impl<'a> Renderer<'a> {
         }
         // `v(L)/L` per pixel (0 where there is no light), then the scaling.
         self.curve.scale_row(&mut s.lum);
-        // Every value left +0 or positive, none NaN (an overflowed blur's
-        // ∞ · 0): what the quantiser's clean path needs, here four at a time.
-        let clean = |c: f32, k: f32| {
-            let v = c.max(0.0) * k;
-            if v > 0.0 {
-                v
-            } else {
-                0.0
-            }
-        };
         if straight {
             for (k, &i) in s.lum.iter_mut().zip(&s.inv_alpha) {
                 *k *= i;
             }
         }
-        for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(&s.lum) {
-            *r = clean(*r, k);
-            *g = clean(*g, k);
-            *b = clean(*b, k);
+        // Every value left +0 or positive, none NaN (an overflowed blur's
+        // ∞ · 0): what the quantiser's clean path needs.
+        let moved = self.finish.row(r, g, b, &s.lum);
+        if moved > 0 {
+            self.gamut_mapped_px.fetch_add(moved, Ordering::Relaxed);
         }
+    }
+
+    /// What the PNG says about the display rendered for.
+    fn png_colour(&self, plan: &FramePlan) -> PngColour {
+        let d = &plan.display;
+        PngColour { space: d.space, peak_cd_m2: d.ld_max_cd_m2, black_cd_m2: d.ld_min_cd_m2() }
     }
 }
 

@@ -2,6 +2,7 @@
 //! the tone curve sampled on the global grid, which effects ran and why,
 //! and the time each stage took.
 
+use crate::colour::{Chromaticities, InputColour, SpaceSource, WhiteBalance};
 use crate::config::Config;
 use crate::input::BadPixels;
 use crate::plan::{CurveMode, EffectDecision, FramePlan};
@@ -109,6 +110,41 @@ pub struct FrameReport {
     /// not black): shown black, and the eye held its state through it.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub eye_held: bool,
+    /// How the frame's colour was read and brought to the display (`None`
+    /// for a frame replayed from a checkpoint).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<FrameColour>,
+}
+
+/// A frame's colour pipeline: the input space and where it came from, the
+/// adaptation of its white, and how much of it the gamut mapping moved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameColour {
+    /// The input space's name (`rec709`, `aces2065-1`, …, `radiance`, or `custom`).
+    pub input_space: String,
+    /// Where the space came from: `file`, `option`, `assumed` (the format's
+    /// standard), or `unusable` (the file's could not be used: the standard).
+    pub input_source: SpaceSource,
+    /// The input's primaries and white, CIE xy.
+    pub chromaticities: Chromaticities,
+    /// The adaptation of the input's white to the display's D65.
+    pub white_balance: WhiteBalance,
+    /// Fraction of the frame's pixels the gamut mapping moved (0 … 1).
+    pub gamut_mapped_fraction: f64,
+}
+
+impl FrameColour {
+    /// The colour of a frame read as `colour`, of `pixels` pixels of which
+    /// gamut mapping moved `moved`.
+    pub fn new(colour: &InputColour, moved: u64, pixels: usize) -> FrameColour {
+        FrameColour {
+            input_space: colour.space_name().into(),
+            input_source: colour.source,
+            chromaticities: colour.primaries,
+            white_balance: colour.white_balance,
+            gamut_mapped_fraction: moved as f64 / pixels.max(1) as f64,
+        }
+    }
 }
 
 impl FrameReport {
@@ -153,6 +189,7 @@ impl FrameReport {
             file_nits_per_unit: None,
             alpha_ignored: false,
             eye_held: plan.eye_held,
+            colour: None,
         }
     }
 }
@@ -252,6 +289,63 @@ impl Report {
         }
     }
 
+    /// What the stderr says of the run's colour: the input space when it is
+    /// not plain Rec.709, and why; a file's unusable chromaticities.
+    fn colour_notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        let coloured: Vec<(&FrameReport, &FrameColour)> =
+            self.frames.iter().filter_map(|f| f.colour.as_ref().map(|c| (f, c))).collect();
+        let Some((_, first)) = coloured.first() else { return notes };
+        let numbers = |keep: &dyn Fn(&FrameColour) -> bool| -> String {
+            let n: Vec<i64> = coloured.iter().filter(|(_, c)| keep(c)).filter_map(|(f, _)| f.frame).collect();
+            if n.is_empty() {
+                "a single file".into()
+            } else {
+                format!("frames {}", frame_list(&n))
+            }
+        };
+        let unusable = |c: &FrameColour| c.input_source == SpaceSource::Unusable;
+        if coloured.iter().any(|(_, c)| unusable(c)) {
+            notes.push(format!(
+                "the file's chromaticities cannot be used (not finite, or a singular or ill-conditioned matrix; {}): \
+                 read as {}, the format's standard; --input-space names the right one",
+                numbers(&unusable),
+                coloured.iter().find(|(_, c)| unusable(c)).map_or("rec709", |(_, c)| c.input_space.as_str())
+            ));
+        }
+        let why = |c: &FrameColour| match c.input_source {
+            SpaceSource::File => "the file's own",
+            SpaceSource::Option => "--input-space",
+            SpaceSource::Assumed => "the format's standard: the file names none",
+            SpaceSource::Unusable => "the format's standard",
+        };
+        let plain = first.input_space == "rec709" && first.input_source != SpaceSource::Option;
+        if !plain && !unusable(first) {
+            let white = match first.white_balance {
+                WhiteBalance::None => "its white kept as it is (--white-balance none)".to_string(),
+                wb if first.input_space == "rec709"
+                    || ["rec2020", "p3-d65"].contains(&first.input_space.as_str()) =>
+                {
+                    format!("white D65 already ({} adaptation a no-op)", wb.name())
+                }
+                wb => format!("its white adapted to the display's D65 by {}", wb.name()),
+            };
+            notes.push(format!("the frames are read in {} ({}), {white}", first.input_space, why(first)));
+        }
+        let moved = coloured.iter().map(|(_, c)| c.gamut_mapped_fraction).fold(0.0, f64::max);
+        let gamut = self.config.display.gamut;
+        if moved > 0.0 && gamut != crate::colour::GamutMapping::Clip {
+            notes.push(format!(
+                "gamut mapping ({}) moved up to {:.1} % of a frame's pixels, colours past the {} display's \
+                 peak or gamut, keeping their hue (--gamut clip clips each channel instead)",
+                gamut.name(),
+                100.0 * moved,
+                self.config.display.space
+            ));
+        }
+        notes
+    }
+
     /// Several reports of one shot (a farm's `render --report` chunks) as
     /// one, frames in order; refused when they are not of one shot.
     pub fn merged(mut parts: Vec<(String, Report)>) -> std::result::Result<Report, String> {
@@ -314,7 +408,7 @@ impl Report {
     /// What the user should know about the input, beyond the summary:
     /// alpha channels ignored, frames with another calibration.
     pub fn notes(&self) -> Vec<String> {
-        let mut notes = Vec::new();
+        let mut notes = self.colour_notes();
         if self.frames.iter().any(|f| f.alpha_ignored) {
             let ignored: Vec<i64> =
                 self.frames.iter().filter(|f| f.alpha_ignored).filter_map(|f| f.frame).collect();

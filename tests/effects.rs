@@ -195,7 +195,11 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
             for bits in [BitDepth::Eight, BitDepth::Sixteen] {
                 let fused = render_codes(frame, &plan, bits);
                 let apart = quantise(&render(frame, &plan), bits);
-                assert_eq!(fused, apart, "{quality:?} {bits:?} at {fov_deg}°");
+                assert_eq!(fused.data, apart.data, "{quality:?} {bits:?} at {fov_deg}°");
+                assert_eq!(
+                    (fused.width, fused.height, fused.colour),
+                    (apart.width, apart.height, apart.colour)
+                );
                 assert!(fused.data.iter().any(|&b| b != 0));
                 // Rows in order (as the pipeline renders), into a dirty buffer.
                 let pyramid = eyetone::buffers::Recycler::new(8);

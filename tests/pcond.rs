@@ -42,7 +42,9 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
         .map(|i| {
             let p = &img.rgb[i * 3..i * 3 + 3];
             let y = 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
-            (lstar(y) - lstar(reference.lum_cd_m2[i] as f64)).abs()
+            // What a display shows: pcond's floats clipped at its peak, as
+            // our output is gamut mapped into it (issue 30).
+            (lstar(y) - lstar((reference.lum_cd_m2[i] as f64).min(1.0))).abs()
         })
         .collect();
     d.sort_by(|a, b| a.partial_cmp(b).unwrap());

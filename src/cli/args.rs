@@ -4,6 +4,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use eyetone::adapt::{Model, Params};
+use eyetone::colour::{DisplaySpace, GamutMapping, InputSpace, WhiteBalance};
 use eyetone::config::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
 use eyetone::curve::{ward97::Ceiling, Display};
 use eyetone::input::{AlphaMode, FrameRange, ReadOptions};
@@ -14,7 +15,7 @@ use std::path::PathBuf;
 ///
 /// eyetone reads OpenEXR or Radiance HDR frames, measures each frame's
 /// luminance statistics, follows the eye's adaptation through time and writes
-/// numbered sRGB PNGs (Ward Larson, Rushmeier & Piatko 1997 histogram
+/// numbered PNGs for an sRGB, Display P3 or Rec.2100 PQ/HLG display (Ward Larson, Rushmeier & Piatko 1997 histogram
 /// adjustment with glare, colour loss and acuity loss).
 ///
 /// Example: eyetone map sequences/lights-off/frame.%04d.exr -o out/lights-off/frame.%04d.png
@@ -103,9 +104,9 @@ pub(crate) struct RenderArgs {
     /// Write a JSON report of the chunk's frames, as map --report does (`eyetone report` takes every chunk's).
     #[arg(long, value_name = "FILE")]
     pub(crate) report: Option<PathBuf>,
-    /// PNG sample depth.
-    #[arg(long, value_enum, default_value_t = BitDepth::Eight)]
-    pub(crate) bit_depth: BitDepth,
+    /// PNG sample depth. Default: 8, or 16 for an HDR --display (the state file's).
+    #[arg(long, value_enum)]
+    pub(crate) bit_depth: Option<BitDepth>,
     /// Deflate effort.
     #[arg(long, value_enum, default_value_t = Compression::Fast)]
     pub(crate) png_compression: Compression,
@@ -180,9 +181,9 @@ pub(crate) struct MapArgs {
     pub(crate) frames: Option<FrameRange>,
     #[command(flatten)]
     pub(crate) common: CommonArgs,
-    /// PNG sample depth (8 or 16 bits, sRGB-encoded).
-    #[arg(long, value_enum, default_value_t = BitDepth::Eight)]
-    pub(crate) bit_depth: BitDepth,
+    /// PNG sample depth, 8 or 16 bits. Default: 8, or 16 for rec2100-pq and rec2100-hlg.
+    #[arg(long, value_enum)]
+    pub(crate) bit_depth: Option<BitDepth>,
     /// Deflate effort: fast (~11 ms per 1080p frame), balanced (~600 ms, 4 % smaller), high.
     #[arg(long, value_enum, default_value_t = Compression::Fast)]
     pub(crate) png_compression: Compression,
@@ -242,12 +243,24 @@ pub(crate) struct CommonArgs {
     /// Horizontal field of view of the frames, degrees. Default: a Radiance picture's own VIEW line (as pcond reads it), else 40.
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub(crate) fov: Option<f64>,
-    /// Display peak luminance, cd/m².
-    #[arg(long, default_value_t = 100.0, value_name = "CD/M2", allow_negative_numbers = true)]
-    pub(crate) ld_max: f64,
-    /// Display dynamic range Ldmax/Ldmin.
-    #[arg(long, default_value_t = 100.0, value_name = "RATIO", allow_negative_numbers = true)]
-    pub(crate) ld_range: f64,
+    /// The display written for: srgb; display-p3 (P3 primaries, sRGB curve); rec2100-pq or rec2100-hlg (Rec.2020 primaries, 16-bit PNG with a cICP chunk). The eye model maps to its range.
+    #[arg(long, value_enum, default_value_t = DisplaySpace::Srgb)]
+    pub(crate) display: DisplaySpace,
+    /// Display peak luminance, cd/m². Default: 100, or 1000 for rec2100-pq and rec2100-hlg.
+    #[arg(long, value_name = "CD/M2", allow_negative_numbers = true)]
+    pub(crate) ld_max: Option<f64>,
+    /// Display dynamic range Ldmax/Ldmin. Default: 100, or 10000 for rec2100-pq and rec2100-hlg.
+    #[arg(long, value_name = "RATIO", allow_negative_numbers = true)]
+    pub(crate) ld_range: Option<f64>,
+    /// Colours the display cannot show: oklab lowers chroma at constant OkLab lightness and hue; desaturate moves toward grey of the same luminance in linear light; clip clips each channel (hue shifts; the output before output version 3).
+    #[arg(long, value_enum, default_value_t = GamutMapping::Oklab)]
+    pub(crate) gamut: GamutMapping,
+    /// The frames' colour space, over the file's own: rec709, acescg, aces2065-1, rec2020, p3-d65, xyz, or an OpenColorIO ACES config name (ACEScg, ACES2065-1, Linear Rec.2020, ...). Default: an EXR's chromaticities attribute (else Rec.709), a Radiance PRIMARIES line (else Radiance's primaries).
+    #[arg(long, value_name = "NAME")]
+    pub(crate) input_space: Option<InputSpace>,
+    /// Chromatic adaptation from the input's white to the display's D65: bradford, cat02, or none (the light as it is: a D60 or equal-energy white shows tinted).
+    #[arg(long, value_enum, default_value_t = WhiteBalance::Bradford)]
+    pub(crate) white_balance: WhiteBalance,
     /// cd/m² per unit of input. Default: the file's own (an EXR's whiteLuminance, 179 for Radiance .hdr); an EXR without one is taken as relative, 1.0 = 100 cd/m² (SDR reference white), and the run says so.
     #[arg(long, value_name = "CD/M2", allow_negative_numbers = true)]
     pub(crate) nits_per_unit: Option<f64>,
@@ -303,10 +316,17 @@ impl CommonArgs {
                 max_frame_bytes: Some(
                     self.memory_limit.map_or_else(super::system::half_of_memory, |mb| mb << 20) / 8,
                 ),
+                input_space: self.input_space,
+                white_balance: self.white_balance,
             },
             fov_deg: self.fov.unwrap_or(40.0),
             fov_from_file: self.fov.is_none(),
-            display: Display { ld_max_cd_m2: self.ld_max, ld_range: self.ld_range },
+            display: Display {
+                ld_max_cd_m2: self.ld_max.unwrap_or(self.display.default_ld_max_cd_m2()),
+                ld_range: self.ld_range.unwrap_or(self.display.default_ld_range()),
+                space: self.display,
+                gamut: self.gamut,
+            },
             operator: self.operator,
             ceiling: self.ceiling,
             adaptation: Params {
@@ -324,6 +344,11 @@ impl CommonArgs {
             quality: self.quality,
         })
     }
+}
+
+/// The sample depth: the one asked for, else 8 bits, or 16 for an HDR display.
+pub(crate) fn bit_depth(asked: Option<BitDepth>, display: DisplaySpace) -> BitDepth {
+    asked.unwrap_or(if display.is_hdr() { BitDepth::Sixteen } else { BitDepth::Eight })
 }
 
 /// The `--cuts` file's frames; a file that cannot be read is named as the

@@ -32,7 +32,8 @@ pub(crate) fn plan(a: &PlanArgs) -> anyhow::Result<()> {
 pub(crate) fn render(a: &RenderArgs) -> anyhow::Result<()> {
     let state: StateFile = pipeline::read_json(&a.state)?;
     let bar = Bar::new(a.quiet);
-    let encode = EncodeOptions { bit_depth: a.bit_depth, compression: a.png_compression };
+    let bit_depth = super::args::bit_depth(a.bit_depth, state.made_from.config.display.space);
+    let encode = EncodeOptions { bit_depth, compression: a.png_compression };
     if let Some(p) = &a.report {
         super::map::check_writable(p, "--report")?;
     }

@@ -7,13 +7,15 @@ use eyetone::pipeline::{self, MapJob};
 use std::path::Path;
 
 pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
+    let config = a.common.config()?;
+    let bit_depth = super::args::bit_depth(a.bit_depth, config.display.space);
     let job = MapJob {
         input: a.input.clone(),
         output: a.output.clone(),
         range: a.frames,
         allow_gaps: a.common.allow_gaps,
-        config: a.common.config()?,
-        encode: EncodeOptions { bit_depth: a.bit_depth, compression: a.png_compression },
+        config,
+        encode: EncodeOptions { bit_depth, compression: a.png_compression },
         threads: a.threads,
         resume: a.resume,
     };

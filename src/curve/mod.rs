@@ -9,6 +9,7 @@
 pub mod tvi;
 pub mod ward97;
 
+use crate::colour::{DisplaySpace, GamutMapping};
 use serde::{Deserialize, Serialize};
 
 /// The display the frames are mapped for.
@@ -18,11 +19,29 @@ pub struct Display {
     pub ld_max_cd_m2: f64,
     /// Dynamic range `Ldmax / Ldmin`.
     pub ld_range: f64,
+    /// Its colour space: primaries, white and transfer function.
+    #[serde(default)]
+    pub space: DisplaySpace,
+    /// How colours outside its gamut are brought in.
+    #[serde(default)]
+    pub gamut: GamutMapping,
 }
 
 impl Default for Display {
     fn default() -> Self {
-        Display { ld_max_cd_m2: 100.0, ld_range: 100.0 }
+        Display::of(DisplaySpace::default())
+    }
+}
+
+impl Display {
+    /// A display of this space with its default peak and range.
+    pub fn of(space: DisplaySpace) -> Display {
+        Display {
+            ld_max_cd_m2: space.default_ld_max_cd_m2(),
+            ld_range: space.default_ld_range(),
+            space,
+            gamut: GamutMapping::default(),
+        }
     }
 }
 
@@ -100,6 +119,18 @@ impl ToneCurve {
             }
             ToneCurve::Blend { low, high, weight } => {
                 (1.0 - weight) * low.display_lum_cd_m2(lw_cd_m2) + weight * high.display_lum_cd_m2(lw_cd_m2)
+            }
+        }
+    }
+
+    /// Display luminance of display value 0, cd/m²: the histogram mode's
+    /// black level `Ldmin` (its values start there), 0 for the others.
+    pub fn display_black_cd_m2(&self) -> f64 {
+        match self {
+            ToneCurve::Histogram { ld_min_cd_m2, .. } => *ld_min_cd_m2,
+            ToneCurve::Linear { .. } | ToneCurve::Power { .. } => 0.0,
+            ToneCurve::Blend { low, high, weight } => {
+                (1.0 - weight) * low.display_black_cd_m2() + weight * high.display_black_cd_m2()
             }
         }
     }

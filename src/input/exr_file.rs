@@ -11,7 +11,7 @@
 
 use super::{FileBytes, Pixels, MAX_PIXELS};
 use crate::buffers::Buffers;
-use crate::colour::Chromaticities;
+use crate::colour::{Chromaticities, FileSpace, InputColour};
 use crate::error::{Error, Result};
 use exr::prelude::*;
 
@@ -131,7 +131,8 @@ struct Header {
     cand: Candidate,
     /// The display window's size, which is the frame's.
     size: (usize, usize),
-    chroma: Chromaticities,
+    /// The space the frame is read in (the option's, the file's, or Rec.709).
+    colour: InputColour,
     fps: Option<f64>,
     /// The `whiteLuminance` attribute, cd/m² of RGB (1, 1, 1).
     white_luminance: Option<f64>,
@@ -220,17 +221,15 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
             )));
         }
     }
-    let chroma = header
-        .shared_attributes
-        .chromaticities
-        .map(|c| Chromaticities {
+    let file_space = header.shared_attributes.chromaticities.map_or(FileSpace::Absent, |c| {
+        FileSpace::of(Chromaticities {
             red: [c.red.x() as f64, c.red.y() as f64],
             green: [c.green.x() as f64, c.green.y() as f64],
             blue: [c.blue.x() as f64, c.blue.y() as f64],
             white: [c.white.x() as f64, c.white.y() as f64],
         })
-        .filter(|c| c.is_valid())
-        .unwrap_or(Chromaticities::REC709);
+    });
+    let colour = file.opts.colour(file_space, Chromaticities::REC709);
     let fps = header
         .own_attributes
         .frames_per_second
@@ -239,7 +238,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
     // cd/m² of RGB (1, 1, 1), the standard attribute of an absolute file.
     let white_luminance =
         header.own_attributes.white_luminance.map(|v| v as f64).filter(|v| v.is_finite() && *v > 0.0);
-    Ok(Header { size: (dw, dh), chroma, fps, white_luminance, cand, meta, headers_end })
+    Ok(Header { size: (dw, dh), colour, fps, white_luminance, cand, meta, headers_end })
 }
 
 /// Checks every flat chunk's declared data size against the bytes that
@@ -379,7 +378,7 @@ fn check_dwa_chunks(bytes: &[u8], meta: &exr::meta::MetaData) -> std::result::Re
 pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let FileBytes { bytes, path, number, opts, pool, early } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
-    let Header { meta, cand, size: (dw, dh), chroma, fps, white_luminance, headers_end } = header(file)?;
+    let Header { meta, cand, size: (dw, dh), colour, fps, white_luminance, headers_end } = header(file)?;
     check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
     check_dwa_chunks(bytes, &meta).map_err(err)?;
     let header = &meta.headers[cand.part];
@@ -396,7 +395,7 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
     let as_is = header.own_attributes.layer_position == display.position && header.layer_size == Vec2(dw, dh);
     let early = early.filter(|_| as_is).map(|rows| EarlyStart {
         rows,
-        chroma: &chroma,
+        colour: &colour,
         nits_per_unit: calibration.nits_per_unit,
     });
     let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha, early) {
@@ -404,7 +403,7 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
             (rgb, alpha, header.layer_size, header.own_attributes.layer_position)
         }
-        None => read_image(bytes, &cand, &chroma, pool, want_alpha).map_err(err)?,
+        None => read_image(bytes, &cand, &colour.primaries, pool, want_alpha).map_err(err)?,
     };
     // Place the data window inside the display window (usually they coincide
     // and the planes are taken as they are).
@@ -453,7 +452,7 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
         width: dw,
         height: dh,
         rgb,
-        primaries: chroma,
+        colour,
         calibration,
         file_nits_per_unit: white_luminance,
         fps,
@@ -596,7 +595,7 @@ fn read_blocks(
     let mut written = vec![false; if scanlines { bases.len() * h } else { 0 }];
     // Scanline blocks of three colour planes: rows calibrated as they come.
     let early = early
-        .filter(|e| scanlines && colour.len() == 3 && e.rows.start(w, h, e.chroma, e.nits_per_unit))
+        .filter(|e| scanlines && colour.len() == 3 && e.rows.start(w, h, e.colour, e.nits_per_unit))
         .map(|e| e.rows);
     let decoded = decode_blocks(bytes, cand.part, header, &target, (&mut planes, &mut written), early);
     if let Err(e) = decoded {
@@ -717,7 +716,7 @@ struct Lines<'a> {
 /// What [`read_blocks`] needs to start calibrating rows as they come.
 struct EarlyStart<'a> {
     rows: &'a dyn super::EarlyRows,
-    chroma: &'a Chromaticities,
+    colour: &'a InputColour,
     nits_per_unit: f64,
 }
 

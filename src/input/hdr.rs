@@ -6,7 +6,7 @@
 //! `--nits-per-unit` says otherwise (docs/science.md §0).
 
 use super::{FileBytes, Pixels, MAX_PIXELS};
-use crate::colour::Chromaticities;
+use crate::colour::{Chromaticities, FileSpace, InputSpace};
 use crate::error::{Error, Result};
 
 /// A Radiance file's header, read and checked.
@@ -18,7 +18,8 @@ struct Header {
     flip_x: bool,
     flip_y: bool,
     exposure: f64,
-    primaries: Chromaticities,
+    /// The `PRIMARIES` line's, if there is one.
+    primaries: FileSpace,
     xyze: bool,
     /// The `VIEW=` lines' view.
     view: Option<super::FileView>,
@@ -44,7 +45,7 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
         Some(String::from_utf8_lossy(&bytes[start..end]).trim_end_matches('\r').to_string())
     };
     let mut exposure = 1.0f64;
-    let mut primaries = Chromaticities::RADIANCE;
+    let mut primaries = FileSpace::Absent;
     let mut xyze = false;
     let mut view_options = String::new();
     loop {
@@ -70,15 +71,15 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
         } else if let Some(v) = l.strip_prefix("PRIMARIES=") {
             let p: Vec<f64> = v.split_whitespace().filter_map(|s| s.parse().ok()).collect();
             if p.len() == 8 {
-                let c = Chromaticities {
+                primaries = FileSpace::of(Chromaticities {
                     red: [p[0], p[1]],
                     green: [p[2], p[3]],
                     blue: [p[4], p[5]],
                     white: [p[6], p[7]],
-                };
-                if c.is_valid() {
-                    primaries = c;
-                }
+                });
+            } else {
+                primaries =
+                    FileSpace::Invalid(Chromaticities { red: [f64::NAN; 2], ..Chromaticities::RADIANCE });
             }
         }
     }
@@ -155,26 +156,17 @@ pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
             }
         }
     }
-    if xyze {
-        // XYZE pictures: convert XYZ to Radiance RGB first.
-        let m = crate::colour::invert3(&primaries.rgb_to_xyz()).unwrap_or([
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-        ]);
-        let [r, g, b] = &mut rgb;
-        for ((r, g), b) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()) {
-            let v = crate::colour::mul3v(&m, &[*r as f64, *g as f64, *b as f64]);
-            (*r, *g, *b) = (v[0] as f32, v[1] as f32, v[2] as f32);
-        }
-    }
+    // XYZE pictures hold CIE XYZ (equal-energy white, as Radiance's):
+    // read in that space, as any other.
+    let file_space = if xyze { FileSpace::Given(InputSpace::Xyz.chromaticities()) } else { primaries };
+    let colour = opts.colour(file_space, Chromaticities::RADIANCE);
     let file_nits = Some(super::RADIANCE_NITS_PER_UNIT);
     let calibration = super::Calibration::resolve(opts.nits_per_unit, file_nits);
     Ok(Pixels {
         width: w,
         height: h,
         rgb,
-        primaries,
+        colour,
         calibration,
         file_nits_per_unit: file_nits,
         fps: None,

@@ -14,7 +14,7 @@ pub mod sequence;
 pub use sequence::{FrameRange, Sequence, SequenceFrame};
 
 use crate::buffers::{Buffers, Recycler};
-use crate::colour::{self, Chromaticities};
+use crate::colour::{Chromaticities, InputColour, InputSpace, WhiteBalance};
 use crate::error::{Error, FrameLabel, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -82,6 +82,21 @@ pub struct ReadOptions {
     /// limit but [`MAX_PIXELS`]). The binary sets it from `--memory-limit`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_frame_bytes: Option<u64>,
+    /// The colour space frames are read in, over the file's own (`None`:
+    /// the file's, else the format's standard).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_space: Option<InputSpace>,
+    /// The adaptation of the input's white to the display's.
+    #[serde(default)]
+    pub white_balance: WhiteBalance,
+}
+
+impl ReadOptions {
+    /// The colour a frame is read in: the option's space, the file's, or
+    /// the format's `standard`.
+    pub(crate) fn colour(&self, file: crate::colour::FileSpace, standard: Chromaticities) -> InputColour {
+        InputColour::resolve(file, standard, self.input_space, self.white_balance)
+    }
 }
 
 /// Bytes a decoded frame of `pixels` takes: three f32 planes, alpha, and
@@ -153,6 +168,9 @@ pub struct Frame {
     pub lum_cd_m2: Vec<f32>,
     /// Weights giving normalised scotopic luminance from the Rec.709 planes.
     pub scotopic_weights: [f32; 3],
+    /// The colour space the frame was read in, where that came from, and
+    /// the adaptation of its white to the display's.
+    pub colour: InputColour,
     /// The file's `framesPerSecond` attribute, if it has one.
     pub fps: Option<f64>,
     /// Pixels that were sanitised to 0.
@@ -187,11 +205,13 @@ impl Frame {
         primaries: &Chromaticities,
         nits_per_unit: f64,
     ) -> Frame {
-        Frame::from_rgb_in(number, path, width, height, rgb, primaries, nits_per_unit, Buffers::FRESH, None)
+        let colour = InputColour::new(*primaries);
+        Frame::from_rgb_in(number, path, width, height, rgb, &colour, nits_per_unit, Buffers::FRESH, None)
     }
 
-    /// [`Frame::from_rgb`], taking the luminance plane's memory from `pool`,
-    /// or handing each row of luminance to `rows` and keeping no plane.
+    /// [`Frame::from_rgb`] read as `colour` says, taking the luminance
+    /// plane's memory from `pool`, or handing each row of luminance to
+    /// `rows` and keeping no plane.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_rgb_in(
         number: Option<i64>,
@@ -199,13 +219,13 @@ impl Frame {
         width: usize,
         height: usize,
         rgb: [Vec<f32>; 3],
-        primaries: &Chromaticities,
+        colour: &InputColour,
         nits_per_unit: f64,
         pool: Buffers<'_, f32>,
         rows: Option<RowSink<'_>>,
     ) -> Frame {
-        let cal = RowCalibrator::new(width, height, primaries, nits_per_unit, pool, rows);
-        Frame::calibrated(number, path, rgb, primaries, nits_per_unit, cal)
+        let cal = RowCalibrator::new(width, height, colour, nits_per_unit, pool, rows);
+        Frame::calibrated(number, path, rgb, colour, nits_per_unit, cal)
     }
 
     /// A frame of `rgb` whose rows `cal` calibrates (those it has not yet).
@@ -213,7 +233,7 @@ impl Frame {
         number: Option<i64>,
         path: PathBuf,
         mut rgb: [Vec<f32>; 3],
-        primaries: &Chromaticities,
+        colour: &InputColour,
         nits_per_unit: f64,
         mut cal: RowCalibrator<'_>,
     ) -> Frame {
@@ -229,7 +249,8 @@ impl Frame {
             height,
             rgb,
             lum_cd_m2: if cal.sink.is_some() { Vec::new() } else { lum },
-            scotopic_weights: colour::scotopic_weights_rec709(primaries),
+            scotopic_weights: cal.scotopic_weights,
+            colour: *colour,
             fps: None,
             bad,
             alpha: None,
@@ -251,6 +272,7 @@ pub(crate) struct RowCalibrator<'s> {
     height: usize,
     to709: Option<[[f64; 3]; 3]>,
     wy: [f32; 3],
+    scotopic_weights: [f32; 3],
     scale: f32,
     /// Rows calibrated so far.
     done: usize,
@@ -265,20 +287,21 @@ impl<'s> RowCalibrator<'s> {
     fn new(
         width: usize,
         height: usize,
-        primaries: &Chromaticities,
+        colour: &InputColour,
         nits_per_unit: f64,
         pool: Buffers<'_, f32>,
         sink: Option<RowSink<'s>>,
     ) -> RowCalibrator<'s> {
-        let to_xyz = primaries.rgb_to_xyz();
+        let conv = colour.conversion();
         // Every row is written before it is read: into the plane, or into
         // the one row handed to the sink.
         let lum = if sink.is_some() { vec![0.0; width] } else { pool.take_overwritten(width * height, 0.0) };
         RowCalibrator {
             width,
             height,
-            to709: (!primaries.is_rec709()).then(|| primaries.to_rec709()),
-            wy: [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32],
+            to709: conv.to_working,
+            wy: conv.wy,
+            scotopic_weights: conv.scotopic_weights,
             scale: nits_per_unit as f32,
             done: 0,
             lum,
@@ -321,9 +344,9 @@ impl<'s> RowCalibrator<'s> {
 /// EXR block reader's; a trait object, so [`FileBytes`] needs no lifetime
 /// of the sink's).
 pub(crate) trait EarlyRows {
-    /// Starts calibrating a frame of this size, primaries and calibration
+    /// Starts calibrating a frame of this size, colour and calibration
     /// as its rows arrive; `false` if that cannot be done (started before).
-    fn start(&self, width: usize, height: usize, primaries: &Chromaticities, nits_per_unit: f64) -> bool;
+    fn start(&self, width: usize, height: usize, colour: &InputColour, nits_per_unit: f64) -> bool;
     /// Calibrates rows up to `upto` of the (final) planes (all of them,
     /// once started).
     fn advance(&self, rgb: [&mut [f32]; 3], upto: usize);
@@ -338,13 +361,13 @@ struct Early<'s, 'p> {
 }
 
 impl EarlyRows for std::cell::RefCell<Early<'_, '_>> {
-    fn start(&self, width: usize, height: usize, primaries: &Chromaticities, nits_per_unit: f64) -> bool {
+    fn start(&self, width: usize, height: usize, colour: &InputColour, nits_per_unit: f64) -> bool {
         let mut e = self.borrow_mut();
         if e.cal.is_some() {
             return false;
         }
         let sink = e.sink.take();
-        e.cal = Some(RowCalibrator::new(width, height, primaries, nits_per_unit, e.pool, sink));
+        e.cal = Some(RowCalibrator::new(width, height, colour, nits_per_unit, e.pool, sink));
         true
     }
 
@@ -357,7 +380,7 @@ impl EarlyRows for std::cell::RefCell<Early<'_, '_>> {
 
 /// How a [`RowCalibrator`] calibrates a row and takes its luminance.
 struct Calibrate<'a> {
-    /// Photopic luminance weights of the file's primaries.
+    /// Photopic luminance weights on the file's RGB.
     wy: [f32; 3],
     /// cd/m² per unit.
     scale: f32,
@@ -443,7 +466,7 @@ fn sanitise_row(
         bad.negative += neg as u64;
         lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
         if let Some(m) = to709 {
-            let v = colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
+            let v = crate::colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
             px = [v[0] as f32, v[1] as f32, v[2] as f32];
         }
         r[i] = px[0];
@@ -522,9 +545,9 @@ fn decode(
             debug_assert_eq!((cal.width, cal.height), (px.width, px.height));
             cal
         }
-        None => RowCalibrator::new(px.width, px.height, &px.primaries, nits, pool, sink),
+        None => RowCalibrator::new(px.width, px.height, &px.colour, nits, pool, sink),
     };
-    let mut frame = Frame::calibrated(number, path.to_path_buf(), px.rgb, &px.primaries, nits, cal);
+    let mut frame = Frame::calibrated(number, path.to_path_buf(), px.rgb, &px.colour, nits, cal);
     frame.fps = px.fps;
     frame.content_hash = content_hash(bytes);
     frame.alpha = px.alpha.map(|mut a| {
@@ -556,7 +579,8 @@ pub(crate) struct Pixels {
     width: usize,
     height: usize,
     rgb: [Vec<f32>; 3],
-    primaries: Chromaticities,
+    /// The space the planes are in (the file's or the option's).
+    colour: InputColour,
     /// cd/m² per unit of the file's values, as used.
     calibration: Calibration,
     /// The file's own cd/m² per unit, if it says.
@@ -711,10 +735,8 @@ mod tests {
             for (scale, primaries) in
                 [(1.0, Chromaticities::REC709), (179.0, Chromaticities::REC709), (1e36, p3)]
             {
-                let to709 = primaries.to_rec709();
-                let to_xyz = primaries.rgb_to_xyz();
-                let wy = [to_xyz[1][0] as f32, to_xyz[1][1] as f32, to_xyz[1][2] as f32];
-                let c = Calibrate { wy, scale, to709: (!primaries.is_rec709()).then_some(&to709) };
+                let conv = InputColour::new(primaries).conversion();
+                let c = Calibrate { wy: conv.wy, scale, to709: conv.to_working.as_ref() };
                 let w = 77;
                 let mut planes: [Vec<f32>; 3] = [(); 3].map(|_| (0..w).map(|_| next() * 1e3).collect());
                 if dirty {

@@ -1,5 +1,5 @@
-//! Output: display-linear images to sRGB-encoded PNG (8 bit by default,
-//! 16 bit on request), written to a temporary name in the destination
+//! Output: display images to PNG (8 bit by default, 16 bit on request or
+//! for an HDR display; the sRGB chunk, or `cICP` naming the display), written to a temporary name in the destination
 //! folder and renamed, so no reader ever sees a half-written frame.
 
 use crate::error::{Error, FrameLabel, Result};
@@ -74,6 +74,9 @@ pub fn encode_codes_into(
                 return Err("the PNG header did not end with IEND".into());
             };
             buf.truncate(head);
+            for (kind, data) in codes.colour.chunks() {
+                write_chunk(&mut buf, kind, &data);
+            }
             write_idat_fast(codes, &mut buf).map_err(|e| e.to_string())?;
             buf.extend_from_slice(&IEND);
             return Ok(buf);
@@ -85,22 +88,38 @@ pub fn encode_codes_into(
         }
     }
     let mut w = enc.write_header().map_err(|e| e.to_string())?;
+    for (kind, data) in codes.colour.chunks() {
+        w.write_chunk(png::chunk::ChunkType(kind), &data).map_err(|e| e.to_string())?;
+    }
     w.write_image_data(&codes.data).map_err(|e| e.to_string())?;
     w.finish().map_err(|e| e.to_string())?;
     Ok(buf)
 }
 
 /// A `png` encoder of `codes` into `buf`: RGB or RGBA at their depth, with the sRGB
-/// chunk (perceptual intent); compression still to set.
+/// chunk (perceptual intent) for an sRGB display (others get `cICP`,
+/// [`crate::colour::display::PngColour::chunks`]); compression still to set.
 fn png_encoder<'a>(codes: &Codes, buf: &'a mut Vec<u8>) -> png::Encoder<'a, &'a mut Vec<u8>> {
     let mut enc = png::Encoder::new(buf, codes.width as u32, codes.height as u32);
     enc.set_color(if codes.channels == 4 { png::ColorType::Rgba } else { png::ColorType::Rgb });
-    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    if codes.colour.space == crate::colour::DisplaySpace::Srgb {
+        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    }
     enc.set_depth(match codes.bit_depth {
         BitDepth::Eight => png::BitDepth::Eight,
         BitDepth::Sixteen => png::BitDepth::Sixteen,
     });
     enc
+}
+
+/// Appends one PNG chunk: length, type, data, CRC.
+fn write_chunk(buf: &mut Vec<u8>, kind: [u8; 4], data: &[u8]) {
+    let start = buf.len();
+    buf.extend_from_slice(&(data.len() as u32).to_be_bytes());
+    buf.extend_from_slice(&kind);
+    buf.extend_from_slice(data);
+    let crc = crc32fast::hash(&buf[start + 4..]);
+    buf.extend_from_slice(&crc.to_be_bytes());
 }
 
 /// The PNG end chunk: length 0, type, CRC.
@@ -250,7 +269,15 @@ mod tests {
                 let data = (0..n)
                     .map(|i| if kind == "noise" { noise() } else { ((i % row) / 16 + i / row / 4) as u8 })
                     .collect();
-                let codes = Codes { width, height, bit_depth, data, channels: 3 };
+                let codes = Codes {
+                    width,
+                    height,
+                    bit_depth,
+                    data,
+                    channels: 3,
+                    colour: Default::default(),
+                    gamut_mapped_px: 0,
+                };
                 let ours = encode_codes_into(&codes, Compression::Fast, vec![7; 100]).unwrap();
                 assert_eq!(ours, crate_fast(&codes), "{kind} {width}×{height} at {bit_depth:?}");
                 // Noise takes the stored path (no smaller than the samples), a gradient not.

@@ -111,6 +111,9 @@ pub struct FramePlan {
     /// How exactly rendering evaluates the curve.
     #[serde(default)]
     pub quality: crate::config::Quality,
+    /// The display rendered for: its range, colour space and gamut mapping.
+    #[serde(default)]
+    pub display: crate::curve::Display,
     /// The 1° cell grid, columns × rows (what the veil and rates are on).
     #[serde(default)]
     pub cells: [usize; 2],
@@ -677,6 +680,7 @@ impl Planner {
             cut,
             cut_score,
             quality: self.config.quality,
+            display: self.config.display,
             cells: [self.view.cells_x, self.view.cells_y],
             veil_cd_m2: None,
             acuity_rate: None,

@@ -195,3 +195,51 @@ pub fn map_and_measure_input(
     let read = |p: &Path| serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
     (read(&report), read(&json))
 }
+
+/// [`write_exr`] with a `chromaticities` attribute (rx ry gx gy bx by wx wy),
+/// or none.
+pub fn write_exr_in(
+    path: &Path,
+    (w, h): (usize, usize),
+    chroma: Option<[f32; 8]>,
+    f: impl Fn(usize, usize) -> (f32, f32, f32) + Sync,
+) {
+    use exr::prelude::*;
+    let mut attrs = LayerAttributes::named("");
+    attrs.white_luminance = Some(1.0);
+    let layer = Layer::new(
+        (w, h),
+        attrs,
+        Encoding::SMALL_LOSSLESS,
+        SpecificChannels::rgb(|p: Vec2<usize>| f(p.x(), p.y())),
+    );
+    let mut image = Image::from_layer(layer);
+    image.attributes.chromaticities = chroma.map(|c| exr::meta::attribute::Chromaticities {
+        red: Vec2(c[0], c[1]),
+        green: Vec2(c[2], c[3]),
+        blue: Vec2(c[4], c[5]),
+        white: Vec2(c[6], c[7]),
+    });
+    image.write().non_parallel().to_file(path).unwrap();
+}
+
+/// Writes a flat (not run-length coded) Radiance RGBE picture of `w × h`,
+/// with extra header lines (`PRIMARIES= …`).
+pub fn write_hdr(path: &Path, (w, h): (usize, usize), header: &str, f: impl Fn(usize, usize) -> [f32; 3]) {
+    let sep = if header.is_empty() { "" } else { "\n" };
+    let mut out = format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n{header}{sep}\n-Y {h} +X {w}\n").into_bytes();
+    for y in 0..h {
+        for x in 0..w {
+            let p = f(x, y);
+            let m = p.iter().cloned().fold(0.0f32, f32::max);
+            if m < 1e-32 {
+                out.extend_from_slice(&[0, 0, 0, 0]);
+                continue;
+            }
+            let e = m.log2().floor() as i32 + 1;
+            let s = 256.0 / 2f32.powi(e);
+            out.extend_from_slice(&[(p[0] * s) as u8, (p[1] * s) as u8, (p[2] * s) as u8, (e + 128) as u8]);
+        }
+    }
+    std::fs::write(path, out).unwrap();
+}
