@@ -12,8 +12,12 @@ mod util;
 use std::fmt::Write as _;
 use util::*;
 
-const OPTION_SETS: [(&str, &[&str]); 6] = [
+const OPTION_SETS: [(&str, &[&str]); 9] = [
     ("default", &[]),
+    // Output version 2's default bytes (per-channel clipping), kept.
+    ("clip", &["--gamut", "clip"]),
+    ("pq", &["--display", "rec2100-pq"]),
+    ("p3-hlg", &["--display", "rec2100-hlg", "--input-space", "p3-d65"]),
     ("human", &["--human"]),
     ("exact", &["--quality", "exact"]),
     ("16-bit", &["--bit-depth", "16"]),
@@ -76,4 +80,25 @@ fn output_bytes_match_the_committed_hashes() {
         .map(|(a, b)| format!("committed {a}, now {b}"))
         .collect();
     assert!(diff.is_empty() && want.lines().count() == table.lines().count(), "{}", diff.join("\n"));
+}
+
+#[test]
+fn gamut_clip_gives_output_version_2s_default_bytes() {
+    // Issue 30 changed only what gamut mapping moves: `--gamut clip` must
+    // give, byte for byte, what the default gave before it.
+    let hashes = |text: &str, label: &str| -> Vec<(String, String)> {
+        text.lines()
+            .skip(1)
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split(' ').collect();
+                (f.len() == 3 && f[1] == label).then(|| (f[0].to_string(), f[2].to_string()))
+            })
+            .collect()
+    };
+    let v2 = std::fs::read_to_string(root().join("tests/data/golden-hashes-v2.txt")).unwrap();
+    let now = std::fs::read_to_string(root().join("tests/data/golden-hashes.txt")).unwrap();
+    assert!(v2.starts_with("output_version 2\n"));
+    let (old, clip) = (hashes(&v2, "default"), hashes(&now, "clip"));
+    assert!(!old.is_empty());
+    assert_eq!(old, clip, "the committed clip hashes are not version 2's default");
 }

@@ -18,8 +18,10 @@
 //!   every input within [`STATIC_REACH_CELLS`] of them: a moving light's
 //!   glare moves with it), the 95th percentile of the RMS non-smooth step
 //!   of each pixel's L* on static input (a smooth global change scores
-//!   nothing; a whole-frame pump scores in every pixel); without the input
-//!   it is computed over all pixels and says so;
+//!   nothing; a whole-frame pump scores in every pixel; a pixel's first
+//!   step off a two-frame plateau at the display's white is not read, as
+//!   its light was clipped there); without the input it is computed over
+//!   all pixels and says so;
 //! - **M3** brightness reversals: the fraction of frames where the input key
 //!   moves > 0.1 EV, by no less than on the frame before (easing-off frames
 //!   are left out: there a lagging eye legitimately catches up), and the
@@ -43,6 +45,7 @@ pub mod check;
 pub mod svg;
 
 use crate::buffers::Recycler;
+use crate::colour::display::Transfer;
 use crate::colour::{lstar, srgb_eotf};
 use crate::curve::tvi::tvi_cd_m2;
 use crate::error::{Error, FrameLabel, Result, SequenceError};
@@ -379,6 +382,9 @@ pub fn p95(v: &mut [f64]) -> Option<f64> {
     Some(v[k])
 }
 
+/// L* at or above which a pixel is at the display's white (M2).
+const WHITE_LSTAR: f32 = 99.99;
+
 /// A decoded output frame: per-pixel L* and the output key.
 struct Decoded {
     width: usize,
@@ -394,13 +400,15 @@ fn decode_png(path: &Path, frame: Option<i64>, pools: &LoadPools) -> Result<Deco
     dec.set_transformations(png::Transformations::EXPAND);
     let mut reader = dec.read_info().map_err(|e| err(e.to_string()))?;
     let mut buf = pools.bytes.take_overwritten(reader.output_buffer_size(), 0);
+    let colour = crate::colour::display::PngColour::of_png(reader.info());
     let info = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
     let ch = info.color_type.samples();
     let sixteen = info.bit_depth == png::BitDepth::Sixteen;
     let n = info.width as usize * info.height as usize;
     // Each code's linear value, from a table made once: the same values as
-    // `srgb_eotf` of the code, without a `powf` a sample.
-    let eotf = if sixteen { eotf_table::<65536>() } else { eotf_table::<256>() };
+    // the display's EOTF of the code, without a `powf` a sample.
+    let transfer = colour.space.transfer();
+    let eotf = if sixteen { eotf_table::<65536>(transfer) } else { eotf_table::<256>(transfer) };
     let lin = |i: usize| -> f64 {
         if sixteen {
             eotf[u16::from_be_bytes([buf[2 * i], buf[2 * i + 1]]) as usize]
@@ -408,14 +416,29 @@ fn decode_png(path: &Path, frame: Option<i64>, pools: &LoadPools) -> Result<Deco
             eotf[buf[i] as usize]
         }
     };
+    // Relative luminance (1.0 = the display's peak) of the linear values.
+    let w = match colour.space {
+        crate::colour::DisplaySpace::Srgb => [0.2126, 0.7152, 0.0722],
+        space => space.luminance_weights().map(|v| v as f64),
+    };
+    let (per_peak, hlg_gamma) = match transfer {
+        Transfer::Srgb => (1.0, None),
+        Transfer::Pq => (crate::colour::display::PQ_PEAK_CD_M2 / colour.peak_cd_m2.max(1e-6), None),
+        Transfer::Hlg => (1.0, Some(crate::colour::display::hlg_gamma(colour.peak_cd_m2))),
+    };
     let mut lstars = pools.rows.take();
     lstars.clear();
     lstars.reserve(n);
     let (mut sum_l, mut sum_ln) = (0.0, 0.0);
     for p in 0..n {
-        let y = match ch {
+        let v = match ch {
             1 | 2 => lin(p * ch),
-            _ => 0.2126 * lin(p * ch) + 0.7152 * lin(p * ch + 1) + 0.0722 * lin(p * ch + 2),
+            _ => w[0] * lin(p * ch) + w[1] * lin(p * ch + 1) + w[2] * lin(p * ch + 2),
+        };
+        // HLG: the display's OOTF, `Yd = Ys^γ` of the scene luminance.
+        let y = match hlg_gamma {
+            Some(g) => v.max(0.0).powf(g),
+            None => v * per_peak,
         };
         let l = lstar(y);
         lstars.push(l as f32);
@@ -431,13 +454,19 @@ fn decode_png(path: &Path, frame: Option<i64>, pools: &LoadPools) -> Result<Deco
     })
 }
 
-/// `srgb_eotf(code / (N − 1))` for every code of an `N`-level PNG sample
-/// (`N` = 256 or 65536), made once.
-fn eotf_table<const N: usize>() -> &'static [f64] {
-    static EIGHT: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
-    static SIXTEEN: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
-    let cell = if N == 256 { &EIGHT } else { &SIXTEEN };
-    cell.get_or_init(|| (0..N).map(|c| srgb_eotf(c as f64 / (N - 1) as f64)).collect())
+/// The linear value of every code of an `N`-level PNG sample (`N` = 256
+/// or 65536) under a transfer function, made once: `srgb_eotf`, PQ's
+/// light over 10,000 cd/m², HLG's scene light.
+fn eotf_table<const N: usize>(transfer: Transfer) -> &'static [f64] {
+    use std::sync::OnceLock;
+    static TABLES: [OnceLock<Vec<f64>>; 6] = [const { OnceLock::new() }; 6];
+    let (t, f): (usize, fn(f64) -> f64) = match transfer {
+        Transfer::Srgb => (0, srgb_eotf),
+        Transfer::Pq => (2, crate::colour::display::pq_decode),
+        Transfer::Hlg => (4, crate::colour::display::hlg_inverse_oetf),
+    };
+    let cell = &TABLES[t + usize::from(N != 256)];
+    cell.get_or_init(|| (0..N).map(|c| f(c as f64 / (N - 1) as f64)).collect())
 }
 
 /// One frame decoded for [`measure`]: its PNG and, with the input, the
@@ -616,6 +645,14 @@ impl PixelFlicker {
                 for ((((s, &a), &m), &c), &moved) in
                     self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar).zip(&self.moved)
                 {
+                    // A pixel held at the display's white for two frames has
+                    // no level to judge its first step out by: its light was
+                    // over the peak, clipped (issue 30: gamut mapping keeps
+                    // such pixels white where clipping per channel let them
+                    // sag), so that step is not read as flicker.
+                    if a >= WHITE_LSTAR && m >= WHITE_LSTAR {
+                        continue;
+                    }
                     let d = non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
                     *s += d;
                     added += if moved { 0.0 } else { d };
@@ -914,6 +951,35 @@ fn curve_jitter(r: &Report, cuts: &[i64], shots: &mut [ShotMetrics]) {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn m2_leaves_a_pixels_first_step_off_the_white_unread_but_not_flicker_at_white() {
+        // Pixel 0 sits at white, then the curve brings it down smoothly;
+        // pixel 1 flickers between white and grey.
+        let frames: [[f32; 2]; 7] = [
+            [100.0, 100.0],
+            [100.0, 80.0],
+            [100.0, 100.0],
+            [95.0, 80.0],
+            [92.0, 100.0],
+            [90.0, 80.0],
+            [89.0, 100.0],
+        ];
+        let mut px = PixelFlicker::new(2, 2, 0);
+        for f in frames {
+            px.push(f.to_vec(), true);
+        }
+        let rms = |i: usize| (px.sum_sq[i] / px.count as f64).sqrt();
+        assert_eq!(rms(0), 0.0, "leaving the white plateau is not flicker");
+        assert!(rms(1) > 10.0, "white/grey flicker still is: {}", rms(1));
+        // Without the plateau the same step is read.
+        let mut px = PixelFlicker::new(1, 1, 0);
+        for v in [99.0f32, 99.0, 94.0, 91.0] {
+            px.push(vec![v], true);
+        }
+        assert!(px.sum_sq[0] > 0.0);
+    }
+
     use super::*;
 
     #[test]
