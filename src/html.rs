@@ -142,6 +142,24 @@ fn settings(h: &mut String, output: &str, metrics: &FlickerReport, run: Option<&
         if let Some(c) = &r.calibration {
             row("calibration", format!("{} cd/m² per unit ({:?})", c.nits_per_unit, c.source));
         }
+        if let Some(c) = r.frames.iter().find_map(|f| f.colour.as_ref()) {
+            let d = &r.config.display;
+            row(
+                "input space",
+                format!("{} ({:?}), white balance {}", c.input_space, c.input_source, c.white_balance.name()),
+            );
+            let moved = r
+                .frames
+                .iter()
+                .filter_map(|f| f.colour.as_ref())
+                .map(|c| c.gamut_mapped_fraction)
+                .fold(0.0, f64::max);
+            row("display", format!("{} ({} cd/m², range {})", d.space, d.ld_max_cd_m2, d.ld_range));
+            row(
+                "gamut mapping",
+                format!("{}, at most {:.1} % of a frame's pixels moved", d.gamut.name(), 100.0 * moved),
+            );
+        }
         if let Some(v) = &r.view {
             let from = v.file_view.as_ref().map_or(String::new(), |t| format!(", the file's view {t}"));
             row("field of view", format!("{:.1}° ({:?}{from})", v.fov_deg, v.source));
