@@ -335,11 +335,12 @@ impl Report {
         let moved = coloured.iter().map(|(_, c)| c.gamut_mapped_fraction).fold(0.0, f64::max);
         let gamut = self.config.display.gamut;
         if moved > 0.0 && gamut != crate::colour::GamutMapping::Clip {
+            let share =
+                if moved < 0.001 { "under 0.1".to_string() } else { format!("up to {:.1}", 100.0 * moved) };
             notes.push(format!(
-                "gamut mapping ({}) moved up to {:.1} % of a frame's pixels, colours past the {} display's \
+                "gamut mapping ({}) moved {share} % of a frame's pixels, colours past the {} display's \
                  peak or gamut, keeping their hue (--gamut clip clips each channel instead)",
                 gamut.name(),
-                100.0 * moved,
                 self.config.display.space
             ));
         }
