@@ -244,12 +244,19 @@ impl Codes {
 /// sRGB-encodes display-linear samples (1.0 = peak; clipped) into `out`,
 /// `bit_depth.bytes()` bytes a sample, exactly as rounding the sRGB curve.
 pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
-    let q = quantiser(bit_depth);
+    quantise_into_for(Transfer::Srgb, linear, bit_depth, out)
+}
+
+/// [`quantise_into`] by a display's transfer function (8-bit sRGB takes
+/// the one-step table).
+fn quantise_into_for(transfer: Transfer, linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
+    let q = quantiser_for(transfer, bit_depth);
     match bit_depth {
-        BitDepth::Eight => {
+        BitDepth::Eight if transfer == Transfer::Srgb => {
             let buckets = q.buckets8();
             out.iter_mut().zip(linear).for_each(|(o, &v)| *o = code8(buckets, v) as u8)
         }
+        BitDepth::Eight => out.iter_mut().zip(linear).for_each(|(o, &v)| *o = q.code(v) as u8),
         BitDepth::Sixteen => {
             for (o, &v) in out.chunks_exact_mut(2).zip(linear) {
                 o.copy_from_slice(&(q.code(v) as u16).to_be_bytes());
@@ -258,25 +265,28 @@ pub fn quantise_into(linear: &[f32], bit_depth: BitDepth, out: &mut [u8]) {
     }
 }
 
+/// Planar 16-bit rows `R`, `G`, `B` to interleaved big-endian codes by `q`.
+#[inline(always)]
+fn planar16([r, g, b]: [&[f32]; 3], out: &mut [u8], q: &Quantiser) {
+    for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(r.iter().zip(g).zip(b)) {
+        let [r, g, b] = [q.code(r) as u16, q.code(g) as u16, q.code(b) as u16];
+        o[..2].copy_from_slice(&r.to_be_bytes());
+        o[2..4].copy_from_slice(&g.to_be_bytes());
+        o[4..].copy_from_slice(&b.to_be_bytes());
+    }
+}
+
 /// [`quantise_into`] from planar rows (`R`, `G`, `B` of equal length), writing
 /// interleaved samples.
 pub fn quantise_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
     let q = quantiser(bit_depth);
     let [r, g, b] = rgb;
-    let px = r.iter().zip(g).zip(b);
     match bit_depth {
         BitDepth::Eight => {
             let buckets = q.buckets8();
             planar8([r, g, b], out, |v| code8(buckets, v))
         }
-        BitDepth::Sixteen => {
-            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
-                let [r, g, b] = [q.code(r) as u16, q.code(g) as u16, q.code(b) as u16];
-                o[..2].copy_from_slice(&r.to_be_bytes());
-                o[2..4].copy_from_slice(&g.to_be_bytes());
-                o[4..].copy_from_slice(&b.to_be_bytes());
-            }
-        }
+        BitDepth::Sixteen => planar16([r, g, b], out, q),
     }
 }
 
@@ -292,17 +302,9 @@ pub(crate) fn quantise_display_row(
     }
     let q = quantiser_for(transfer, bit_depth);
     let [r, g, b] = rgb;
-    let px = r.iter().zip(g).zip(b);
     match bit_depth {
         BitDepth::Eight => planar8([r, g, b], out, |v| q.code(v)),
-        BitDepth::Sixteen => {
-            for (o, ((&r, &g), &b)) in out.chunks_exact_mut(6).zip(px) {
-                let [r, g, b] = [q.code(r) as u16, q.code(g) as u16, q.code(b) as u16];
-                o[..2].copy_from_slice(&r.to_be_bytes());
-                o[2..4].copy_from_slice(&g.to_be_bytes());
-                o[4..].copy_from_slice(&b.to_be_bytes());
-            }
-        }
+        BitDepth::Sixteen => planar16([r, g, b], out, q),
     }
 }
 
@@ -330,19 +332,9 @@ pub fn quantise(img: &DisplayImage, bit_depth: BitDepth) -> Codes {
     let b = bit_depth.bytes();
     let mut data = vec![0u8; img.rgb.len() * b];
     let transfer = img.colour.space.transfer();
-    data.par_chunks_mut(CHUNK * b).zip(img.rgb.par_chunks(CHUNK)).for_each(|(o, v)| {
-        if transfer == Transfer::Srgb {
-            quantise_into(v, bit_depth, o)
-        } else {
-            let q = quantiser_for(transfer, bit_depth);
-            for (o, &v) in o.chunks_exact_mut(b).zip(v) {
-                match bit_depth {
-                    BitDepth::Eight => o[0] = q.code(v) as u8,
-                    BitDepth::Sixteen => o.copy_from_slice(&(q.code(v) as u16).to_be_bytes()),
-                }
-            }
-        }
-    });
+    data.par_chunks_mut(CHUNK * b)
+        .zip(img.rgb.par_chunks(CHUNK))
+        .for_each(|(o, v)| quantise_into_for(transfer, v, bit_depth, o));
     Codes {
         width: img.width,
         height: img.height,

@@ -316,25 +316,22 @@ pub fn oklab_into_gamut(work: [f32; 3], to_display: Option<&[[f32; 3]; 3]>) -> [
     disp(oklab_to_rgb([l, a * lo, b * lo])).map(|v| v.clamp(0.0, 1.0))
 }
 
+// SMPTE ST 2084's constants.
+const M1: f64 = 2610.0 / 16384.0;
+const M2: f64 = 2523.0 / 4096.0 * 128.0;
+const C1: f64 = 3424.0 / 4096.0;
+const C2: f64 = 2413.0 / 4096.0 * 32.0;
+const C3: f64 = 2392.0 / 4096.0 * 32.0;
+
 /// The SMPTE ST 2084 (PQ) inverse EOTF: code value in [0, 1] of light `l`
 /// relative to 10,000 cd/m².
 pub fn pq_encode(l: f64) -> f64 {
-    const M1: f64 = 2610.0 / 16384.0;
-    const M2: f64 = 2523.0 / 4096.0 * 128.0;
-    const C1: f64 = 3424.0 / 4096.0;
-    const C2: f64 = 2413.0 / 4096.0 * 32.0;
-    const C3: f64 = 2392.0 / 4096.0 * 32.0;
     let y = l.clamp(0.0, 1.0).powf(M1);
     ((C1 + C2 * y) / (1.0 + C3 * y)).powf(M2)
 }
 
 /// The PQ EOTF: light relative to 10,000 cd/m² of a code value in [0, 1].
 pub fn pq_decode(e: f64) -> f64 {
-    const M1: f64 = 2610.0 / 16384.0;
-    const M2: f64 = 2523.0 / 4096.0 * 128.0;
-    const C1: f64 = 3424.0 / 4096.0;
-    const C2: f64 = 2413.0 / 4096.0 * 32.0;
-    const C3: f64 = 2392.0 / 4096.0 * 32.0;
     let p = e.clamp(0.0, 1.0).powf(1.0 / M2);
     ((p - C1).max(0.0) / (C2 - C3 * p)).powf(1.0 / M1)
 }

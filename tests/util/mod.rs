@@ -96,16 +96,7 @@ pub fn png_luminance(p: &Png) -> Vec<f64> {
 /// Writes a float RGB EXR frame of `w × h` with pixels from `f`, in cd/m²
 /// (`whiteLuminance` 1).
 pub fn write_exr(path: &Path, w: usize, h: usize, f: impl Fn(usize, usize) -> (f32, f32, f32) + Sync) {
-    use exr::prelude::*;
-    let mut attrs = LayerAttributes::named("");
-    attrs.white_luminance = Some(1.0);
-    let layer = Layer::new(
-        (w, h),
-        attrs,
-        Encoding::SMALL_LOSSLESS,
-        SpecificChannels::rgb(|p: Vec2<usize>| f(p.x(), p.y())),
-    );
-    Image::from_layer(layer).write().non_parallel().to_file(path).unwrap();
+    write_exr_in(path, (w, h), None, f)
 }
 
 /// The numbered PNGs in a folder, sorted.
