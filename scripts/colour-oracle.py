@@ -107,7 +107,7 @@ def run(args):
         sys.exit(f"eyetone {' '.join(args)} failed: {r.stderr}")
 
 
-def srgb_check(tmp, name, space, patches, extra):
+def srgb_check(tmp, name, space, patches, extra, cat="Bradford"):
     """Worst 8-bit code difference of the in-gamut patches from the oracle."""
     exr = os.path.join(tmp, f"{name}.exr")
     write_exr(exr, patches, chroma_of(space))
@@ -118,7 +118,7 @@ def srgb_check(tmp, name, space, patches, extra):
     c8 = centres(read_png(out8)[0], len(patches))
     # The linear curve's scale, from the grey of 1.0 (neutral in any case).
     k = colour.models.eotf_sRGB(c16[0]).mean()
-    want = colour.models.eotf_inverse_sRGB(np.clip(to_display(space, patches, SRGB) * k, 0, 1)) * 255.0
+    want = colour.models.eotf_inverse_sRGB(np.clip(to_display(space, patches, SRGB, cat) * k, 0, 1)) * 255.0
     return np.abs(c8 - want).max()
 
 
@@ -166,6 +166,9 @@ def checks(tmp, extra):
     ap1 = SPACES["acescg"]
     patches = chart(ap1, rng)
     if not extra:
+        xyz = SPACES["xyz"]
+        rows.append(("xyz -> sRGB by CAT02, 8-bit codes",
+                     srgb_check(tmp, "cat02", xyz, chart(xyz, rng), ["--white-balance", "cat02"], "CAT02"), 1.0))
         rows.append(("acescg -> PQ, 16-bit codes", hdr_check(tmp, "pq", ap1, patches, "rec2100-pq"), 64.0))
         rows.append(("acescg -> HLG, 16-bit codes", hdr_check(tmp, "hlg", ap1, patches, "rec2100-hlg"), 64.0))
     rows.append(("Radiance R = G = B, |R-G|, |G-B|", radiance_check(tmp, extra), 1.0))

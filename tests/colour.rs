@@ -325,3 +325,63 @@ fn an_hdr_display_compresses_less() {
     let (sdr, hdr) = (ratio("srgb"), ratio("rec2100-pq"));
     assert!(hdr > 3.0 * sdr, "window/room on the display: sRGB {sdr:.1}, PQ {hdr:.1}");
 }
+
+#[test]
+fn white_balance_and_gamut_options_each_change_what_they_name() {
+    let d = tempfile::tempdir().unwrap();
+    // An ACES2065-1 chart: a grey ramp, mid colours, and highlights past white.
+    let exr = d.path().join("chart.exr");
+    write_exr_in(&exr, (96, 16), Some(attr(InputSpace::Aces2065_1)), |x, y| {
+        let v = 0.05 + 0.5 * x as f32 / 95.0;
+        match y / 4 {
+            0 => (v, v, v),
+            1 => (1.2, 0.45, 0.15),
+            2 => (0.15, 0.6, 1.35),
+            _ => (8.0 * v, 1.0 * v, 0.2 * v),
+        }
+    });
+    let run = |name: &str, extra: &[&str]| {
+        let mut args = vec!["--scotopic", "off"];
+        args.extend_from_slice(extra);
+        map_png(&exr, &d.path().join(name), &args)
+    };
+    let (brad, stderr) = run("bradford.png", &[]);
+    // D60 to D65 is a small step: the two transforms part at 16 bits.
+    let (brad16, _) = run("bradford16.png", &["--bit-depth", "16"]);
+    let (cat02, _) = run("cat02.png", &["--white-balance", "cat02", "--bit-depth", "16"]);
+    let (desat, _) = run("desat.png", &["--gamut", "desaturate"]);
+    let (clip, _) = run("clip.png", &["--gamut", "clip"]);
+    let row = |p: &Png, y: usize| p.data[y * p.width * 3..(y + 4) * p.width * 3].to_vec();
+    // Greys: neutral under both transforms; colours: the transforms differ.
+    let grey = |p: &Png| Png { data: row(p, 0), height: 4, ..*p };
+    assert!(max_tint(&grey(&brad)) <= 1.0 && max_tint(&grey(&cat02)) <= 1.0);
+    let differ =
+        |a: &Png, b: &Png, y: usize| row(a, y).iter().zip(row(b, y)).filter(|(p, q)| *p != q).count();
+    println!(
+        "rows 4, 8: {:?} {:?}",
+        &brad.data[4 * 96 * 3..4 * 96 * 3 + 3],
+        &brad.data[8 * 96 * 3..8 * 96 * 3 + 3]
+    );
+    assert!(
+        differ(&brad16, &cat02, 4) > 0 && differ(&brad16, &cat02, 8) > 0,
+        "CAT02 is not Bradford on colours"
+    );
+    // The gamut options differ only where a colour is past the display.
+    assert_eq!(differ(&brad, &desat, 0), 0, "in-gamut greys are not touched");
+    assert!(differ(&brad, &desat, 12) > 0 && differ(&brad, &clip, 12) > 0 && differ(&desat, &clip, 12) > 0);
+    assert!(stderr.contains("gamut mapping (oklab) moved"), "{stderr}");
+    // The report's fraction of moved pixels: the highlight rows at most.
+    let (report, _) = map_report(exr.to_str().unwrap(), &[]);
+    let f = report["frames"][0]["colour"]["gamut_mapped_fraction"].as_f64().unwrap();
+    assert!(f > 0.01 && f <= 0.25 + 1e-9, "gamut mapped fraction {f}");
+    let greys = d.path().join("greys.exr");
+    write_exr_in(&greys, (128, 8), None, greys_below_white);
+    let (report, _) = map_report(greys.to_str().unwrap(), &[]);
+    assert_eq!(report["frames"][0]["colour"]["gamut_mapped_fraction"], 0.0);
+}
+
+/// Greys that the curve keeps below the display's white.
+fn greys_below_white(x: usize, _: usize) -> (f32, f32, f32) {
+    let v = 0.02 + 0.1 * x as f32 / 127.0;
+    (v, v, v)
+}

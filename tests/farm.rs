@@ -314,3 +314,36 @@ fn a_state_from_an_eyetone_with_other_output_is_refused() {
         );
     }
 }
+
+#[test]
+fn a_farm_renders_for_the_display_it_was_planned_for() {
+    // `plan --display rec2100-pq`, then `render` with no --bit-depth: the
+    // state's display decides (16-bit PQ with cICP), as one map does.
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_string_lossy().to_string();
+    let input = seq("sunrise");
+    let hdr = ["--display", "rec2100-pq", "--input-space", "acescg"];
+    let mut map = vec!["map", &input, "-o", "", "--frames", "1-12", "-q"];
+    let out = p("map/f.%04d.png");
+    map[3] = &out;
+    map.extend_from_slice(&hdr);
+    eyetone_ok(&map);
+    let mut analyze = vec!["analyze", &input, "--stats", "", "--frames", "1-12"];
+    let stats = p("s.json");
+    analyze[3] = &stats;
+    analyze.extend_from_slice(&hdr);
+    eyetone_ok(&analyze);
+    let state = p("state.json");
+    let mut plan = vec!["plan", &stats, "--state", &state];
+    plan.extend_from_slice(&hdr);
+    eyetone_ok(&plan);
+    eyetone_ok(&["render", &input, "-o", &p("farm/f.%04d.png"), "--state", &state, "--frames", "1-12", "-q"]);
+    same_tree(&d.path().join("farm"), &d.path().join("map"));
+    let png = read_png(&d.path().join("farm/f.0001.png"));
+    assert_eq!(png.data.len(), png.width * png.height * 3);
+    let r = png::Decoder::new(std::fs::File::open(d.path().join("farm/f.0001.png")).unwrap())
+        .read_info()
+        .unwrap();
+    assert_eq!(r.info().bit_depth, png::BitDepth::Sixteen);
+    assert_eq!(r.info().coding_independent_code_points.map(|c| c.transfer_function), Some(16));
+}
