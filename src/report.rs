@@ -298,11 +298,7 @@ impl Report {
         let Some((_, first)) = coloured.first() else { return notes };
         let numbers = |keep: &dyn Fn(&FrameColour) -> bool| -> String {
             let n: Vec<i64> = coloured.iter().filter(|(_, c)| keep(c)).filter_map(|(f, _)| f.frame).collect();
-            if n.is_empty() {
-                "a single file".into()
-            } else {
-                format!("frames {}", frame_list(&n))
-            }
+            frames_text(&n)
         };
         let unusable = |c: &FrameColour| c.input_source == SpaceSource::Unusable;
         if coloured.iter().any(|(_, c)| unusable(c)) {
@@ -323,8 +319,8 @@ impl Report {
         if !plain && !unusable(first) {
             let white = match first.white_balance {
                 WhiteBalance::None => "its white kept as it is (--white-balance none)".to_string(),
-                wb if first.input_space == "rec709"
-                    || ["rec2020", "p3-d65"].contains(&first.input_space.as_str()) =>
+                wb if (first.chromaticities.white[0] - Chromaticities::REC709.white[0]).abs() < 1e-4
+                    && (first.chromaticities.white[1] - Chromaticities::REC709.white[1]).abs() < 1e-4 =>
                 {
                     format!("white D65 already ({} adaptation a no-op)", wb.name())
                 }
@@ -440,12 +436,12 @@ impl Report {
             let sum = |k: fn(&BadPixels) -> u64| damaged.iter().map(|f| k(&f.bad_pixels)).sum::<u64>();
             let numbers: Vec<i64> = damaged.iter().filter_map(|f| f.frame).collect();
             notes.push(format!(
-                "{} frame(s) have bad pixels ({} NaN, {} infinite, {} negative in all; frames {}): read as 0",
+                "{} frame(s) have bad pixels ({} NaN, {} infinite, {} negative in all; {}): read as 0",
                 damaged.len(),
                 sum(|b| b.nan),
                 sum(|b| b.inf),
                 sum(|b| b.negative),
-                frame_list(&numbers)
+                frames_text(&numbers)
             ));
         }
         if let Some(c) = self.calibration.as_ref().filter(|c| !c.disagreeing_frames.is_empty()) {
@@ -468,6 +464,15 @@ fn frame_text(n: Option<i64>) -> String {
 /// `path` as an absolute path (not resolving links; as given if it cannot be made so).
 pub fn absolute(path: &std::path::Path) -> String {
     std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf()).to_string_lossy().into_owned()
+}
+
+/// `frames 1, 2, 3, 4, 5, … 40`, or `a single file` for frames without numbers.
+fn frames_text(frames: &[i64]) -> String {
+    if frames.is_empty() {
+        "a single file".into()
+    } else {
+        format!("frames {}", frame_list(frames))
+    }
 }
 
 /// `1, 2, 3, 4, 5, … 40` for a long list of frame numbers.

@@ -84,3 +84,15 @@ fn a_frame_with_a_few_bad_pixels_is_mapped_and_said() {
         "{err}"
     );
 }
+
+#[test]
+fn a_single_file_with_bad_pixels_is_named_as_one() {
+    // One file has no frame numbers: the note says so instead of "frames ".
+    let d = tempfile::tempdir().unwrap();
+    let exr = d.path().join("still.exr");
+    write_exr(&exr, 32, 16, |x, _| if x == 3 { (f32::NAN, 1.0, 1.0) } else { (50.0, 50.0, 50.0) });
+    let o =
+        eyetone_ok(&["map", exr.to_str().unwrap(), "-o", d.path().join("still.png").to_str().unwrap(), "-q"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("negative in all; a single file): read as 0"), "{err}");
+}
