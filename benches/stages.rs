@@ -2,7 +2,8 @@
 //! each stage on one thread: EXR decode (ZIP, PIZ), statistics, plan, render
 //! (effects off and each effect forced on, per quality preset; fused with
 //! 8-bit quantisation, as the pipeline runs it, for balanced), sRGB
-//! quantisation and PNG encode (deflate of the quantised samples). The end-to-end table is `benches/pipeline.rs`.
+//! quantisation and PNG encode (deflate of the quantised samples), and the
+//! render per gamut mapping and display target. The end-to-end table is `benches/pipeline.rs`.
 //!
 //! `cargo bench --bench stages` (`EYETONE_BENCH_SIZE=3840x2160` for 4K).
 
@@ -109,7 +110,50 @@ fn stages(c: &mut Criterion) {
             b.iter(|| pool.install(|| png_crate_fast(black_box(&codes))))
         });
     }
+    gamut_and_displays(&mut g, &pool, (w, h), &analyser);
     g.finish();
+}
+
+/// The render's last step per gamut mapping and display (issue 30), on an
+/// ACEScg frame of saturated hues from 20 to 20,000 cd/m² (about a fifth
+/// of its pixels past the sRGB display's peak or gamut), effects off.
+fn gamut_and_displays(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    pool: &rayon::ThreadPool,
+    (w, h): (usize, usize),
+    analyser: &Analyser,
+) {
+    use eyetone::colour::{DisplaySpace, GamutMapping, InputSpace};
+    let mut rgb = [vec![0.0f32; w * h], vec![0.0; w * h], vec![0.0; w * h]];
+    for y in 0..h {
+        let level = 20.0 * 10f32.powf(3.0 * y as f32 / h as f32);
+        for x in 0..w {
+            let hue = x as f32 / w as f32 * std::f32::consts::TAU;
+            for (c, off) in [0.0f32, -2.1, 2.1].iter().enumerate() {
+                rgb[c][y * w + x] = level * (0.5 + 0.5 * (hue + off).cos()).powi(3);
+            }
+        }
+    }
+    let ap1 = InputSpace::Acescg.chromaticities();
+    let frame = eyetone::input::Frame::from_rgb(None, "hues".into(), w, h, rgb, &ap1, 1.0);
+    let stats = analyser.analyse(&frame);
+    let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
+    for (display, gamut) in [
+        (DisplaySpace::Srgb, GamutMapping::Clip),
+        (DisplaySpace::Srgb, GamutMapping::Desaturate),
+        (DisplaySpace::Srgb, GamutMapping::Oklab),
+        (DisplaySpace::DisplayP3, GamutMapping::Oklab),
+        (DisplaySpace::Rec2100Pq, GamutMapping::Oklab),
+        (DisplaySpace::Rec2100Hlg, GamutMapping::Oklab),
+    ] {
+        let mut config = Config { effects: off, ..Config::default() };
+        config.display = eyetone::curve::Display { gamut, ..eyetone::curve::Display::of(display) };
+        let plan = Planner::new(&config, analyser.view.clone()).plan(&stats, 1.0 / 24.0);
+        let bits = if display.is_hdr() { BitDepth::Sixteen } else { BitDepth::Eight };
+        g.bench_function(format!("render_codes_{}_{}", display.name(), gamut.name()), |b| {
+            b.iter(|| pool.install(|| render_codes(black_box(&frame), &plan, bits)))
+        });
+    }
 }
 
 /// `codes` as PNG by the `png` crate at its fast setting (Up filter, fdeflate).

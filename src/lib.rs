@@ -65,6 +65,6 @@ pub mod view;
 /// which checks the two go together). Checkpoints and farm state files
 /// record it, so that neither a resumed run nor a farm's chunks mix
 /// frames of two versions.
-pub const OUTPUT_VERSION: u32 = 3;
+pub const OUTPUT_VERSION: u32 = 4;
 
 pub use error::{Error, OptionError, Result, RunDifference, SequenceError, Setting};

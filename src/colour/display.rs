@@ -260,60 +260,123 @@ pub fn desaturate_into_gamut(px: &mut [f32; 3], w: [f32; 3]) -> bool {
 /// OkLab (Ottosson 2020) of linear Rec.709 RGB (D65).
 #[inline]
 pub fn oklab(c: [f32; 3]) -> [f32; 3] {
-    let l = 0.412_221_46 * c[0] + 0.536_332_55 * c[1] + 0.051_445_995 * c[2];
-    let m = 0.211_903_5 * c[0] + 0.680_699_5 * c[1] + 0.107_396_96 * c[2];
-    let s = 0.088_302_46 * c[0] + 0.281_718_85 * c[1] + 0.629_978_7 * c[2];
-    let [l, m, s] = [l, m, s].map(f32::cbrt);
-    [
-        0.210_454_26 * l + 0.793_617_8 * m - 0.004_072_047 * s,
-        1.977_998_5 * l - 2.428_592_2 * m + 0.450_593_7 * s,
-        0.025_904_037 * l + 0.782_771_77 * m - 0.808_675_77 * s,
-    ]
+    let lms = RGB_TO_LMS.map(|r| signed_cbrt(r[0] * c[0] + r[1] * c[1] + r[2] * c[2]));
+    LMS_TO_LAB.map(|r| r[0] * lms[0] + r[1] * lms[1] + r[2] * lms[2])
 }
+
+/// OkLab's LMS of linear Rec.709 RGB.
+const RGB_TO_LMS: [[f32; 3]; 3] = [
+    [0.412_221_46, 0.536_332_55, 0.051_445_995],
+    [0.211_903_5, 0.680_699_5, 0.107_396_96],
+    [0.088_302_46, 0.281_718_85, 0.629_978_7],
+];
+
+/// OkLab of the cube roots of LMS.
+const LMS_TO_LAB: [[f32; 3]; 3] = [
+    [0.210_454_26, 0.793_617_8, -0.004_072_047],
+    [1.977_998_5, -2.428_592_2, 0.450_593_7],
+    [0.025_904_037, 0.782_771_77, -0.808_675_77],
+];
+
+/// The cube root with its sign (a colour outside the spectrum locus has a
+/// negative cone response), branch-free so a batch of pixels vectorises: a
+/// first guess from the float's bits (the exponent divided by three), then
+/// two Halley steps (5 % → 1e-4 → f32's precision). 0 gives about 1e-13.
+#[inline(always)]
+fn signed_cbrt(v: f32) -> f32 {
+    let a = v.abs();
+    let mut x = f32::from_bits(a.to_bits() / 3 + 0x2a50_8935);
+    for _ in 0..2 {
+        let x3 = x * x * x;
+        x *= (x3 + 2.0 * a) / (2.0 * x3 + a);
+    }
+    x.copysign(v)
+}
+
+/// OkLab's cone responses `l', m', s'` (cube roots of LMS) of an OkLab colour.
+const LAB_TO_LMS_: [[f32; 3]; 3] = [
+    [1.0, 0.396_337_78, 0.215_803_76],
+    [1.0, -0.105_561_346, -0.063_854_17],
+    [1.0, -0.089_484_18, -1.291_485_5],
+];
+
+/// Linear Rec.709 RGB of OkLab's LMS.
+pub const LMS_TO_RGB: [[f32; 3]; 3] = [
+    [4.076_741_7, -3.307_711_6, 0.230_969_94],
+    [-1.268_438, 2.609_757_4, -0.341_319_38],
+    [-0.004_196_086_3, -0.703_418_6, 1.707_614_7],
+];
 
 /// Linear Rec.709 RGB of an OkLab colour.
 #[inline]
-pub fn oklab_to_rgb([l, a, b]: [f32; 3]) -> [f32; 3] {
-    let l_ = l + 0.396_337_78 * a + 0.215_803_76 * b;
-    let m_ = l - 0.105_561_346 * a - 0.063_854_17 * b;
-    let s_ = l - 0.089_484_18 * a - 1.291_485_5 * b;
-    let [l, m, s] = [l_, m_, s_].map(|v| v * v * v);
-    [
-        4.076_741_7 * l - 3.307_711_6 * m + 0.230_969_94 * s,
-        -1.268_438 * l + 2.609_757_4 * m - 0.341_319_38 * s,
-        -0.004_196_086_3 * l - 0.703_418_6 * m + 1.707_614_7 * s,
-    ]
+pub fn oklab_to_rgb(lab: [f32; 3]) -> [f32; 3] {
+    let lms = LAB_TO_LMS_.map(|r| r[0] * lab[0] + r[1] * lab[1] + r[2] * lab[2]).map(|v| v * v * v);
+    LMS_TO_RGB.map(|r| r[0] * lms[0] + r[1] * lms[1] + r[2] * lms[2])
 }
 
 /// Brings a working-space (Rec.709) colour inside a display's gamut by
 /// lowering its OkLab chroma at constant OkLab lightness and hue (the
 /// "preserve lightness" projection of Ottosson's gamut clipping, 2021):
-/// the most chroma the display shows at that lightness and hue, found by
-/// bisection. Lighter than the peak's white: white. Returns display RGB.
-pub fn oklab_into_gamut(work: [f32; 3], to_display: Option<&[[f32; 3]; 3]>) -> [f32; 3] {
-    let disp = |c: [f32; 3]| match to_display {
-        Some(m) => [0, 1, 2].map(|i| m[i][0] * c[0] + m[i][1] * c[1] + m[i][2] * c[2]),
-        None => c,
-    };
-    let inside = |c: &[f32; 3]| c.iter().all(|v| (-1e-6..=1.0 + 1e-6).contains(v));
-    let c = work.map(|v| if v.is_nan() { 0.0 } else { v });
+/// the most chroma the display shows at that lightness and hue. Lighter
+/// than the peak's white: white. `lms_to_display` takes
+/// OkLab's LMS to the display's linear RGB ([`LMS_TO_RGB`], then the
+/// display's primaries). Returns display RGB.
+///
+/// At chroma scale `t` each cone response is `L + t·αⱼ`, so each display
+/// channel is a cubic in `t`: four bisection steps on the three cubics
+/// bracket the edge, then three Newton steps on each channel that leaves.
+// `&` of comparisons and `max`/`min` (a NaN goes to the bound), not
+// `contains`, `||` or `clamp`: branch-free, so the lanes vectorise.
+#[allow(clippy::manual_range_contains, clippy::manual_clamp, clippy::needless_range_loop)]
+#[inline(always)]
+pub fn oklab_into_gamut(work: [f32; 3], lms_to_display: &[[f32; 3]; 3]) -> [f32; 3] {
+    // Branch-free (selects, fixed step counts), so that a batch of pixels
+    // vectorises ([`Finish::row`]).
+    let sel = |c: bool, a: f32, b: f32| if c { a } else { b };
+    let c = work.map(|v| sel(v.is_nan(), 0.0, v));
     let [l, a, b] = oklab(c);
-    if !(l > 0.0) {
-        return [0.0; 3];
-    }
-    if l >= 1.0 {
-        return [1.0; 3];
-    }
-    let (mut lo, mut hi) = (0.0f32, 1.0f32);
-    for _ in 0..16 {
-        let mid = 0.5 * (lo + hi);
-        if inside(&disp(oklab_to_rgb([l, a * mid, b * mid]))) {
-            lo = mid;
-        } else {
-            hi = mid;
+    let alpha = LAB_TO_LMS_.map(|r| r[1] * a + r[2] * b);
+    // (L + tα)³ = L³ + 3L²α t + 3Lα² t² + α³ t³, summed over the cones per channel.
+    let cubic = |k: &[f32; 3]| {
+        let mut p = [0.0f32; 4];
+        for (&kj, &aj) in k.iter().zip(&alpha) {
+            p[0] += kj * l * l * l;
+            p[1] += kj * 3.0 * l * l * aj;
+            p[2] += kj * 3.0 * l * aj * aj;
+            p[3] += kj * aj * aj * aj;
         }
+        p
+    };
+    let p = lms_to_display.map(|k| cubic(&k));
+    let at = |t: f32| p.map(|q| q[0] + t * (q[1] + t * (q[2] + t * q[3])));
+    let inside = |c: [f32; 3]| c.iter().fold(true, |ok, &v| ok & (v >= -1e-6) & (v <= 1.0 + 1e-6));
+    // Bisection to a bracket 1/16 wide around the first exit, then Newton
+    // on each channel that has left by its end: in so narrow a bracket a
+    // cubic is all but straight, and three steps reach f32's precision.
+    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    for _ in 0..4 {
+        let mid = 0.5 * (lo + hi);
+        let ok = inside(at(mid));
+        lo = sel(ok, mid, lo);
+        hi = sel(ok, hi, mid);
     }
-    disp(oklab_to_rgb([l, a * lo, b * lo])).map(|v| v.clamp(0.0, 1.0))
+    let end = at(hi);
+    let mut t = hi;
+    for (q, &v) in p.iter().zip(&end) {
+        let bound = sel(v > 1.0, 1.0, 0.0);
+        let mut x = 0.5 * (lo + hi);
+        for _ in 0..3 {
+            let f = q[0] - bound + x * (q[1] + x * (q[2] + x * q[3]));
+            let df = q[1] + x * (2.0 * q[2] + x * 3.0 * q[3]);
+            let step = sel(df != 0.0, f / df, 0.0);
+            x = (x - step).max(lo).min(hi);
+        }
+        t = t.min(sel(v > 1.0 || v < 0.0, x, hi));
+    }
+    t = sel(inside(at(t)), t, lo);
+    let out = at(t).map(|v| v.max(0.0).min(1.0));
+    // No light: black; lighter than the peak's white: white.
+    out.map(|v| sel(l > 0.0, sel(l >= 1.0, 1.0, v), 0.0))
 }
 
 // SMPTE ST 2084's constants.
@@ -374,6 +437,8 @@ pub fn hlg_gamma(lw_cd_m2: f64) -> f64 {
 pub(crate) struct Finish {
     /// Working → display primaries, when they differ.
     matrix: Option<[[f32; 3]; 3]>,
+    /// OkLab's LMS → display RGB (for the `oklab` gamut mapping).
+    lms_to_display: [[f32; 3]; 3],
     /// The display's luminance weights on its own RGB.
     weights: [f32; 3],
     gamut: GamutMapping,
@@ -406,8 +471,14 @@ impl Finish {
             _ => (black_cd_m2 / unit, (ld_max_cd_m2 - black_cd_m2) / unit),
         };
         let g = hlg_gamma(ld_max_cd_m2);
+        let matrix = m.map(|m| m.map(|r| r.map(|v| v as f32)));
+        let lms_to_display = match &matrix {
+            Some(d) => [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| d[i][k] * LMS_TO_RGB[k][j]).sum())),
+            None => LMS_TO_RGB,
+        };
         Finish {
-            matrix: m.map(|m| m.map(|r| r.map(|v| v as f32))),
+            matrix,
+            lms_to_display,
             weights: space.luminance_weights(),
             gamut,
             transfer: space.transfer(),
@@ -446,8 +517,11 @@ impl Finish {
             return count_out_of_range(r, g, b);
         }
         let mut moved = 0u64;
-        for (((r, g), b), &k) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(k) {
-            let work = [*r * k, *g * k, *b * k];
+        // Pixels for the OkLab mapping wait in a batch, which is mapped
+        // eight lanes at a time and then written back.
+        let mut batch = Batch { at: [0; BATCH], work: [[0.0; BATCH]; 3], len: 0 };
+        for i in 0..k.len().min(r.len()).min(g.len()).min(b.len()) {
+            let work = [r[i] * k[i], g[i] * k[i], b[i] * k[i]];
             let mut px = work;
             if let Some(m) = &self.matrix {
                 px = [0, 1, 2].map(|i| m[i][0] * px[0] + m[i][1] * px[1] + m[i][2] * px[2]);
@@ -456,7 +530,13 @@ impl Finish {
             if out {
                 moved += 1;
                 px = match self.gamut {
-                    GamutMapping::Oklab => oklab_into_gamut(work, self.matrix.as_ref()),
+                    GamutMapping::Oklab => {
+                        batch.push(i, work);
+                        if batch.len == BATCH {
+                            self.flush(&mut batch, [&mut *r, &mut *g, &mut *b]);
+                        }
+                        continue;
+                    }
                     GamutMapping::Desaturate => {
                         desaturate_into_gamut(&mut px, self.weights);
                         px
@@ -464,9 +544,25 @@ impl Finish {
                     GamutMapping::Clip => px.map(|v| if v > 0.0 { v.min(1.0) } else { 0.0 }),
                 };
             }
-            [*r, *g, *b] = self.shape(px);
+            [r[i], g[i], b[i]] = self.shape(px);
         }
+        self.flush(&mut batch, [r, g, b]);
         moved
+    }
+
+    /// Maps the batch's pixels into the gamut and writes them, shaped, to
+    /// their places in the row; empties the batch.
+    #[inline(always)]
+    fn flush(&self, batch: &mut Batch, [r, g, b]: [&mut [f32]; 3]) {
+        if batch.len == 0 {
+            return;
+        }
+        let mut mapped = [[0.0f32; BATCH]; 3];
+        oklab_into_gamut_batch(&batch.work, &self.lms_to_display, &mut mapped);
+        for (lane, &i) in batch.at[..batch.len].iter().enumerate() {
+            [r[i], g[i], b[i]] = self.shape([mapped[0][lane], mapped[1][lane], mapped[2][lane]]);
+        }
+        batch.len = 0;
     }
 
     /// A pixel in the display's gamut, 1.0 = the peak, as the transfer's quantiser takes it.
@@ -483,6 +579,120 @@ impl Finish {
                 f.map(|v| plus(v * s))
             }
         }
+    }
+}
+
+/// [`oklab_into_gamut`] of a batch of pixels, planar: each step a loop
+/// over the lanes, which the compiler vectorises (the per-pixel function
+/// does not, its steps being three-element arrays). Same arithmetic, same
+/// results.
+// `&` of comparisons and `max`/`min` (a NaN goes to the bound), not
+// `contains`, `||` or `clamp`: branch-free, so the lanes vectorise.
+#[allow(clippy::manual_range_contains, clippy::manual_clamp, clippy::needless_range_loop)]
+#[inline(always)]
+fn oklab_into_gamut_batch(
+    work: &[[f32; BATCH]; 3],
+    lms_to_display: &[[f32; 3]; 3],
+    out: &mut [[f32; BATCH]; 3],
+) {
+    type Lanes = [f32; BATCH];
+    let sel = |c: bool, a: f32, b: f32| if c { a } else { b };
+    // OkLab, a step at a time over the lanes ([`oklab`]).
+    let mut lms = [[0.0f32; BATCH]; 3];
+    for j in 0..BATCH {
+        let c = work.map(|p| sel(p[j].is_nan(), 0.0, p[j]));
+        for (v, r) in lms.iter_mut().zip(&RGB_TO_LMS) {
+            v[j] = r[0] * c[0] + r[1] * c[1] + r[2] * c[2];
+        }
+    }
+    for v in lms.iter_mut().flatten() {
+        *v = signed_cbrt(*v);
+    }
+    let [l, a, b]: [Lanes; 3] = LMS_TO_LAB.map(|r| {
+        let mut out = [0.0f32; BATCH];
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = r[0] * lms[0][j] + r[1] * lms[1][j] + r[2] * lms[2][j];
+        }
+        out
+    });
+    // Cubic coefficients per display channel, `p[c][d]`, per lane.
+    let mut p = [[[0.0f32; BATCH]; 4]; 3];
+    for j in 0..BATCH {
+        let alpha = LAB_TO_LMS_.map(|r| r[1] * a[j] + r[2] * b[j]);
+        let lj = l[j];
+        for (pc, k) in p.iter_mut().zip(lms_to_display) {
+            let mut q = [0.0f32; 4];
+            for (&kk, &aj) in k.iter().zip(&alpha) {
+                q[0] += kk * lj * lj * lj;
+                q[1] += kk * 3.0 * lj * lj * aj;
+                q[2] += kk * 3.0 * lj * aj * aj;
+                q[3] += kk * aj * aj * aj;
+            }
+            for d in 0..4 {
+                pc[d][j] = q[d];
+            }
+        }
+    }
+    let at = |c: usize, j: usize, t: f32| {
+        let q = &p[c];
+        q[0][j] + t * (q[1][j] + t * (q[2][j] + t * q[3][j]))
+    };
+    let ok = |v: f32| (v >= -1e-6) & (v <= 1.0 + 1e-6);
+    let (mut lo, mut hi): (Lanes, Lanes) = ([0.0; BATCH], [1.0; BATCH]);
+    for _ in 0..4 {
+        for j in 0..BATCH {
+            let mid = 0.5 * (lo[j] + hi[j]);
+            let inside = ok(at(0, j, mid)) & ok(at(1, j, mid)) & ok(at(2, j, mid));
+            lo[j] = sel(inside, mid, lo[j]);
+            hi[j] = sel(inside, hi[j], mid);
+        }
+    }
+    let mut t: Lanes = hi;
+    for c in 0..3 {
+        for j in 0..BATCH {
+            let v = at(c, j, hi[j]);
+            let bound = sel(v > 1.0, 1.0, 0.0);
+            let q = &p[c];
+            let mut x = 0.5 * (lo[j] + hi[j]);
+            for _ in 0..3 {
+                let f = q[0][j] - bound + x * (q[1][j] + x * (q[2][j] + x * q[3][j]));
+                let df = q[1][j] + x * (2.0 * q[2][j] + x * 3.0 * q[3][j]);
+                let step = sel(df != 0.0, f / df, 0.0);
+                x = (x - step).max(lo[j]).min(hi[j]);
+            }
+            t[j] = t[j].min(sel(v > 1.0 || v < 0.0, x, hi[j]));
+        }
+    }
+    for j in 0..BATCH {
+        let inside = ok(at(0, j, t[j])) & ok(at(1, j, t[j])) & ok(at(2, j, t[j]));
+        let tj = sel(inside, t[j], lo[j]);
+        for (c, o) in out.iter_mut().enumerate() {
+            let v = at(c, j, tj).max(0.0).min(1.0);
+            o[j] = sel(l[j] > 0.0, sel(l[j] >= 1.0, 1.0, v), 0.0);
+        }
+    }
+}
+
+/// Pixels of a row waiting for the OkLab gamut mapping ([`Finish::row`]).
+const BATCH: usize = 32;
+
+/// A batch of pixels for [`oklab_into_gamut`]: where in the row, and their
+/// working RGB (planar, one lane each; lanes past `len` are computed and
+/// ignored).
+struct Batch {
+    at: [usize; BATCH],
+    work: [[f32; BATCH]; 3],
+    len: usize,
+}
+
+impl Batch {
+    #[inline(always)]
+    fn push(&mut self, at: usize, work: [f32; 3]) {
+        self.at[self.len] = at;
+        for (c, &v) in work.iter().enumerate() {
+            self.work[c][self.len] = v;
+        }
+        self.len += 1;
     }
 }
 
@@ -538,6 +748,75 @@ mod tests {
         let mut nan = [f32::NAN, -1.0, 0.0];
         desaturate_into_gamut(&mut nan, w);
         assert_eq!(nan, [0.0; 3]);
+    }
+
+    #[test]
+    fn oklab_mapping_keeps_lightness_and_hue_and_lands_on_the_gamut() {
+        let mut raw = crate::testing::xorshift(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || (raw() >> 40) as f32 / (1u64 << 24) as f32;
+        for space in [DisplaySpace::Srgb, DisplaySpace::DisplayP3, DisplaySpace::Rec2100Pq] {
+            let finish = Finish::new(space, GamutMapping::Oklab, 100.0, 0.0);
+            let to_disp = |c: [f32; 3]| match &finish.matrix {
+                Some(m) => [0, 1, 2].map(|i| m[i][0] * c[0] + m[i][1] * c[1] + m[i][2] * c[2]),
+                None => c,
+            };
+            let mut moved = 0;
+            for _ in 0..2000 {
+                // Saturated colours, some past the peak, some outside the gamut.
+                let c = [next() * 2.0 - 0.3, next() * 1.5 - 0.2, next() * 2.0 - 0.3];
+                let lab = oklab(c);
+                if !(lab[0] > 0.05 && lab[0] < 0.98) || to_disp(c).iter().all(|v| (0.0..=1.0).contains(v)) {
+                    continue;
+                }
+                moved += 1;
+                let got = oklab_into_gamut(c, &finish.lms_to_display);
+                assert!(got.iter().all(|v| (0.0..=1.0).contains(v)), "{space}: {got:?}");
+                // Back to Rec.709 and OkLab: same lightness, same hue, less chroma.
+                let inv = crate::colour::invert3(&space.primaries().from_rec709()).unwrap();
+                let back = [0, 1, 2].map(|i| (0..3).map(|k| inv[i][k] as f32 * got[k]).sum::<f32>());
+                let lab2 = oklab(back);
+                assert!((lab2[0] - lab[0]).abs() < 2e-3, "{space}: L {} → {}", lab[0], lab2[0]);
+                let (c1, c2) = (lab[1].hypot(lab[2]), lab2[1].hypot(lab2[2]));
+                assert!(c2 <= c1 + 1e-3, "{space}: chroma {c1} → {c2}");
+                if c2 > 0.02 {
+                    let dh = (lab2[2].atan2(lab2[1]) - lab[2].atan2(lab[1])).abs().to_degrees();
+                    assert!(dh.min(360.0 - dh) < 0.5, "{space}: hue moved {dh}°");
+                }
+                // On the gamut's edge: a little more chroma would leave it.
+                let more = oklab_to_rgb([lab2[0], lab2[1] * 1.02, lab2[2] * 1.02]);
+                let out = to_disp(more).iter().any(|v| !(-1e-6..=1.0 + 1e-6).contains(v));
+                assert!(out || c2 < 0.02, "{space}: {got:?} is inside, not on the edge");
+            }
+            assert!(moved > 200, "{space}: {moved} colours tried");
+        }
+    }
+
+    #[test]
+    fn the_batch_mapping_gives_the_per_pixel_mapping() {
+        let mut raw = crate::testing::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut next = move || (raw() >> 40) as f32 / (1u64 << 24) as f32;
+        for space in [DisplaySpace::Srgb, DisplaySpace::Rec2100Hlg] {
+            let finish = Finish::new(space, GamutMapping::Oklab, 1000.0, 0.1);
+            for _ in 0..50 {
+                let mut work = [[0.0f32; BATCH]; 3];
+                for c in work.iter_mut().flatten() {
+                    *c = next() * 3.0 - 0.5;
+                }
+                work[0][3] = f32::NAN;
+                let mut batch = [[0.0f32; BATCH]; 3];
+                oklab_into_gamut_batch(&work, &finish.lms_to_display, &mut batch);
+                for j in 0..BATCH {
+                    let one = oklab_into_gamut([work[0][j], work[1][j], work[2][j]], &finish.lms_to_display);
+                    for c in 0..3 {
+                        assert!(
+                            (one[c] - batch[c][j]).abs() <= 1e-6,
+                            "{space} lane {j}: {one:?} vs {}",
+                            batch[c][j]
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
