@@ -12,8 +12,9 @@ mod common;
 use common::median;
 
 use exr::prelude::*;
-use eyetone::buffers::Recycler;
-use eyetone::input::{decode_frame_streamed, ReadOptions};
+use eyetone::internals::buffers::Recycler;
+use eyetone::internals::input::decode_frame_streamed;
+use eyetone::ReadOptions;
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -22,12 +22,14 @@ mod common;
 use common::median;
 
 use exr::prelude::*;
-use eyetone::config::{Config, EffectMode, Effects, Quality};
-use eyetone::input::{decode_frame_streamed, read_frame, ReadOptions, Sequence};
-use eyetone::output::{encode_codes_into, quantise, write_atomic, BitDepth, Codes};
-use eyetone::plan::Planner;
-use eyetone::render::{render, DisplayImage};
-use eyetone::stats::Analyser;
+use eyetone::internals::input::decode_frame_streamed;
+use eyetone::internals::output::{encode_codes_into, quantise, write_atomic};
+use eyetone::Analyser;
+use eyetone::Planner;
+use eyetone::{read_frame, ReadOptions, Sequence};
+use eyetone::{render, DisplayImage};
+use eyetone::{BitDepth, Codes};
+use eyetone::{Config, EffectMode, Effects, Quality};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -59,7 +61,7 @@ fn run_map(
     dir: &Path,
     (effects, quality): (Effects, Quality),
     n: usize,
-) -> (f64, eyetone::report::Report) {
+) -> (f64, eyetone::Report) {
     let report_path = dir.with_extension("json");
     let t = Instant::now();
     let status = std::process::Command::new(exe)
@@ -100,7 +102,7 @@ fn ffmpeg_process(input: &str, out: &Path, n: usize) -> Option<f64> {
 /// spent about a quarter of its time faulting fresh pages in, and `map`
 /// beat it at PIZ.)
 fn io_floor(input: &str, out: &Path) -> f64 {
-    use eyetone::buffers::Recycler;
+    use eyetone::internals::buffers::Recycler;
     use std::io::Read as _;
     let seq = Sequence::discover(input, None, false).unwrap();
     let (files, planes, codes, pngs) =
@@ -131,7 +133,7 @@ fn io_floor(input: &str, out: &Path) -> f64 {
             colour: Default::default(),
             gamut_mapped_px: 0,
         };
-        let png = encode_codes_into(&c, eyetone::output::Compression::Fast, pngs.take()).unwrap();
+        let png = encode_codes_into(&c, eyetone::Compression::Fast, pngs.take()).unwrap();
         codes.give(c.data);
         write_atomic(&out.join(format!("io.{:04}.png", f.number.unwrap_or(0))), &png, f.number).unwrap();
         pngs.give(png);
@@ -166,7 +168,7 @@ fn errors(input: &str, n: usize, effects: Effects) -> Vec<(Quality, f64, f64, f6
             .chunks_exact(3)
             .map(|p| {
                 let c = |v: f32| (v as f64).clamp(0.0, 1.0);
-                eyetone::colour::lstar(0.2126 * c(p[0]) + 0.7152 * c(p[1]) + 0.0722 * c(p[2]))
+                eyetone::internals::colour::lstar(0.2126 * c(p[0]) + 0.7152 * c(p[1]) + 0.0722 * c(p[2]))
             })
             .collect()
     };
@@ -317,7 +319,7 @@ fn main() {
                     default_fps.push((format!("{size} {cname}"), fps));
                 }
                 let report = reports[k].take().expect("at least one round");
-                let avg = |f: &dyn Fn(&eyetone::report::StageTimes) -> f64| {
+                let avg = |f: &dyn Fn(&eyetone::internals::report::StageTimes) -> f64| {
                     report.frames.iter().map(|r| f(&r.times)).sum::<f64>() / n as f64
                 };
                 let e = err.iter().find(|(k, _)| k == name).map(|(_, e)| *e);
@@ -373,9 +375,9 @@ fn main() {
             (preset.to_lowercase(), group, *ms, *max)
         })
         .collect();
-    let points: Vec<eyetone::metrics::svg::LabelledPoint> = labelled
+    let points: Vec<eyetone::internals::metrics::svg::LabelledPoint> = labelled
         .iter()
-        .map(|(preset, group, ms, max)| eyetone::metrics::svg::LabelledPoint {
+        .map(|(preset, group, ms, max)| eyetone::internals::metrics::svg::LabelledPoint {
             label: preset,
             group,
             colour: colours[groups.iter().position(|g| g == group).unwrap_or(0) % colours.len()],
@@ -383,7 +385,7 @@ fn main() {
             y: *max,
         })
         .collect();
-    let svg = eyetone::metrics::svg::labelled_points(
+    let svg = eyetone::internals::metrics::svg::labelled_points(
         "eyetone presets: time against error (ZIP input, 2 cores)",
         "wall time per frame, ms",
         "max ΔL* against exact",

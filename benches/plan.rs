@@ -2,8 +2,8 @@
 //! of its state file: statistics of the shipped `noisy-static` sequence are
 //! repeated to 10,000 frames. `cargo bench --bench plan`
 
-use eyetone::config::Config;
 use eyetone::farm::{analyze, plan};
+use eyetone::Config;
 use std::time::Instant;
 
 fn main() {

@@ -11,13 +11,15 @@ mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use exr::prelude::Compression;
-use eyetone::buffers::Recycler;
-use eyetone::config::{Config, EffectMode, Effects, Quality};
-use eyetone::input::{read_frame, ReadOptions};
-use eyetone::output::{encode_codes, quantise, BitDepth, Compression as Deflate};
-use eyetone::plan::Planner;
-use eyetone::render::{render, render_codes, render_codes_into, CodesTarget, Rows};
-use eyetone::stats::Analyser;
+use eyetone::internals::buffers::Recycler;
+use eyetone::internals::output::quantise;
+use eyetone::internals::render::{render_codes_into, CodesTarget, Rows};
+use eyetone::Analyser;
+use eyetone::Planner;
+use eyetone::{encode_codes, BitDepth, Compression as Deflate};
+use eyetone::{read_frame, ReadOptions};
+use eyetone::{render, render_codes};
+use eyetone::{Config, EffectMode, Effects, Quality};
 use std::hint::black_box;
 
 fn size() -> (usize, usize) {
@@ -123,7 +125,7 @@ fn gamut_and_displays(
     (w, h): (usize, usize),
     analyser: &Analyser,
 ) {
-    use eyetone::colour::{DisplaySpace, GamutMapping, InputSpace};
+    use eyetone::{DisplaySpace, GamutMapping, InputSpace};
     let mut rgb = [vec![0.0f32; w * h], vec![0.0; w * h], vec![0.0; w * h]];
     for y in 0..h {
         let level = 20.0 * 10f32.powf(3.0 * y as f32 / h as f32);
@@ -135,7 +137,7 @@ fn gamut_and_displays(
         }
     }
     let ap1 = InputSpace::Acescg.chromaticities();
-    let frame = eyetone::input::Frame::from_rgb(None, "hues".into(), w, h, rgb, &ap1, 1.0);
+    let frame = eyetone::Frame::from_rgb(None, "hues".into(), w, h, rgb, &ap1, 1.0);
     let stats = analyser.analyse(&frame);
     let off = Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off };
     for (display, gamut) in [
@@ -147,7 +149,7 @@ fn gamut_and_displays(
         (DisplaySpace::Rec2100Hlg, GamutMapping::Oklab),
     ] {
         let mut config = Config { effects: off, ..Config::default() };
-        config.display = eyetone::curve::Display { gamut, ..eyetone::curve::Display::of(display) };
+        config.display = eyetone::Display { gamut, ..eyetone::Display::of(display) };
         let plan = Planner::new(&config, analyser.view.clone()).plan(&stats, 1.0 / 24.0);
         let bits = if display.is_hdr() { BitDepth::Sixteen } else { BitDepth::Eight };
         g.bench_function(format!("render_codes_{}_{}", display.name(), gamut.name()), |b| {
@@ -157,7 +159,7 @@ fn gamut_and_displays(
 }
 
 /// `codes` as PNG by the `png` crate at its fast setting (Up filter, fdeflate).
-fn png_crate_fast(codes: &eyetone::output::Codes) -> Vec<u8> {
+fn png_crate_fast(codes: &eyetone::Codes) -> Vec<u8> {
     let mut buf = Vec::new();
     let mut enc = png::Encoder::new(&mut buf, codes.width as u32, codes.height as u32);
     enc.set_color(png::ColorType::Rgb);

@@ -17,9 +17,8 @@ fn main() {
         eprintln!("usage: animate IN OUT FRAMES AT FACTOR [half] [ramp=N] [from=X]");
         std::process::exit(2);
     }
-    let opts = eyetone::input::ReadOptions { nits_per_unit: Some(100.0), ..Default::default() };
-    let f = eyetone::input::read_frame(std::path::Path::new(&a[1]), None, &opts)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let opts = eyetone::ReadOptions { nits_per_unit: Some(100.0), ..Default::default() };
+    let f = eyetone::read_frame(std::path::Path::new(&a[1]), None, &opts).unwrap_or_else(|e| panic!("{e}"));
     let (frames, at, factor): (usize, usize, f32) =
         (a[3].parse().unwrap(), a[4].parse().unwrap(), a[5].parse().unwrap());
     let opt = |key: &str| a[6..].iter().find_map(|v| v.strip_prefix(key)?.parse::<f32>().ok());

@@ -26,7 +26,7 @@ fn main() {
         eprintln!("usage: contact_sheet PATTERN COUNT OUT.png");
         std::process::exit(2);
     }
-    let seq = eyetone::input::Sequence::discover_with(&args[1], &["png"]).unwrap_or_else(|e| panic!("{e}"));
+    let seq = eyetone::Sequence::discover_with(&args[1], &["png"]).unwrap_or_else(|e| panic!("{e}"));
     let count: usize = args[2].parse().expect("COUNT is a number");
     let n = seq.frames.len();
     let picks: Vec<usize> = (0..count.min(n)).map(|k| k * (n - 1) / (count.min(n) - 1).max(1)).collect();

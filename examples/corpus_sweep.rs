@@ -5,12 +5,12 @@
 //!
 //! `cargo run --release --example corpus_sweep -- ../shared/corpus`
 
-use eyetone::config::Config;
-use eyetone::input::{read_frame, ReadOptions};
-use eyetone::output::{encode_png, EncodeOptions};
-use eyetone::plan::Planner;
-use eyetone::render::render;
-use eyetone::stats::Analyser;
+use eyetone::render;
+use eyetone::Analyser;
+use eyetone::Config;
+use eyetone::Planner;
+use eyetone::{encode_png, EncodeOptions};
+use eyetone::{read_frame, ReadOptions};
 use std::path::{Path, PathBuf};
 
 fn files(dir: &Path, out: &mut Vec<PathBuf>) {

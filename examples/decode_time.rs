@@ -8,8 +8,9 @@
 //! (`EYETONE_BENCH_KEEP=folder cargo bench --bench pipeline` leaves the 24
 //! noisy 1080p frames in `folder/1920x1080-ZIP` and `folder/1920x1080-PIZ`).
 
-use eyetone::buffers::Recycler;
-use eyetone::input::{decode_frame_streamed, ReadOptions};
+use eyetone::internals::buffers::Recycler;
+use eyetone::internals::input::decode_frame_streamed;
+use eyetone::ReadOptions;
 use std::time::Instant;
 
 fn main() {

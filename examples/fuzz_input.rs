@@ -8,11 +8,12 @@
 //! leaves the input behind.
 //! `cargo run --release --example fuzz_input -- SECONDS [SEED_DIR...]`
 
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::input::{decode_frame, ReadOptions};
-use eyetone::plan::Planner;
-use eyetone::render::render;
-use eyetone::stats::Analyser;
+use eyetone::internals::input::decode_frame;
+use eyetone::render;
+use eyetone::Analyser;
+use eyetone::Planner;
+use eyetone::ReadOptions;
+use eyetone::{Config, EffectMode, Effects};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

@@ -7,10 +7,10 @@
 //! (`EYETONE_BENCH_KEEP=folder cargo bench --bench memory` leaves a 960×540
 //! sequence to try it on).
 
-use eyetone::config::Config;
-use eyetone::input::FrameRange;
-use eyetone::output::EncodeOptions;
-use eyetone::pipeline::{map, MapJob, NoProgress};
+use eyetone::Config;
+use eyetone::EncodeOptions;
+use eyetone::FrameRange;
+use eyetone::{map, MapJob, NoProgress};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 

@@ -237,8 +237,8 @@ fn corpus_image(file: &str, key_cd_m2: f64) -> Vec<Rgb> {
 fn corpus_crop(file: &str, w: usize, h: usize) -> Vec<Rgb> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
     let path = root.join(file);
-    let opts = eyetone::input::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
-    let f = eyetone::input::read_frame(&path, None, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let opts = eyetone::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
+    let f = eyetone::read_frame(&path, None, &opts).unwrap_or_else(|e| panic!("{e}"));
     let (fw, fh) = (f.width as f64, f.height as f64);
     let aspect = w as f64 / h as f64;
     let (cw, ch) = if fw / fh > aspect { (fh * aspect, fh) } else { (fw, fw / aspect) };
@@ -302,8 +302,8 @@ fn real_test_images() {
 fn relative_test_file() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let src = root.join("../shared/corpus/openexr-images/ScanLines/Carrots.exr");
-    let opts = eyetone::input::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
-    let f = eyetone::input::read_frame(&src, None, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let opts = eyetone::ReadOptions { nits_per_unit: Some(1.0), ..Default::default() };
+    let f = eyetone::read_frame(&src, None, &opts).unwrap_or_else(|e| panic!("{e}"));
     let (w, h) = (160usize, 160 * f.height / f.width);
     let k = f.width / w;
     let px = |p: Vec2<usize>| {

@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
-"""The project's own architecture checks (issue 18), run by .ci/run:
-no import cycle between files of src/, a thin src/main.rs (<= 80 lines),
-no function in src/ over 100 lines, and every document the code or the
-README names exists in the repository (nothing points outside it)."""
+"""The project's own architecture checks, run by .ci/run: no import cycle
+between files of src/, a thin src/main.rs (<= 80 lines), no function in
+src/ over 100 lines, no library file over 600 lines, no public module but
+the façade's (`internals`, hidden, and `farm`), no benchmark figure in a
+comment (they go stale: docs/bench.md holds them), and every document the
+code or the README names exists in the repository (nothing points outside
+it)."""
 import os, re, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -102,6 +105,39 @@ for m, p in sorted(files.items()):
                 if j - i + 1 > 100:
                     problems.append(f"{os.path.relpath(p, ROOT)}:{i+1}: fn {hit.group(6)} has {j-i+1} lines (at most 100)")
                 break
+
+# One idea a file: no library file (src/ but the binary's main.rs and cli/)
+# over 600 lines, its unit tests included.
+for m, p in sorted(files.items()):
+    rel = os.path.relpath(p, ROOT)
+    if m == "<main>" or m == "cli" or m.startswith("cli::"):
+        continue
+    n = open(p, encoding="utf-8").read().count("\n")
+    if n > 600:
+        problems.append(f"{rel} has {n} lines (at most 600: split it by idea)")
+
+# The façade: the crate root declares no public module but these.
+FACADE_MODULES = {"internals", "farm"}
+lib = open(os.path.join(SRC, "lib.rs"), encoding="utf-8").read()
+for name in re.findall(r"^\s*pub mod ([a-z_0-9]+)", lib, re.M):
+    if name not in FACADE_MODULES:
+        problems.append(f"src/lib.rs: public module {name} (the API is the root's re-exports; stages go in internals)")
+for m in mods:
+    if "::" not in m and m not in ("", "<main>", "cli", "internals") and f"mod {m};" in lib:
+        problems.append(f"src/lib.rs declares {m} outside internals")
+
+# No benchmark figure in a comment: a time (ms, µs, ns) or a speed ratio
+# (2.8× slower, 5x the speed) outside docs/.
+FIGURE = re.compile(r"\d(?:\.\d+)?\s?(?:ms|µs|us|ns)\b|\d(?:\.\d+)?\s?[×x]\s+(?:slower|faster|quicker|the speed|as fast)")
+for d, _, fs in list(os.walk(SRC)) + list(os.walk(os.path.join(ROOT, "benches"))) + list(os.walk(os.path.join(ROOT, "tests"))):
+    for f in fs:
+        if not f.endswith(".rs"):
+            continue
+        p = os.path.join(d, f)
+        for i, line in enumerate(open(p, encoding="utf-8").read().split("\n")):
+            c = line.find("//")
+            if c >= 0 and FIGURE.search(line[c:]):
+                problems.append(f"{os.path.relpath(p, ROOT)}:{i+1}: a benchmark figure in a comment (docs/bench.md holds them)")
 
 # Documents named by the code and the README exist; nothing points outside.
 named = set()

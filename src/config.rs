@@ -54,7 +54,7 @@ impl Default for Effects {
     }
 }
 
-/// Speed against exactness of the per-pixel work (issue 6).
+/// Speed against exactness of the per-pixel work.
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -6,25 +6,43 @@
 //! models of eye adaptation (Pattanaik et al. 2000, Krawczyk et al. 2005,
 //! Irawan et al. 2005).
 //!
-//! The data's way through, one module per stage:
-//! [`input`] (sequences, EXR/HDR) → [`stats`] (foveal image, histogram) →
-//! [`plan`] (the sequential fold, using [`adapt`] and [`curve`]) →
-//! [`render`] (with [`effects`]) → [`output`] (PNG); [`metrics`] measures
-//! flicker of what was written; [`pipeline`] runs it all on threads,
-//! recycling each frame's buffers through [`buffers`].
+//! The crate root is the API: [`map`] runs a whole shot as `eyetone map`
+//! does; [`Analyser`], [`Planner`], [`render`] and [`encode_png`] run its
+//! stages one frame at a time; [`measure`] reads back what was written and
+//! measures its flicker; [`farm`] splits a shot over machines. Everything
+//! else is behind it, one module per stage of the data's way through:
+//! input → statistics → the eye's fold (adaptation and tone curve) →
+//! rendering with effects → PNG.
+//!
+//! Map a shipped sequence, then measure what was written:
 //!
 //! ```
-//! use eyetone::curve::{Display, ward97};
-//! use eyetone::stats::histogram::LogHistogram;
-//! // A scene of two decades fits the default 100:1 display: linear fallback.
-//! let mut h = LogHistogram::default();
-//! for l in [1.0f64, 10.0, 50.0] { h.add(l.ln(), 1.0); }
-//! let w = ward97::build(&ward97::Ward97Input {
-//!     global: &h.bins, ln_min: 1f64.ln(), ln_max: 50f64.ln(), lwa_cd_m2: 8.0,
-//!     ceiling: ward97::Ceiling::Linear, display: Display::default(),
-//!     world_threshold: &eyetone::curve::tvi::tvi_cd_m2, stop_fraction: ward97::TOLERANCE, may_give_up: true,
-//! });
-//! assert_eq!(w.mode, ward97::Ward97Mode::LinearFits);
+//! use eyetone::{map, measure, Config, EncodeOptions, FlickerOptions, FrameRange, MapJob, NoProgress};
+//!
+//! let out = tempfile::tempdir().unwrap();
+//! let job = MapJob {
+//!     input: "sequences/sunrise".into(),
+//!     output: out.path().join("f.####.png").to_string_lossy().into_owned(),
+//!     range: Some(FrameRange { first: 1, last: 8 }),
+//!     allow_gaps: false,
+//!     config: Config::default(),
+//!     encode: EncodeOptions::default(),
+//!     threads: None,
+//!     resume: false,
+//! };
+//! let report = map(&job, &NoProgress)?;
+//! assert_eq!(report.frames.len(), 8);
+//!
+//! // With the run's report, the metrics know the tone curves and the cuts.
+//! let opts = FlickerOptions {
+//!     input: Some(job.input.clone()),
+//!     report: Some(report),
+//!     frames: job.range,
+//!     ..Default::default()
+//! };
+//! let flicker = measure(&job.output, &opts)?;
+//! assert!(flicker.worst().gbf_hf < 0.5, "{}", flicker.markdown_table());
+//! # Ok::<(), eyetone::Error>(())
 //! ```
 
 // No `unsafe` but the calls into wider-instruction code behind run-time
@@ -34,30 +52,15 @@
 // `!(x >= t)` is how eyetone writes a guard that NaN must also fail.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod adapt;
-pub mod buffers;
-pub mod colour;
-pub mod config;
-pub mod curve;
-pub mod effects;
-pub mod error;
-pub mod farm;
-pub mod html;
-pub mod input;
-pub mod metrics;
-pub mod output;
-pub mod pipeline;
-pub mod plan;
-pub mod quantise;
-pub mod render;
-pub mod report;
-pub mod resume;
-pub mod rows;
-mod simd;
-pub mod stats;
+#[doc(hidden)]
+pub mod internals;
+
 #[cfg(test)]
-mod testing;
-pub mod view;
+use internals::testing;
+use internals::{
+    adapt, buffers, colour, config, curve, effects, error, html, input, metrics, output, pipeline, plan,
+    quantise, render, report, resume, rows, simd, stats, view,
+};
 
 /// The version of what eyetone writes: under one output version, the same
 /// input and options give the same bytes. It goes up with every change
@@ -67,4 +70,46 @@ pub mod view;
 /// frames of two versions.
 pub const OUTPUT_VERSION: u32 = 4;
 
-pub use error::{Error, OptionError, Result, RunDifference, SequenceError, Setting};
+// The façade: what a caller needs to map a shot, run its stages one by
+// one, measure what was written and split a shot over a farm.
+
+// Mapping a shot.
+pub use pipeline::{map, MapJob, NoProgress, Progress};
+pub use report::{FrameReport, Report};
+
+// Settings.
+pub use adapt::{Model as Adaptation, Params as AdaptationParams};
+pub use colour::{Chromaticities, DisplaySpace, GamutMapping, InputSpace, WhiteBalance};
+pub use config::{read_cut_list, Config, Cuts, EffectMode, Effects, FovSource, OnCut, Operator, Quality};
+pub use curve::{ward97::Ceiling, Display};
+pub use output::{BitDepth, Compression, EncodeOptions};
+
+// Reading frames.
+pub use input::{
+    read_frame, AlphaMode, Calibration, CalibrationSource, Frame, FrameRange, ReadOptions, Sequence,
+};
+
+// The stages one by one: statistics, the eye's fold, rendering, encoding.
+pub use output::{encode_codes, encode_png};
+pub use plan::{FramePlan, PlanState, Planner};
+pub use quantise::{Codes, DisplayImage};
+pub use render::{render, render_codes};
+pub use stats::{Analyser, FrameStats};
+
+// Measuring what was written.
+pub use metrics::check::{Note as CheckNote, Thresholds};
+pub use metrics::{measure, FlickerOptions, FlickerReport};
+
+// Files: the shot page and the state files' JSON.
+pub use html::{shot_page, PageOptions};
+pub use output::{prepare_folder, write_atomic};
+pub use pipeline::{read_json, write_json};
+
+// Errors.
+pub use error::{megabytes, Error, OptionError, Result, RunDifference, SequenceError, Setting};
+
+/// A shot over a farm: statistics per chunk, one sequential plan, then
+/// chunks rendered in any order (the README's "Splitting a shot across machines").
+pub mod farm {
+    pub use crate::internals::farm::{analyze, plan, render, StateFile, StatsFile};
+}

@@ -311,9 +311,8 @@ pub(crate) fn quantise_display_row(
 /// [`quantise_planar_into`] of samples that are all +0 or positive, none
 /// NaN (as the renderer's scaling leaves them): the same codes, with a
 /// compare and select less per 8-bit sample. Scalar: one 8-byte table load
-/// and one compare a sample. An AVX2 version by gathers was 2.8× slower
-/// than this on the development machine's Ice Lake host, whose gathers are
-/// slow (likely Intel's gather data sampling mitigation; docs/bench.md).
+/// and one compare a sample (why there is no AVX2 version: docs/bench.md,
+/// "Quantising").
 pub(crate) fn quantise_clean_planar_into(rgb: &[Vec<f32>; 3], bit_depth: BitDepth, out: &mut [u8]) {
     match bit_depth {
         BitDepth::Eight => {

@@ -1,8 +1,8 @@
 //! Rendering one frame from its plan: acuity blur → veil → colour loss →
 //! tone curve (docs/science.md §4 order) → the display's primaries, gamut
 //! and transfer, giving display-linear RGB (1.0 = Ldmax) or its codes.
-//! A pure function of the frame, its statistics and its plan, so any frame
-//! can be rendered alone and gives the same bytes (docs/architecture.md).
+//! A pure function of the frame and its plan, so any frame can be rendered
+//! alone and gives the same bytes (docs/architecture.md).
 
 use crate::buffers::{Buffers, Recycler};
 use crate::colour::display::{Finish, PngColour};
@@ -15,6 +15,7 @@ use crate::plan::FramePlan;
 pub use crate::quantise::DisplayImage;
 use crate::quantise::{quantise_display_row, BitDepth, Codes};
 pub use crate::rows::Rows;
+use crate::simd::Avx2;
 use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -130,7 +131,7 @@ impl<'a> CurveEval<'a> {
 
 /// Renders `frame` with its `plan`, which carries everything needed.
 pub fn render(frame: &Frame, plan: &FramePlan) -> DisplayImage {
-    let r = Renderer::new(frame, plan, Buffers::FRESH, Rows::Parallel, crate::simd::avx2());
+    let r = Renderer::new(frame, plan, Buffers::FRESH, Rows::Parallel, Avx2::detect());
     let w = frame.width;
     let mut out = vec![0.0f32; w * frame.height * 3];
     let colour = r.png_colour(plan);
@@ -191,11 +192,11 @@ impl CodesTarget<'_> {
 /// [`render_codes`] into `target`'s allocation, with its pyramid pool and
 /// sharing of rows.
 pub fn render_codes_into(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>) -> Codes {
-    render_codes_simd(frame, plan, target, crate::simd::avx2())
+    render_codes_simd(frame, plan, target, Avx2::detect())
 }
 
 /// [`render_codes_into`], with AVX2 (if the CPU has it) or without.
-fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, avx2: bool) -> Codes {
+fn render_codes_simd(frame: &Frame, plan: &FramePlan, target: CodesTarget<'_>, avx2: Option<Avx2>) -> Codes {
     let CodesTarget { bit_depth, mut data, pyramid, rows } = target;
     let r = Renderer::new(frame, plan, pyramid, rows, avx2);
     let w = frame.width;
@@ -261,9 +262,9 @@ struct Renderer<'a> {
     finish: Finish,
     /// Pixels the gamut mapping moved, over the rows so far.
     gamut_mapped_px: AtomicU64,
-    /// Rows with AVX2 (only ever true when the CPU has it).
+    /// Rows with AVX2, when asked for and the CPU has it.
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-    avx2: bool,
+    avx2: Option<Avx2>,
 }
 
 impl<'a> Renderer<'a> {
@@ -272,7 +273,7 @@ impl<'a> Renderer<'a> {
         plan: &'a FramePlan,
         pyramid: Buffers<'_, f32>,
         rows: Rows,
-        avx2: bool,
+        avx2: Option<Avx2>,
     ) -> Renderer<'a> {
         let (w, h) = (frame.width, frame.height);
         let [nx, ny] = plan.cells;
@@ -305,7 +306,7 @@ impl<'a> Renderer<'a> {
                 plan.curve.display_black_cd_m2(),
             ),
             gamut_mapped_px: AtomicU64::new(0),
-            avx2: avx2 && crate::simd::avx2(),
+            avx2,
         }
     }
 
@@ -318,8 +319,8 @@ impl<'a> Renderer<'a> {
 
     fn row(&self, y: usize, scratch: &mut RowScratch<'_>) {
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 {
-            // SAFETY: `avx2` is only true on a CPU that has AVX2 (Renderer::new).
+        if self.avx2.is_some() {
+            // SAFETY: the `Avx2` token proves the CPU has AVX2.
             #[allow(unsafe_code)]
             unsafe {
                 self.row_avx2(y, scratch)
@@ -433,8 +434,11 @@ mod tests {
         // Dim texture, a lamp and a few values past the curve table; every
         // effect on; a width that leaves every vector loop a tail. Over 40°
         // the acuity rates pass 2 (per-pixel levels); over 2° at 300× they
-        // lie in [1, 2) (one level-1 run a row). On a CPU without AVX2 both
-        // sides are the baseline path; this machine's CI has AVX2.
+        // lie in [1, 2) (one level-1 run a row).
+        let Some(avx2) = Avx2::detect() else {
+            eprintln!("avx2_rows_give_the_baseline_bits did not run: this CPU has no AVX2");
+            return;
+        };
         let (w, h) = (97, 61);
         let px = |x: usize, y: usize, k: f32| {
             let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32) * k;
@@ -467,9 +471,9 @@ mod tests {
                         let target = CodesTarget::reusing(bit_depth, vec![7; 5], &pyramid, Rows::Sequential);
                         render_codes_simd(&frame, &plan, target, avx2)
                     };
-                    let base = codes(false);
+                    let base = codes(None);
                     assert!(base.data.iter().any(|&c| c != 0) && base.data.contains(&255));
-                    assert_eq!(base, codes(true), "{quality:?} {bit_depth:?} at {fov_deg}°");
+                    assert_eq!(base, codes(Some(avx2)), "{quality:?} {bit_depth:?} at {fov_deg}°");
                 }
             }
         }

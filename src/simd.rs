@@ -11,15 +11,62 @@
 //! so they give the same bits; tests compare them. The EXR decoders
 //! (`src/input/exr_codec`) also have kernels written with intrinsics: half
 //! to f32 by F16C, ZIP's predictor by SSE2, PIZ's two finest wavelet levels
-//! by AVX2, each tested against its scalar loop. The 8-bit quantiser had an
-//! AVX2 version by gathers until it measured 2.8× slower than the scalar
-//! one on a host whose gathers are slow (docs/bench.md). The crate's only
+//! by AVX2, each tested against its scalar loop. The 8-bit quantiser has
+//! no AVX2 version (docs/bench.md says why). The crate's only
 //! `unsafe` is those calls behind the detection and those kernels' loads
 //! and stores, each with its reason.
 
+/// Proof that this CPU has AVX2: only [`Avx2::detect`] makes one, so code
+/// that holds one may call a function compiled with
+/// `#[target_feature(enable = "avx2")]`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx2(());
+
+impl Avx2 {
+    /// The token, when this CPU has AVX2 (run-time detection, cached).
+    #[inline]
+    pub(crate) fn detect() -> Option<Avx2> {
+        avx2().then_some(Avx2(()))
+    }
+}
+
+/// Proof that this CPU has BMI1, BMI2 and LZCNT: only [`Bmi2::detect`]
+/// makes one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Bmi2(());
+
+impl Bmi2 {
+    /// The token, when this CPU has BMI1, BMI2 and LZCNT.
+    #[inline]
+    pub(crate) fn detect() -> Option<Bmi2> {
+        bmi2().then_some(Bmi2(()))
+    }
+}
+
+/// Proof that this CPU has F16C and AVX (half-float conversion): only
+/// [`F16c::detect`] makes one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct F16c(());
+
+impl F16c {
+    /// The token, when this CPU has F16C and AVX.
+    #[inline]
+    pub(crate) fn detect() -> Option<F16c> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            (std::is_x86_feature_detected!("f16c") && std::is_x86_feature_detected!("avx"))
+                .then_some(F16c(()))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            None
+        }
+    }
+}
+
 /// Whether this CPU runs AVX2 (always false off x86-64).
 #[inline]
-pub(crate) fn avx2() -> bool {
+fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2")
@@ -32,7 +79,7 @@ pub(crate) fn avx2() -> bool {
 
 /// Whether this CPU has BMI1, BMI2 and LZCNT (always false off x86-64).
 #[inline]
-pub(crate) fn bmi2() -> bool {
+fn bmi2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("bmi1")

@@ -99,7 +99,7 @@ fn the_first_frame_decides_the_calibration_of_a_sequence() {
 
 #[test]
 fn radiance_pictures_are_179_lm_per_w_with_their_exposure_divided_out() {
-    use eyetone::input::{read_frame, CalibrationSource, ReadOptions};
+    use eyetone::{read_frame, CalibrationSource, ReadOptions};
     // Two 4 × 2 flat RGBE pictures: the same mantissas, one with exponents
     // one higher and EXPOSURE=2 (a picture brightened twofold by pfilt).
     let d = tempfile::tempdir().unwrap();
@@ -125,7 +125,7 @@ fn radiance_pictures_are_179_lm_per_w_with_their_exposure_divided_out() {
     // 179 cd/m² per unit of Radiance's luminance, (m + 0.5)/256 · 2^(e − 128).
     let y = |r: f64, g: f64, bl: f64| {
         let v = |m: f64| (m + 0.5) / 256.0;
-        let m = eyetone::colour::Chromaticities::RADIANCE.rgb_to_xyz();
+        let m = eyetone::Chromaticities::RADIANCE.rgb_to_xyz();
         m[1][0] * v(r) + m[1][1] * v(g) + m[1][2] * v(bl)
     };
     assert!(

@@ -59,9 +59,9 @@ fn shift_lstar_where(path: &Path, dl: f64, inside: impl Fn(usize, usize) -> bool
         .enumerate()
         .flat_map(|(i, c)| {
             let dl = if inside(i % p.width, i / p.width) { dl } else { 0.0 };
-            let lin: Vec<f64> = c.iter().map(|&v| eyetone::colour::srgb_eotf(v)).collect();
+            let lin: Vec<f64> = c.iter().map(|&v| eyetone::internals::colour::srgb_eotf(v)).collect();
             let y = 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2];
-            let l = eyetone::colour::lstar(y) + dl;
+            let l = eyetone::internals::colour::lstar(y) + dl;
             // Inverse of CIE L*, then the same factor on every channel.
             let fy = (l + 16.0) / 116.0;
             let y2 =
@@ -69,7 +69,7 @@ fn shift_lstar_where(path: &Path, dl: f64, inside: impl Fn(usize, usize) -> bool
             let k = if y > 0.0 { y2.max(0.0) / y } else { 0.0 };
             let add = if y > 0.0 { 0.0 } else { y2.max(0.0) };
             lin.into_iter()
-                .map(move |v| (eyetone::colour::srgb_oetf(v * k + add) * 255.0).round() as u8)
+                .map(move |v| (eyetone::internals::colour::srgb_oetf(v * k + add) * 255.0).round() as u8)
                 .collect::<Vec<_>>()
         })
         .collect();

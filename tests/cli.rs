@@ -97,7 +97,7 @@ fn a_scene_that_fits_the_display_is_the_exact_linear_fallback() {
     for x in [0usize, 20, 40, 63] {
         let lw = (2.0 * 25f32.powf(x as f32 / 63.0)) as f64;
         // Ld = Lw · Lmid / Lwa, display value Ld / Ldmax, then sRGB.
-        let want = (eyetone::colour::srgb_oetf(lw * 10.0 / lwa / 100.0) * 255.0).round() / 255.0;
+        let want = (eyetone::internals::colour::srgb_oetf(lw * 10.0 / lwa / 100.0) * 255.0).round() / 255.0;
         assert!((p.data[x * 3] - want).abs() < 1e-9, "x {x}: {} vs {want}", p.data[x * 3]);
     }
 }
@@ -133,10 +133,10 @@ fn the_histogram_operator_is_monotone_in_world_luminance() {
         r["frames"][0]["curve"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert!(curve.windows(2).all(|w| w[1] >= w[0]), "curve not monotone");
     // Pixel level: sort by input luminance; output luminance never falls by more than one code.
-    let frame = eyetone::input::read_frame(
+    let frame = eyetone::read_frame(
         &root().join("sequences/night-street/frame.0001.exr"),
         Some(1),
-        &eyetone::input::ReadOptions::default(),
+        &eyetone::ReadOptions::default(),
     )
     .unwrap();
     let png = read_png(&dir.path().join("f.0001.png"));

@@ -3,7 +3,7 @@
 //! `colour-science` is scripts/colour-oracle.py, run by .ci/run).
 
 mod util;
-use eyetone::colour::{Chromaticities, InputSpace};
+use eyetone::{Chromaticities, InputSpace};
 use std::path::Path;
 use util::*;
 
@@ -161,16 +161,17 @@ fn oklab(c: [f64; 3]) -> [f64; 3] {
 /// Mean and p95 OkLab hue difference, degrees, between the frame's colour
 /// after the curve's scale and what the display shows, over pixels whose
 /// input OkLab chroma is above 0.05 (issue 30's measure).
-fn hue_error(frame: &eyetone::input::Frame, gamut: eyetone::colour::GamutMapping) -> (f64, f64) {
-    use eyetone::config::{Config, EffectMode::Off, Effects};
+fn hue_error(frame: &eyetone::Frame, gamut: eyetone::GamutMapping) -> (f64, f64) {
+    use eyetone::internals::config::EffectMode::Off;
+    use eyetone::{Config, Effects};
     let mut config =
         Config { effects: Effects { glare: Off, scotopic: Off, acuity: Off }, ..Config::default() };
     config.display.gamut = gamut;
-    let an = eyetone::stats::Analyser::new(frame.width, frame.height, 40.0);
+    let an = eyetone::Analyser::new(frame.width, frame.height, 40.0);
     let stats = an.analyse(frame);
-    let plan = eyetone::plan::Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
-    let img = eyetone::render::render(frame, &plan);
-    let y709 = eyetone::colour::REC709_Y;
+    let plan = eyetone::Planner::new(&config, an.view.clone()).plan(&stats, 1.0 / 24.0);
+    let img = eyetone::render(frame, &plan);
+    let y709 = eyetone::internals::colour::REC709_Y;
     let mut diffs = Vec::new();
     for i in 0..frame.width * frame.height {
         let c = [frame.rgb[0][i], frame.rgb[1][i], frame.rgb[2][i]];
@@ -188,12 +189,12 @@ fn hue_error(frame: &eyetone::input::Frame, gamut: eyetone::colour::GamutMapping
         diffs.push(if d > 180.0 { 360.0 - d } else { d });
     }
     let mean = diffs.iter().sum::<f64>() / diffs.len().max(1) as f64;
-    (mean, eyetone::metrics::p95(&mut diffs).unwrap_or(0.0))
+    (mean, eyetone::internals::metrics::p95(&mut diffs).unwrap_or(0.0))
 }
 
 #[test]
 fn highlights_keep_their_hue_where_clipping_each_channel_loses_it() {
-    use eyetone::colour::GamutMapping::{Clip, Desaturate, Oklab};
+    use eyetone::internals::colour::GamutMapping::{Clip, Desaturate, Oklab};
     // An ACEScg chart of saturated patches at 2-8x the white of a grey
     // surround, and the real vase (Radiance) that shipped with issue 30.
     let d = tempfile::tempdir().unwrap();
@@ -214,10 +215,9 @@ fn highlights_keep_their_hue_where_clipping_each_channel_loses_it() {
         let k = 30.0 * (2.0 + 6.0 * (x % 32) as f32 / 31.0) * (1.0 + (y - 16) as f32 / 32.0);
         (r * k, g * k, b * k)
     });
-    let read = |p: &Path| eyetone::input::read_frame(p, None, &Default::default()).unwrap();
+    let read = |p: &Path| eyetone::read_frame(p, None, &Default::default()).unwrap();
     let vase =
-        eyetone::input::read_frame(&root().join("tests/data/real/vase.exr"), None, &Default::default())
-            .unwrap();
+        eyetone::read_frame(&root().join("tests/data/real/vase.exr"), None, &Default::default()).unwrap();
     for (name, frame, mean_max, p95_max) in
         [("ACEScg chart", read(&chart), 2.0, 6.0), ("vase", vase, 2.0, 6.0)]
     {
@@ -316,8 +316,8 @@ fn an_hdr_display_compresses_less() {
         let lum = |x: usize| {
             let v = p.data[(45 * p.width + x) * 3 + 1];
             match display {
-                "srgb" => 1.0 + 99.0 * eyetone::colour::srgb_eotf(v),
-                _ => 1e4 * eyetone::colour::display::pq_decode(v),
+                "srgb" => 1.0 + 99.0 * eyetone::internals::colour::srgb_eotf(v),
+                _ => 1e4 * eyetone::internals::colour::display::pq_decode(v),
             }
         };
         lum(150) / lum(40)

@@ -34,9 +34,8 @@ fn fogs_default_view_is_its_left_one_by_name() {
     // Fog.exr: channels Y and right.Y, multiView [left, right].
     let fog = corpus("openexr-images/MultiView/Fog.exr");
     let read = |layer: Option<&str>| {
-        let opts = eyetone::input::ReadOptions { layer: layer.map(String::from), ..Default::default() };
-        eyetone::input::read_frame(&fog, None, &opts).unwrap_or_else(|e| panic!("{layer:?}: {e}")).rgb[1]
-            .clone()
+        let opts = eyetone::ReadOptions { layer: layer.map(String::from), ..Default::default() };
+        eyetone::read_frame(&fog, None, &opts).unwrap_or_else(|e| panic!("{layer:?}: {e}")).rgb[1].clone()
     };
     let (default, left, right) = (read(None), read(Some("left")), read(Some("right")));
     assert!(default == left, "left is the default view");

@@ -4,11 +4,11 @@
 //! for a cut; and cuts between every pair of real images, all of which
 //! must be found.
 
-use eyetone::colour::Chromaticities;
-use eyetone::config::Config;
-use eyetone::input::{read_frame, Frame, ReadOptions};
-use eyetone::plan::Planner;
-use eyetone::stats::Analyser;
+use eyetone::Analyser;
+use eyetone::Chromaticities;
+use eyetone::Config;
+use eyetone::Planner;
+use eyetone::{read_frame, Frame, ReadOptions};
 use std::path::Path;
 
 const W: usize = 192;

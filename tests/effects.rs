@@ -1,13 +1,13 @@
 //! Issue 4: veiling glare, scotopic colour loss and acuity loss, and their
 //! skip rules (library level, synthetic frames).
 
-use eyetone::adapt::{Model, Params};
-use eyetone::colour::Chromaticities;
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::input::Frame;
-use eyetone::plan::{FramePlan, Planner};
-use eyetone::render::{render, DisplayImage};
-use eyetone::stats::Analyser;
+use eyetone::Analyser;
+use eyetone::Chromaticities;
+use eyetone::Frame;
+use eyetone::{render, DisplayImage};
+use eyetone::{Adaptation, AdaptationParams};
+use eyetone::{Config, EffectMode, Effects};
+use eyetone::{FramePlan, Planner};
 
 fn make(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3]) -> Frame {
     let mut rgb = [vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]];
@@ -29,7 +29,7 @@ fn fx(glare: EffectMode, scotopic: EffectMode, acuity: EffectMode) -> Effects {
 fn map_one(frame: &Frame, effects: Effects) -> (FramePlan, DisplayImage, Analyser) {
     let config = Config {
         effects,
-        adaptation: Params { model: Model::None, ..Params::default() },
+        adaptation: AdaptationParams { model: Adaptation::None, ..AdaptationParams::default() },
         ..Config::default()
     };
     let an = Analyser::new(frame.width, frame.height, 40.0);
@@ -157,7 +157,10 @@ fn daylight_runs_none_of_the_effects() {
         p.acuity
     );
     assert!(
-        matches!(p.glare.why, eyetone::plan::Why::NotNeeded(eyetone::plan::Rule::WorldRange { .. })),
+        matches!(
+            p.glare.why,
+            eyetone::internals::plan::Why::NotNeeded(eyetone::internals::plan::Rule::WorldRange { .. })
+        ),
         "{}",
         p.glare
     );
@@ -165,8 +168,10 @@ fn daylight_runs_none_of_the_effects() {
 
 #[test]
 fn fused_render_and_quantise_equals_render_then_quantise() {
-    use eyetone::output::{quantise, BitDepth};
-    use eyetone::render::{render_codes, render_codes_into, CodesTarget, Rows};
+    use eyetone::internals::output::quantise;
+    use eyetone::internals::render::{render_codes_into, CodesTarget, Rows};
+    use eyetone::render_codes;
+    use eyetone::BitDepth;
     // A dim, textured, colourful frame with a lamp: every effect runs.
     let frame = make(97, 61, |x, y| {
         let t = 0.02 * (1.0 + ((x * 7 + y * 3) % 5) as f32);
@@ -181,11 +186,11 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
     let bright =
         Frame { rgb: frame.rgb.clone().map(|p| p.iter().map(|v| v * 300.0).collect()), ..frame.clone() };
     for (frame, fov_deg) in [(&frame, 40.0), (&bright, 2.0)] {
-        for quality in [eyetone::config::Quality::Exact, eyetone::config::Quality::Balanced] {
+        for quality in [eyetone::Quality::Exact, eyetone::Quality::Balanced] {
             let config = Config {
                 effects: fx(On, On, On),
                 quality,
-                adaptation: Params { model: Model::None, ..Params::default() },
+                adaptation: AdaptationParams { model: Adaptation::None, ..AdaptationParams::default() },
                 ..Config::default()
             };
             let an = Analyser::new(frame.width, frame.height, fov_deg);
@@ -202,7 +207,7 @@ fn fused_render_and_quantise_equals_render_then_quantise() {
                 );
                 assert!(fused.data.iter().any(|&b| b != 0));
                 // Rows in order (as the pipeline renders), into a dirty buffer.
-                let pyramid = eyetone::buffers::Recycler::new(8);
+                let pyramid = eyetone::internals::buffers::Recycler::new(8);
                 let target = CodesTarget::reusing(bits, vec![7; 99], &pyramid, Rows::Sequential);
                 let in_order = render_codes_into(frame, &plan, target);
                 assert_eq!(in_order, fused, "{quality:?} {bits:?} at {fov_deg}°, rows in order");

@@ -227,16 +227,16 @@ fn render_decodes_without_analysing() {
 
 #[test]
 fn a_farm_render_reports_the_statistics_it_was_planned_from() {
-    use eyetone::config::Config;
     use eyetone::farm;
-    use eyetone::output::EncodeOptions;
+    use eyetone::Config;
+    use eyetone::EncodeOptions;
     let d = tempfile::tempdir().unwrap();
     let input = seq("lights-off");
     let config = Config::default();
     let stats = farm::analyze(&input, None, false, &config).unwrap();
     let state = farm::plan(&[("s.json".into(), stats.clone())], &config, false).unwrap();
     let out = d.path().join("f.%04d.png").to_string_lossy().to_string();
-    let progress = eyetone::pipeline::NoProgress;
+    let progress = eyetone::NoProgress;
     let reports = farm::render(
         &input,
         &out,

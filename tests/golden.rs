@@ -38,7 +38,7 @@ fn tree_hash(dir: &std::path::Path) -> u64 {
         all.extend_from_slice(p.file_name().unwrap().to_string_lossy().as_bytes());
         all.extend_from_slice(&std::fs::read(&p).unwrap());
     }
-    eyetone::input::content_hash(&all)
+    eyetone::internals::input::content_hash(&all)
 }
 
 #[test]

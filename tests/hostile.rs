@@ -39,7 +39,7 @@ fn single_byte_mutants_of_dwa_files_decode_or_are_refused() {
             for v in [0x01u8, 0x7f, 0xff] {
                 let mut b = bytes.clone();
                 b[at] = v;
-                match eyetone::input::decode_frame(&b, path, Some(1), &Default::default()) {
+                match eyetone::internals::input::decode_frame(&b, path, Some(1), &Default::default()) {
                     Ok(_) => ok += 1,
                     Err(e) => {
                         assert!(e.to_string().contains(rel), "{e}");
@@ -139,10 +139,11 @@ fn a_chunk_declaring_more_bytes_than_the_file_holds_is_refused_before_reading() 
 fn a_chunk_offset_near_the_top_of_memory_is_refused_without_a_panic() {
     let found = root().join("tests/data/fuzz/chunk-offset-overflow.exr");
     let bytes = std::fs::read(&found).unwrap();
-    let opts = eyetone::input::ReadOptions::default();
+    let opts = eyetone::ReadOptions::default();
     // The decoders' panics are caught and reported as "decoder failed"
     // (tests/robust.rs); this file must be refused for what it is.
-    let err = eyetone::input::decode_frame(&bytes, &found, Some(1), &opts).unwrap_err().to_string();
+    let err =
+        eyetone::internals::input::decode_frame(&bytes, &found, Some(1), &opts).unwrap_err().to_string();
     assert!(!err.contains("decoder failed") && !err.contains("with overflow"), "{err}");
     assert!(err.contains("chunk-offset-overflow.exr"), "{err}");
 }
@@ -157,8 +158,8 @@ fn a_chunk_offset_near_the_top_of_memory_is_refused_without_a_panic() {
 fn a_piz_block_with_bits_past_its_values_decodes_without_a_panic() {
     let found = root().join("tests/data/fuzz/piz-values-done-before-the-stream.exr");
     let bytes = std::fs::read(&found).unwrap();
-    let opts = eyetone::input::ReadOptions::default();
-    match eyetone::input::decode_frame(&bytes, &found, Some(1), &opts) {
+    let opts = eyetone::ReadOptions::default();
+    match eyetone::internals::input::decode_frame(&bytes, &found, Some(1), &opts) {
         Ok(frame) => assert_eq!((frame.width, frame.height), (40, 100)),
         Err(e) => assert!(!e.to_string().contains("decoder failed"), "{e}"),
     }

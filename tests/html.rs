@@ -159,7 +159,7 @@ fn a_report_from_before_the_decision_values_still_reads() {
     let text = std::fs::read_to_string(root().join("tests/data/report-before-why.json")).unwrap();
     let old: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert!(old["frames"][0]["glare"].get("why").is_none(), "the fixture is from before `why`");
-    let report: eyetone::report::Report = serde_json::from_str(&text).unwrap();
+    let report: eyetone::Report = serde_json::from_str(&text).unwrap();
     assert_eq!(report.frames.len(), 4);
     let again = serde_json::to_value(&report).unwrap();
     for (a, b) in old["frames"].as_array().unwrap().iter().zip(again["frames"].as_array().unwrap()) {

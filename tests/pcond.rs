@@ -2,14 +2,14 @@
 //! authors' program (reference data and their README copied into tests/data/pcond/).
 //! Metric: |ΔL*| of display luminance relative to Ldmax, over all pixels.
 
-use eyetone::adapt::{Model, Params};
-use eyetone::colour::lstar;
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::curve::ward97::Ceiling;
-use eyetone::input::{read_frame, ReadOptions};
-use eyetone::plan::Planner;
-use eyetone::render::render;
-use eyetone::stats::Analyser;
+use eyetone::internals::colour::lstar;
+use eyetone::render;
+use eyetone::Analyser;
+use eyetone::Ceiling;
+use eyetone::Planner;
+use eyetone::{read_frame, ReadOptions};
+use eyetone::{Adaptation, AdaptationParams};
+use eyetone::{Config, EffectMode, Effects};
 use std::path::PathBuf;
 
 fn data() -> PathBuf {
@@ -19,7 +19,7 @@ fn data() -> PathBuf {
 struct Outcome {
     mean: f64,
     p99: f64,
-    mode: eyetone::plan::CurveMode,
+    mode: eyetone::internals::plan::CurveMode,
     applied: Vec<&'static str>,
 }
 
@@ -30,7 +30,7 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
     let config = Config {
         ceiling,
         effects,
-        adaptation: Params { model: Model::None, ..Params::default() },
+        adaptation: AdaptationParams { model: Adaptation::None, ..AdaptationParams::default() },
         ..Config::default()
     };
     let analyser = Analyser::new(input.width, input.height, config.fov_deg);

@@ -1,14 +1,16 @@
 //! Issue 7: property tests over the per-frame path with hostile inputs.
 
-use eyetone::adapt::{Model, Params};
-use eyetone::colour::Chromaticities;
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::curve::{tvi::tvi_cd_m2, ward97, Display};
-use eyetone::input::Frame;
-use eyetone::plan::Planner;
-use eyetone::render::render;
-use eyetone::stats::histogram::LogHistogram;
-use eyetone::stats::Analyser;
+use eyetone::internals::curve::tvi::tvi_cd_m2;
+use eyetone::internals::curve::ward97;
+use eyetone::internals::stats::histogram::LogHistogram;
+use eyetone::render;
+use eyetone::Analyser;
+use eyetone::Chromaticities;
+use eyetone::Display;
+use eyetone::Frame;
+use eyetone::Planner;
+use eyetone::{Adaptation, AdaptationParams};
+use eyetone::{Config, EffectMode, Effects};
 use proptest::prelude::*;
 
 /// Hostile channel values: NaN, ±Inf, negatives, subnormals, zeros, 1e-10 … 1e10.
@@ -41,9 +43,9 @@ proptest! {
 
     #[test]
     fn the_whole_frame_path_stays_finite_and_in_range((w, h, v) in frame_strategy(), model in 0usize..3, human in any::<bool>()) {
-        let model = [Model::Pattanaik00, Model::Krawczyk05, Model::None][model];
+        let model = [Adaptation::Pattanaik00, Adaptation::Krawczyk05, Adaptation::None][model];
         let effects = if human { Effects::default() } else { Effects { glare: EffectMode::On, scotopic: EffectMode::On, acuity: EffectMode::On } };
-        let config = Config { effects, adaptation: Params { model, ..Params::default() }, ..Config::default() };
+        let config = Config { effects, adaptation: AdaptationParams { model, ..AdaptationParams::default() }, ..Config::default() };
         let frame = make(w, h, &v);
         let an = Analyser::new(w, h, 40.0);
         let mut planner = Planner::new(&config, an.view.clone());

@@ -6,7 +6,7 @@ mod util;
 use util::*;
 
 fn lstars(p: &Png) -> Vec<f64> {
-    png_luminance(p).iter().map(|&y| eyetone::colour::lstar(y)).collect()
+    png_luminance(p).iter().map(|&y| eyetone::internals::colour::lstar(y)).collect()
 }
 
 #[test]

@@ -59,7 +59,7 @@ fn the_sunrise_darkens_only_where_the_eye_outruns_it() {
         };
         let (input, output) = (col("input_key_ev"), col("output_key_ev"));
         let (level, eye) = (col("input_level_ev"), col("adaptation_ev"));
-        let raw = eyetone::metrics::reversals(&input, &output, None).1;
+        let raw = eyetone::internals::metrics::reversals(&input, &output, None).1;
         assert!(!raw.is_empty(), "{model}: no hand-over reversal left to explain");
         for t in raw {
             let outran = (eye[t] - eye[t - 1]) - (level[t] - level[t - 1]);
@@ -219,7 +219,10 @@ fn flicker_reads_other_tools_pngs_with_known_answers() {
         assert_eq!(b.len(), 24);
         assert!(b[..12].windows(2).all(|w| w[0] == w[1]), "{name}: constant part not constant");
         let (lo, hi) = (b[12], b[13]);
-        assert!((eyetone::metrics::gbf_jump(&b, &vec![true; b.len()]).0 - (hi - lo).abs()).abs() < 1e-9);
+        assert!(
+            (eyetone::internals::metrics::gbf_jump(&b, &vec![true; b.len()]).0 - (hi - lo).abs()).abs()
+                < 1e-9
+        );
         assert!((shot(&m, "gbf_jump") - (hi - lo).abs()).abs() < 1e-9, "{name}");
         assert!(shot(&m, "gbf_hf") > 1.0, "{name}: alternation must register");
     }

@@ -3,12 +3,13 @@
 //! process), it plans and renders frame k alone to the bytes `map` wrote.
 
 mod util;
-use eyetone::input::{read_frame, ReadOptions};
-use eyetone::output::{encode_codes, Compression};
-use eyetone::plan::{plan_for_state, PlanState, Planner};
-use eyetone::render::render_codes;
-use eyetone::report::Report;
-use eyetone::stats::Analyser;
+use eyetone::internals::plan::plan_for_state;
+use eyetone::render_codes;
+use eyetone::Analyser;
+use eyetone::Report;
+use eyetone::{encode_codes, Compression};
+use eyetone::{read_frame, ReadOptions};
+use eyetone::{PlanState, Planner};
 use util::*;
 
 #[test]
@@ -40,15 +41,14 @@ fn frame_k_alone_from_the_state_gives_the_bytes_of_map() {
         let stats = an.analyse(&frame);
         let (plan, _) = plan_for_state(&config, an.view.clone(), state, &stats, dt);
         assert_eq!(plan.eye.adaptation_cd_m2, r.frames[k - 1].adaptation_cd_m2);
-        let codes = render_codes(&frame, &plan, eyetone::output::BitDepth::Eight);
+        let codes = render_codes(&frame, &plan, eyetone::BitDepth::Eight);
         let png = encode_codes(&codes, Compression::Fast).unwrap();
         let written = std::fs::read(d.path().join(format!("f.{k:04}.png"))).unwrap();
         assert!(png == written, "frame {k}: rendered alone differs from map's");
         // Without the state, frame k is the frame's own steady state: the eye
         // adapted to the dark room, which map did not show.
         let fresh = Planner::new(&config, an.view.clone()).plan(&stats, dt);
-        let alone =
-            encode_codes(&render_codes(&frame, &fresh, eyetone::output::BitDepth::Eight), Compression::Fast);
+        let alone = encode_codes(&render_codes(&frame, &fresh, eyetone::BitDepth::Eight), Compression::Fast);
         assert!(alone.unwrap() != written, "frame {k}: the state made no difference");
     }
 }

@@ -1,11 +1,11 @@
 //! Issue 3: adaptation through time, on synthetic frames (library level).
 
-use eyetone::adapt::{Model, Params};
-use eyetone::colour::Chromaticities;
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::input::Frame;
-use eyetone::plan::Planner;
-use eyetone::stats::Analyser;
+use eyetone::Analyser;
+use eyetone::Chromaticities;
+use eyetone::Frame;
+use eyetone::Planner;
+use eyetone::{Adaptation, AdaptationParams};
+use eyetone::{Config, EffectMode, Effects};
 
 fn frame(level: f32) -> Frame {
     let (w, h) = (96, 54);
@@ -26,9 +26,9 @@ fn frame(level: f32) -> Frame {
     Frame::from_rgb(None, "synthetic".into(), w, h, rgb, &Chromaticities::REC709, 1.0)
 }
 
-fn config(model: Model) -> Config {
+fn config(model: Adaptation) -> Config {
     Config {
-        adaptation: Params { model, ..Params::default() },
+        adaptation: AdaptationParams { model, ..AdaptationParams::default() },
         effects: Effects { glare: EffectMode::Off, scotopic: EffectMode::Off, acuity: EffectMode::Off },
         ..Config::default()
     }
@@ -38,7 +38,7 @@ fn config(model: Model) -> Config {
 fn tone_curves_agree_across_frame_rates() {
     // 0.5 s lit, then 1000× darker; compare at 0.5 + {1/6, 1/3, 1/2, 5/6} s.
     let (bright, dark) = (frame(1.0), frame(1e-3));
-    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed] {
+    for model in [Adaptation::Pattanaik00, Adaptation::Krawczyk05, Adaptation::EvSpeed] {
         type At = (f64, f64, Vec<f64>);
         let mut all: Vec<Vec<At>> = Vec::new();
         for fps in [24usize, 30, 60, 120] {
@@ -115,10 +115,13 @@ fn state_stays_finite_on_black_constant_and_nan_frames() {
         &Chromaticities::REC709,
         1.0,
     );
-    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed, Model::None] {
+    for model in [Adaptation::Pattanaik00, Adaptation::Krawczyk05, Adaptation::EvSpeed, Adaptation::None] {
         let an = Analyser::new(16, 9, 40.0);
         let mut p = Planner::new(
-            &Config { adaptation: Params { model, ..Params::default() }, ..Config::default() },
+            &Config {
+                adaptation: AdaptationParams { model, ..AdaptationParams::default() },
+                ..Config::default()
+            },
             an.view.clone(),
         );
         for f in [&constant, &black, &nan, &constant, &nan, &black] {
@@ -142,7 +145,7 @@ fn state_stays_finite_on_black_constant_and_nan_frames() {
 #[test]
 fn lights_off_is_not_a_cut_but_a_new_scene_is() {
     let an = Analyser::new(96, 54, 40.0);
-    let mut p = Planner::new(&config(Model::Pattanaik00), an.view.clone());
+    let mut p = Planner::new(&config(Adaptation::Pattanaik00), an.view.clone());
     let a = an.analyse(&frame(1.0));
     let b = an.analyse(&frame(1e-3));
     // A different scene: the image mirrored.
@@ -168,7 +171,7 @@ fn the_reported_target_is_what_the_eye_settles_on() {
     // target the plan reports, not on the frame's log-mean.
     let an = Analyser::new(96, 54, 40.0);
     let s = an.analyse(&frame(1.0));
-    for model in [Model::Pattanaik00, Model::Krawczyk05, Model::EvSpeed] {
+    for model in [Adaptation::Pattanaik00, Adaptation::Krawczyk05, Adaptation::EvSpeed] {
         let mut p = Planner::new(&config(model), an.view.clone());
         let mut last = None;
         for _ in 0..30 * 24 {

@@ -35,8 +35,8 @@ fn the_default_view_of_a_stereo_file_is_a_layer_by_its_name() {
     let file = d.path().join("stereo.exr");
     write_stereo(&file);
     let read = |layer: Option<&str>| {
-        let opts = eyetone::input::ReadOptions { layer: layer.map(String::from), ..Default::default() };
-        eyetone::input::read_frame(&file, None, &opts).unwrap().rgb[1][0]
+        let opts = eyetone::ReadOptions { layer: layer.map(String::from), ..Default::default() };
+        eyetone::read_frame(&file, None, &opts).unwrap().rgb[1][0]
     };
     assert_eq!(read(None), 10.0, "the default view");
     assert_eq!(read(Some("left")), 10.0, "the default view by its name");

@@ -4,12 +4,13 @@
 //! error, or an output of the wrong size is a finding.
 #![no_main]
 
-use eyetone::config::{Config, EffectMode, Effects};
-use eyetone::input::{decode_frame, ReadOptions};
-use eyetone::output::BitDepth;
-use eyetone::plan::Planner;
-use eyetone::render::render_codes;
-use eyetone::stats::Analyser;
+use eyetone::{Config, EffectMode, Effects};
+use eyetone::ReadOptions;
+use eyetone::internals::input::decode_frame;
+use eyetone::BitDepth;
+use eyetone::Planner;
+use eyetone::render_codes;
+use eyetone::Analyser;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

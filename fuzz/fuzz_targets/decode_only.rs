@@ -4,7 +4,8 @@
 //! DWA chunk sizes are checked before the `exr` crate sees them.
 #![no_main]
 
-use eyetone::input::{decode_frame, ReadOptions};
+use eyetone::ReadOptions;
+use eyetone::internals::input::decode_frame;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

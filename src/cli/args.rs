@@ -3,12 +3,12 @@
 //! mirrored here).
 
 use clap::{Args, Parser, Subcommand};
-use eyetone::adapt::{Model, Params};
-use eyetone::colour::{DisplaySpace, GamutMapping, InputSpace, WhiteBalance};
-use eyetone::config::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
-use eyetone::curve::{ward97::Ceiling, Display};
-use eyetone::input::{AlphaMode, FrameRange, ReadOptions};
-use eyetone::output::{BitDepth, Compression};
+use eyetone::{Adaptation, AdaptationParams};
+use eyetone::{AlphaMode, FrameRange, ReadOptions};
+use eyetone::{BitDepth, Compression};
+use eyetone::{Ceiling, Display};
+use eyetone::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
+use eyetone::{DisplaySpace, GamutMapping, InputSpace, WhiteBalance};
 use std::path::PathBuf;
 
 /// Tone maps HDR frame sequences the way a human eye sees them over time.
@@ -184,7 +184,7 @@ pub(crate) struct MapArgs {
     /// PNG sample depth, 8 or 16 bits. Default: 8, or 16 for rec2100-pq and rec2100-hlg.
     #[arg(long, value_enum)]
     pub(crate) bit_depth: Option<BitDepth>,
-    /// Deflate effort: fast (~11 ms per 1080p frame), balanced (~600 ms, 4 % smaller), high.
+    /// Deflate effort: fast, balanced (far slower, a few % smaller) or high (slowest, smallest).
     #[arg(long, value_enum, default_value_t = Compression::Fast)]
     pub(crate) png_compression: Compression,
     /// Write a JSON report of every frame (statistics, eye state, curve, effects, stage times).
@@ -211,8 +211,8 @@ pub(crate) struct CommonArgs {
     #[arg(long, value_enum, default_value_t = Ceiling::Human)]
     pub(crate) ceiling: Ceiling,
     /// Eye adaptation model through time.
-    #[arg(long, value_enum, default_value_t = Model::Pattanaik00)]
-    pub(crate) adaptation: Model,
+    #[arg(long, value_enum, default_value_t = Adaptation::Pattanaik00)]
+    pub(crate) adaptation: Adaptation,
     /// Physiology speed-up for artistic use (2 = adapt twice as fast).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR", allow_negative_numbers = true)]
     pub(crate) time_scale: f64,
@@ -329,7 +329,7 @@ impl CommonArgs {
             },
             operator: self.operator,
             ceiling: self.ceiling,
-            adaptation: Params {
+            adaptation: AdaptationParams {
                 model: self.adaptation,
                 time_scale: self.time_scale,
                 ev_up_per_s: self.ev_up,
@@ -354,7 +354,7 @@ pub(crate) fn bit_depth(asked: Option<BitDepth>, display: DisplaySpace) -> BitDe
 /// The `--cuts` file's frames; a file that cannot be read is named as the
 /// `--cuts` file.
 pub(crate) fn read_cuts(path: &std::path::Path) -> anyhow::Result<Vec<i64>> {
-    eyetone::config::read_cut_list(path).map_err(|e| match e {
+    eyetone::read_cut_list(path).map_err(|e| match e {
         eyetone::Error::Io { source, .. } => {
             anyhow::anyhow!(
                 "the --cuts file {}: {source} (a list of frame numbers that start a shot)",

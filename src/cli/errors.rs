@@ -1,7 +1,7 @@
 //! The library's errors in the command line's terms: settings by their
 //! flags, and the flag that gets past a refusal.
 
-use eyetone::metrics::check::Note;
+use eyetone::CheckNote;
 use eyetone::{Error, OptionError, RunDifference, SequenceError, Setting};
 
 /// The flag that sets `setting`.
@@ -39,7 +39,7 @@ pub(crate) fn message(e: &anyhow::Error) -> String {
         }
         Error::FrameTooLarge { limit_bytes, .. } => format!(
             "{lib}: a frame may take an eighth of --memory-limit, here {}; raise it with --memory-limit MB",
-            eyetone::error::megabytes(limit_bytes * 8)
+            eyetone::megabytes(limit_bytes * 8)
         ),
         Error::StaleCheckpoint { path, differs: RunDifference::Encoding } => format!(
             "{}: this checkpoint was made for other PNG options (--bit-depth or --png-compression); \
@@ -53,13 +53,13 @@ pub(crate) fn message(e: &anyhow::Error) -> String {
 
 /// A metrics note in the command line's words (the flags that supply what
 /// was missing).
-pub(crate) fn note(n: Note) -> String {
+pub(crate) fn note(n: CheckNote) -> String {
     match n {
-        Note::LevelUnknown => {
+        CheckNote::LevelUnknown => {
             "the input's light level is unknown (give --input or --report), so light changes count as flicker"
                 .into()
         }
-        Note::M2OverAllPixels => {
+        CheckNote::M2OverAllPixels => {
             "M2 is over all pixels: without --input, static pixels cannot be told".into()
         }
         _ => n.to_string(),

@@ -2,17 +2,17 @@
 
 use super::args::{CheckArgs, FlickerArgs, ReportArgs};
 use anyhow::Context;
-use eyetone::input::ReadOptions;
-use eyetone::metrics::{self, check, FlickerReport};
-use eyetone::pipeline;
-use eyetone::report::Report;
+use eyetone::FlickerReport;
+use eyetone::ReadOptions;
+
+use eyetone::Report;
 use std::io::IsTerminal;
 use std::path::Path;
 
 /// Measures, prints the table and notes, and writes `--json` and `--plot`.
 pub(crate) fn flicker(a: &FlickerArgs) -> anyhow::Result<FlickerReport> {
-    let run: Option<Report> = a.report.as_deref().map(pipeline::read_json).transpose()?;
-    let opts = metrics::FlickerOptions {
+    let run: Option<Report> = a.report.as_deref().map(eyetone::read_json).transpose()?;
+    let opts = eyetone::FlickerOptions {
         input: a.input.clone(),
         read: ReadOptions { nits_per_unit: a.nits_per_unit, ..Default::default() },
         report: run.clone(),
@@ -20,17 +20,17 @@ pub(crate) fn flicker(a: &FlickerArgs) -> anyhow::Result<FlickerReport> {
         cuts: a.cuts.as_deref().map(super::args::read_cuts).transpose()?.unwrap_or_default(),
         frames: None,
     };
-    let r = metrics::measure(&a.output, &opts)?;
-    print!("{}", check::markdown_table(&r));
-    for note in check::notes(&r) {
+    let r = eyetone::measure(&a.output, &opts)?;
+    print!("{}", r.markdown_table());
+    for note in r.notes() {
         eprintln!("note: {}", super::errors::note(note));
     }
     if let Some(p) = &a.json {
-        pipeline::write_json(p, &r)?;
+        eyetone::write_json(p, &r)?;
     }
     if let Some(p) = &a.plot {
         let title = p.file_stem().map_or_else(|| a.output.clone(), |s| s.to_string_lossy().into_owned());
-        let svg = metrics::svg::flicker_plot(&r, &title);
+        let svg = r.svg_plot(&title);
         std::fs::write(p, svg).with_context(|| format!("cannot write {}", p.display()))?;
     }
     if let Some(p) = &a.html {
@@ -49,9 +49,9 @@ pub(crate) fn write_page(
     quiet: bool,
 ) -> anyhow::Result<()> {
     let title = page.file_stem().map_or_else(|| output.to_string(), |s| s.to_string_lossy().into_owned());
-    let opts = eyetone::html::PageOptions { page_path: page.to_path_buf(), title, ..Default::default() };
+    let opts = eyetone::PageOptions { page_path: page.to_path_buf(), title, ..Default::default() };
     let bar = (!quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(0));
-    let html = eyetone::html::shot_page(output, r, run, &opts, &|done, total| {
+    let html = eyetone::shot_page(output, r, run, &opts, &|done, total| {
         if let Some(b) = &bar {
             b.set_length(total as u64);
             b.set_position(done as u64);
@@ -60,7 +60,7 @@ pub(crate) fn write_page(
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    eyetone::output::write_atomic(page, html.as_bytes(), None)?;
+    eyetone::write_atomic(page, html.as_bytes(), None)?;
     Ok(())
 }
 
@@ -80,7 +80,7 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
         _ => anyhow::bail!("{}: the report has no frames", a.reports[0].display()),
     };
     let frames = match (first.frame, last.frame) {
-        (Some(first), Some(last)) => Some(eyetone::input::FrameRange { first, last }),
+        (Some(first), Some(last)) => Some(eyetone::FrameRange { first, last }),
         _ => None,
     };
     // Reports from before the run's patterns were kept: the folders.
@@ -89,7 +89,7 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
     let output = if run.output.is_empty() { folder(&first.output) } else { run.output.clone() };
     let output = found(&output, &json_dir);
     let measure = |input: Option<String>| {
-        let opts = metrics::FlickerOptions {
+        let opts = eyetone::FlickerOptions {
             input,
             read: ReadOptions {
                 nits_per_unit: run.calibration.as_ref().map(|c| c.nits_per_unit),
@@ -100,7 +100,7 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
             cuts: vec![],
             frames,
         };
-        metrics::measure(&output, &opts)
+        eyetone::measure(&output, &opts)
     };
     let input = match &a.input {
         Some(i) => i.clone(),
@@ -127,7 +127,7 @@ pub(crate) fn report(a: &ReportArgs) -> anyhow::Result<()> {
 /// A report written by `map --report` or `render --report`; a farm's state
 /// or statistics file is named as what it is.
 fn read_run_report(path: &Path) -> anyhow::Result<Report> {
-    let v: serde_json::Value = pipeline::read_json(path)?;
+    let v: serde_json::Value = eyetone::read_json(path)?;
     if v.get("made_from").is_some()
         || v.get("width").is_some() && v.get("config").is_some() && v.get("fps").is_none()
     {
@@ -156,7 +156,7 @@ fn found(path: &str, dir: &Path) -> String {
 /// `flicker`, then exit 1 naming the worst frame of each limit exceeded.
 pub(crate) fn check(c: &CheckArgs) -> anyhow::Result<()> {
     let r = flicker(&c.flicker)?;
-    let limits = check::Thresholds {
+    let limits = eyetone::Thresholds {
         max_gbf_hf: c.max_gbf_hf,
         max_gbf_jump: c.max_gbf_jump,
         max_reversals: c.max_reversals,

@@ -2,8 +2,9 @@
 
 use super::args::MapArgs;
 use super::progress::Bar;
-use eyetone::output::EncodeOptions;
-use eyetone::pipeline::{self, MapJob};
+use eyetone::EncodeOptions;
+use eyetone::MapJob;
+
 use std::path::Path;
 
 pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
@@ -24,15 +25,15 @@ pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
     }
     let bar = Bar::new(a.quiet);
     let started = std::time::Instant::now();
-    let report = pipeline::map(&job, &bar)?;
+    let report = eyetone::map(&job, &bar)?;
     bar.finish();
     if let Some(p) = &a.report {
-        pipeline::write_json(p, &report)?;
+        eyetone::write_json(p, &report)?;
     }
     if let Some(note) = a.frames.and_then(|r| range_note(r, &report)) {
         eprintln!("eyetone: note: {note}");
     }
-    if let Some(v) = report.view.as_ref().filter(|v| v.source == eyetone::config::FovSource::File) {
+    if let Some(v) = report.view.as_ref().filter(|v| v.source == eyetone::FovSource::File) {
         eprintln!(
             "eyetone: note: the field of view is the picture's own, {:.1}° (VIEW= {}, as pcond reads it); --fov sets another",
             v.fov_deg,
@@ -51,14 +52,14 @@ pub(crate) fn run(a: &MapArgs) -> anyhow::Result<()> {
 /// Refuses, before any frame is rendered, a file that cannot be written
 /// (its folder cannot be made or written), naming the option that gave it.
 pub(crate) fn check_writable(path: &Path, option: &str) -> anyhow::Result<()> {
-    eyetone::output::prepare_folder(path).map_err(|e| {
+    eyetone::prepare_folder(path).map_err(|e| {
         anyhow::anyhow!("cannot write the {option} file {}: {e}; nothing was rendered", path.display())
     })
 }
 
 /// A note when `--frames` reaches past the sequence: where it starts or
 /// ends, and which frames were mapped.
-fn range_note(r: eyetone::input::FrameRange, report: &eyetone::report::Report) -> Option<String> {
+fn range_note(r: eyetone::FrameRange, report: &eyetone::Report) -> Option<String> {
     let (first, last) = (report.frames.first()?.frame?, report.frames.last()?.frame?);
     let mut ends = Vec::new();
     if r.first != i64::MIN && r.first < first {

@@ -1,7 +1,7 @@
 //! The progress bar of long runs, on a terminal only, and the run's notes.
 
-use eyetone::input::{Calibration, CalibrationSource};
-use eyetone::pipeline::Progress;
+use eyetone::Progress;
+use eyetone::{Calibration, CalibrationSource};
 use std::io::IsTerminal;
 use std::path::Path;
 

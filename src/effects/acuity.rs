@@ -8,7 +8,7 @@
 //! untouched. The pyramid streams and costs about one third of a frame.
 //!
 //! Two pcond details eyetone follows because the reference data need them
-//! (measured on `night/acuity`: 2.24 / 30.7 → 0.58 / 4.1 mean / p99 |ΔL*|):
+//! (tests/pcond.rs; docs/science.md gives the agreement with and without):
 //! pcond's rate is `(π/180)/sqrt(Ω/2)/a` with `Ω` a pixel's solid angle, i.e.
 //! √2 × pixels-per-degree ([`PCOND_RATE_FACTOR`]); and the outer ring of cells
 //! takes the rates of its inner neighbours ([`copy_perimeter`]).

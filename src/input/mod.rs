@@ -280,7 +280,9 @@ pub(crate) struct RowCalibrator<'s> {
     lum: Vec<f32>,
     sink: Option<RowSink<'s>>,
     bad: BadPixels,
-    avx2: bool,
+    /// Rows with AVX2 when the CPU has it.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    avx2: Option<crate::simd::Avx2>,
 }
 
 impl<'s> RowCalibrator<'s> {
@@ -307,7 +309,7 @@ impl<'s> RowCalibrator<'s> {
             lum,
             sink,
             bad: BadPixels::default(),
-            avx2: crate::simd::avx2(),
+            avx2: crate::simd::Avx2::detect(),
         }
     }
 
@@ -321,8 +323,8 @@ impl<'s> RowCalibrator<'s> {
             let lum_row = if self.sink.is_some() { &mut self.lum[..] } else { &mut self.lum[at.clone()] };
             let [r, g, b] = [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]];
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: `avx2` is only true on a CPU that has AVX2 (RowCalibrator::new).
+            if self.avx2.is_some() {
+                // SAFETY: the `Avx2` token proves the CPU has AVX2.
                 #[allow(unsafe_code)]
                 unsafe {
                     calibrate.row_avx2([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad)
@@ -720,6 +722,10 @@ mod tests {
 
     #[test]
     fn avx2_calibration_gives_the_baseline_bits() {
+        let Some(avx2) = crate::simd::Avx2::detect() else {
+            eprintln!("avx2_calibration_gives_the_baseline_bits did not run: this CPU has no AVX2");
+            return;
+        };
         // Clean rows, and rows with NaN, ±∞, negatives and −0; with no
         // calibration, a factor, one that overflows, and other primaries.
         let mut raw = crate::testing::xorshift(0x853c_49e6_748f_ea9b);
@@ -744,11 +750,11 @@ mod tests {
                         planes[k % 3][k * 9] = *v;
                     }
                 }
-                let run = |avx2: bool| {
+                let run = |avx2: Option<crate::simd::Avx2>| {
                     let (mut p, mut lum, mut bad) = (planes.clone(), vec![7.0f32; w], BadPixels::default());
                     let [r, g, b] = &mut p;
-                    if avx2 && crate::simd::avx2() {
-                        // SAFETY: the CPU has AVX2 (checked on the line above).
+                    if avx2.is_some() {
+                        // SAFETY: the `Avx2` token proves the CPU has AVX2.
                         #[allow(unsafe_code)]
                         unsafe {
                             c.row_avx2([r, g, b], &mut lum, &mut bad)
@@ -759,9 +765,9 @@ mod tests {
                     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     (p.map(|p| bits(&p)), bits(&lum), (bad.nan, bad.inf, bad.negative))
                 };
-                let base = run(false);
+                let base = run(None);
                 assert_eq!(base.2 != (0, 0, 0), dirty || scale > 1e35, "bad pixels counted");
-                assert_eq!(base, run(true), "dirty {dirty}, scale {scale}");
+                assert_eq!(base, run(Some(avx2)), "dirty {dirty}, scale {scale}");
             }
         }
     }

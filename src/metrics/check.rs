@@ -145,6 +145,23 @@ pub fn notes(r: &FlickerReport) -> Vec<Note> {
     notes
 }
 
+impl FlickerReport {
+    /// The metrics as a Markdown table, one row per shot and a worst row.
+    pub fn markdown_table(&self) -> String {
+        markdown_table(self)
+    }
+
+    /// What could not be measured, and why.
+    pub fn notes(&self) -> Vec<Note> {
+        notes(self)
+    }
+
+    /// The metrics through time as an SVG plot.
+    pub fn svg_plot(&self, title: &str) -> String {
+        super::svg::flicker_plot(self, title)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -647,9 +647,9 @@ impl PixelFlicker {
                 {
                     // A pixel held at the display's white for two frames has
                     // no level to judge its first step out by: its light was
-                    // over the peak, clipped (issue 30: gamut mapping keeps
-                    // such pixels white where clipping per channel let them
-                    // sag), so that step is not read as flicker.
+                    // over the peak, clipped (gamut mapping keeps such pixels
+                    // white where clipping per channel let them sag), so that
+                    // step is not read as flicker.
                     if a >= WHITE_LSTAR && m >= WHITE_LSTAR {
                         continue;
                     }

@@ -122,7 +122,7 @@ impl Code {
             pos: out.len(),
             acc: self.head_tail.0,
             n: self.head_tail.1,
-            bmi2: crate::simd::bmi2(),
+            bmi2: crate::simd::Bmi2::detect(),
         }
     }
 
@@ -229,8 +229,9 @@ pub(super) struct Stream<'c> {
     pos: usize,
     acc: u64,
     n: u32,
-    /// Rows by [`Code::write_row_bmi2`] (only ever true when the CPU has it).
-    bmi2: bool,
+    /// Rows by [`Code::write_row_bmi2`], when the CPU has BMI2.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    bmi2: Option<crate::simd::Bmi2>,
 }
 
 impl Stream<'_> {
@@ -246,9 +247,8 @@ impl Stream<'_> {
         }
         let mut w = BitWriter { buf: &mut out[..], pos: self.pos, acc: self.acc, n: self.n };
         #[cfg(target_arch = "x86_64")]
-        if self.bmi2 {
-            // SAFETY: `bmi2` is only true on a CPU with BMI1, BMI2 and LZCNT
-            // (Code::stream, and the tests only ever turn it off).
+        if self.bmi2.is_some() {
+            // SAFETY: the `Bmi2` token proves the CPU has BMI1, BMI2 and LZCNT.
             #[allow(unsafe_code)]
             unsafe {
                 self.code.write_row_bmi2(row, &mut w)
@@ -467,7 +467,9 @@ mod tests {
         for bmi2 in [true, false] {
             let mut ours = vec![9; 3];
             let mut stream = code.stream(&mut ours);
-            stream.bmi2 &= bmi2;
+            if !bmi2 {
+                stream.bmi2 = None;
+            }
             for r in &rows {
                 stream.row(r, &mut ours);
             }

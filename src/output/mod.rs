@@ -21,7 +21,7 @@ pub enum Compression {
     /// Fastest deflate with the Up filter.
     #[default]
     Fast,
-    /// The `png` crate's balanced setting (~50× slower, ~4 % smaller).
+    /// The `png` crate's balanced setting (much slower, a few % smaller; docs/bench.md).
     Balanced,
     /// Best compression, adaptive filters (slowest).
     High,

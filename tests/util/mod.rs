@@ -87,7 +87,7 @@ pub fn png_luminance(p: &Png) -> Vec<f64> {
     p.data
         .chunks(p.channels)
         .map(|c| {
-            let lin = |v: f64| eyetone::colour::srgb_eotf(v);
+            let lin = |v: f64| eyetone::internals::colour::srgb_eotf(v);
             0.2126 * lin(c[0]) + 0.7152 * lin(c[1]) + 0.0722 * lin(c[2])
         })
         .collect()
@@ -122,7 +122,7 @@ pub fn lstar_chroma(path: &Path) -> (f64, f64) {
     };
     let (mut l, mut c) = (0.0, 0.0);
     for px in p.data.chunks(p.channels) {
-        let [r, g, b] = [px[0], px[1], px[2]].map(eyetone::colour::srgb_eotf);
+        let [r, g, b] = [px[0], px[1], px[2]].map(eyetone::internals::colour::srgb_eotf);
         let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.9505;
         let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
         let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.089;

@@ -1,8 +1,8 @@
 //! Half samples to f32, eight at a time with F16C where the CPU has it
 //! (exact: every half is an f32), else through a table.
 
-/// Every half value as f32 (256 KB, built once): exact, and several times
-/// faster than converting in software where the CPU's F16C is not enabled.
+/// Every half value as f32 (256 KB, built once): exact, and faster than
+/// converting in software where the CPU's F16C is not enabled.
 pub(crate) fn half_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| (0..=u16::MAX).map(|b| exr::prelude::f16::from_bits(b).to_f32()).collect())
@@ -11,8 +11,8 @@ pub(crate) fn half_table() -> &'static [f32] {
 /// `dst[i]` = the half `src[i]`.
 pub(crate) fn words_to_f32(src: &[u16], dst: &mut [f32], table: &[f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("f16c") && std::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU has F16C and AVX (checked just above).
+    if crate::simd::F16c::detect().is_some() {
+        // SAFETY: the token proves the CPU has F16C and AVX.
         #[allow(unsafe_code)]
         unsafe {
             words_f16c(src, dst)
@@ -28,8 +28,8 @@ pub(crate) fn words_to_f32(src: &[u16], dst: &mut [f32], table: &[f32]) {
 /// (a ZIP or RLE block before its bytes are interleaved).
 pub(crate) fn split_to_f32(lo: &[u8], hi: &[u8], dst: &mut [f32], table: &[f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("f16c") && std::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU has F16C and AVX (checked just above).
+    if crate::simd::F16c::detect().is_some() {
+        // SAFETY: the token proves the CPU has F16C and AVX.
         #[allow(unsafe_code)]
         unsafe {
             split_f16c(lo, hi, dst)

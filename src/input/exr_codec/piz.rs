@@ -394,7 +394,7 @@ impl Stream<'_> {
     /// The whole stream, alone.
     fn run_alone(&mut self) -> Result<()> {
         #[cfg(target_arch = "x86_64")]
-        if crate::simd::bmi2() {
+        if crate::simd::Bmi2::detect().is_some() {
             // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
             #[allow(unsafe_code)]
             return unsafe { self.run_alone_bmi2() };
@@ -436,7 +436,7 @@ impl Stream<'_> {
     /// its own stream's.
     fn run_many<const N: usize>(s: &mut [Self; N]) -> [Result<()>; N] {
         #[cfg(target_arch = "x86_64")]
-        let stopped = if crate::simd::bmi2() {
+        let stopped = if crate::simd::Bmi2::detect().is_some() {
             // SAFETY: the CPU has BMI1, BMI2 and LZCNT.
             #[allow(unsafe_code)]
             unsafe {
@@ -686,7 +686,7 @@ fn wdec16(l: u16, h: u16) -> (u16, u16) {
 /// samples starting at `base` of `v`, `ox` apart in x and `oy` in y; `mx`
 /// is the largest value (under 2^14, the cheaper 14-bit step is exact).
 fn wavelet_decode(v: &mut [u16], base: usize, (nx, ox): (usize, usize), (ny, oy): (usize, usize), mx: u16) {
-    let simd = crate::simd::avx2();
+    let simd = crate::simd::Avx2::detect().is_some();
     if mx < 1 << 14 {
         let kernels: [Squares; 2] = [squares_avx2::<false, 1>, squares_avx2::<false, 2>];
         wavelet_levels(v, base, (nx, ox), (ny, oy), wdec14, simd.then_some(kernels));
@@ -763,10 +763,10 @@ fn squares_avx2<const WIDE: bool, const P: usize>(top: &mut [u16], bottom: &mut 
         }
         n
     }
-    if !crate::simd::avx2() {
+    if crate::simd::Avx2::detect().is_none() {
         return 0;
     }
-    // SAFETY: the CPU has AVX2 (just checked).
+    // SAFETY: the `Avx2` token (just made) proves the CPU has AVX2.
     #[allow(unsafe_code)]
     unsafe {
         run::<WIDE, P>(top, bottom)
@@ -910,8 +910,8 @@ mod tests {
 
     #[test]
     fn the_vectorised_wavelet_levels_are_the_scalar_ones() {
-        if !crate::simd::avx2() {
-            eprintln!("skipped: no AVX2");
+        if crate::simd::Avx2::detect().is_none() {
+            eprintln!("the_vectorised_wavelet_levels_are_the_scalar_ones did not run: this CPU has no AVX2");
             return;
         }
         let mut next = crate::testing::xorshift(3);
