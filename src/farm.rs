@@ -15,7 +15,7 @@ use crate::input::sequence::OutputPattern;
 use crate::input::{probe_frame, FrameRange, Sequence};
 use crate::output::EncodeOptions;
 use crate::pipeline::{analyse_frames, stream, Progress};
-use crate::plan::{frame_time_s, FramePlan, Planner};
+use crate::plan::{frame_time_s, Fold, FramePlan};
 use crate::report::{absolute, Report, RunCalibration};
 use crate::stats::{Analyser, FrameStats};
 use serde::{Deserialize, Serialize};
@@ -199,24 +199,14 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
     }
     let dt_s = frame_time_s(config.fps, first.file_fps);
     let view = crate::stats::fovea::View::new(first.width, first.height, config.fov_deg);
-    let mut planner = Planner::new(config, view);
-    // Only shot pooling and pre-roll need the statistics up front (and a copy).
-    if config.adaptation.model == crate::adapt::Model::Shot {
-        planner.prime(&frames.iter().map(|f| (*f).clone()).collect::<Vec<_>>());
-    } else if config.preroll_frames > 1 {
-        let k = config.preroll_frames.min(frames.len());
-        planner.prime(&frames[..k].iter().map(|f| (*f).clone()).collect::<Vec<_>>());
-    }
+    // Only shot pooling and pre-roll need the statistics up front (a copy).
+    let primer: Vec<FrameStats> =
+        frames[..Fold::primer_len(config, frames.len())].iter().map(|f| (*f).clone()).collect();
+    let mut fold = Fold::new(config, view, dt_s, &primer);
     let mut out = Vec::with_capacity(frames.len());
-    let mut prev: Option<i64> = None;
     for s in frames.iter().copied() {
-        let dt = match (prev, s.number) {
-            (Some(a), Some(b)) => (b - a).max(1) as f64 * dt_s,
-            _ => dt_s,
-        };
-        prev = s.number;
         out.push(StateFrame {
-            plan: planner.plan(s, dt),
+            plan: fold.step(s.number, s),
             fingerprint_cd_m2: s.fovea_log_mean_cd_m2,
             lum_range_cd_m2: [s.lum_min_cd_m2, s.lum_max_cd_m2],
             content_hash: s.content_hash,

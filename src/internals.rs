@@ -22,11 +22,13 @@ pub mod farm;
 pub mod html;
 #[path = "input/mod.rs"]
 pub mod input;
+#[path = "json.rs"]
+pub mod json;
 #[path = "metrics/mod.rs"]
 pub mod metrics;
 #[path = "output/mod.rs"]
 pub mod output;
-#[path = "pipeline.rs"]
+#[path = "pipeline/mod.rs"]
 pub mod pipeline;
 #[path = "plan/mod.rs"]
 pub mod plan;

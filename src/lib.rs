@@ -58,8 +58,8 @@ pub mod internals;
 #[cfg(test)]
 use internals::testing;
 use internals::{
-    adapt, buffers, colour, config, curve, effects, error, html, input, metrics, output, pipeline, plan,
-    quantise, render, report, resume, rows, simd, stats, view,
+    adapt, buffers, colour, config, curve, effects, error, html, input, json, metrics, output, pipeline,
+    plan, quantise, render, report, resume, rows, simd, stats, view,
 };
 
 /// The version of what eyetone writes: under one output version, the same
@@ -102,8 +102,8 @@ pub use metrics::{measure, FlickerOptions, FlickerReport};
 
 // Files: the shot page and the state files' JSON.
 pub use html::{shot_page, PageOptions};
+pub use json::{read_json, write_json};
 pub use output::{prepare_folder, write_atomic};
-pub use pipeline::{read_json, write_json};
 
 // Errors.
 pub use error::{megabytes, Error, OptionError, Result, RunDifference, SequenceError, Setting};

@@ -8,10 +8,13 @@
 
 use crate::config::Config;
 use crate::error::{Error, Result, RunDifference};
-use crate::input::Sequence;
+use crate::input::sequence::OutputPattern;
+use crate::input::{Sequence, SequenceFrame};
 use crate::output::EncodeOptions;
-use crate::plan::PlanState;
+use crate::plan::{Fold, PlanState};
 use crate::report::FrameReport;
+use crate::stats::fovea::View;
+use crate::stats::FrameStats;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write as _;
@@ -79,6 +82,77 @@ pub fn read_journal(path: &Path, n: usize, frames: &[Option<i64>]) -> Option<Vec
     same.then_some(reports)
 }
 
+/// A `map` run as resume sees it.
+pub(crate) struct Run<'a> {
+    /// `--resume` was given.
+    pub(crate) resume: bool,
+    /// The input and output as given.
+    pub(crate) input: &'a str,
+    pub(crate) output: &'a str,
+    pub(crate) seq: &'a Sequence,
+    pub(crate) out: &'a OutputPattern,
+    pub(crate) config: &'a Config,
+    pub(crate) encode: &'a EncodeOptions,
+    pub(crate) files: &'a ResumeFiles,
+}
+
+/// Where a run starts.
+pub(crate) struct Start {
+    /// Frames whose PNG is on disk already (a prefix: frames are written in
+    /// order). They are not rendered again.
+    pub(crate) on_disk: usize,
+    /// The checkpoint covering the first `kept.len()` of them, whose
+    /// reports the journal holds: those are not decoded again either.
+    pub(crate) checkpoint: Option<Checkpoint>,
+    pub(crate) kept: Vec<FrameReport>,
+}
+
+impl Run<'_> {
+    /// Where the run starts: without `--resume`, at the first frame. A
+    /// checkpoint made with other options or input is refused; shot pooling
+    /// uses none, as it needs the whole shot.
+    pub(crate) fn start(&self) -> Result<Start> {
+        if !self.resume {
+            return Ok(Start { on_disk: 0, checkpoint: None, kept: Vec::new() });
+        }
+        let on_disk = self.seq.frames.iter().take_while(|f| self.out.path(f.number).exists()).count();
+        let path = &self.files.checkpoint;
+        let c = Checkpoint::read(path)?;
+        if let Some(c) = &c {
+            c.check_matches(path, self.input, self.output, self.seq, self.config, self.encode)?;
+        }
+        let usable = self.config.adaptation.model != crate::adapt::Model::Shot;
+        let numbers: Vec<Option<i64>> = self.seq.frames.iter().map(|f| f.number).collect();
+        let covered = c.filter(|c| usable && c.written <= on_disk).and_then(|c| {
+            let kept = read_journal(&self.files.journal, c.written, &numbers)?;
+            Some((c, kept))
+        });
+        Ok(match covered {
+            Some((c, kept)) => Start { on_disk, checkpoint: Some(c), kept },
+            None => Start { on_disk, checkpoint: None, kept: Vec::new() },
+        })
+    }
+
+    /// The fold before the first frame to plan: the checkpoint's state, or
+    /// a new fold primed with the statistics `analyse` gives of the frames
+    /// it needs up front ([`Fold::primer_len`]).
+    pub(crate) fn fold(
+        &self,
+        view: View,
+        dt_s: f64,
+        start: &mut Start,
+        analyse: &dyn Fn(&[SequenceFrame]) -> Result<Vec<FrameStats>>,
+    ) -> Result<Fold> {
+        if let Some(c) = start.checkpoint.take() {
+            let prev = start.kept.len().checked_sub(1).and_then(|i| self.seq.frames[i].number);
+            return Ok(Fold::resume(self.config, view, dt_s, c.state, prev));
+        }
+        let k = Fold::primer_len(self.config, self.seq.frames.len());
+        let primer = if k == 0 { Vec::new() } else { analyse(&self.seq.frames[..k])? };
+        Ok(Fold::new(self.config, view, dt_s, &primer))
+    }
+}
+
 /// After each frame written, appends its report to the journal and saves
 /// the checkpoint of the plan's state after it (atomically). The journal
 /// line comes first, so the checkpoint never covers a frame the journal
@@ -88,8 +162,8 @@ pub(crate) struct Saver<'a> {
     /// The checkpoint but for `written` and `state`.
     head: Checkpoint,
     /// The plan's state after each frame planned and not yet written, by
-    /// index in the streamed frames (the planner puts them here).
-    pub(crate) states: Mutex<BTreeMap<usize, PlanState>>,
+    /// index in the streamed frames ([`Saver::planned`]).
+    states: Mutex<BTreeMap<usize, PlanState>>,
     /// Frames of the run before the streamed ones (on disk already).
     offset: usize,
     journal: Mutex<std::fs::File>,
@@ -119,6 +193,14 @@ impl<'a> Saver<'a> {
             offset: kept.len(),
             journal: Mutex::new(journal),
         })
+    }
+
+    /// Streamed frame `i` was planned, leaving the fold in `state`: the
+    /// checkpoint to save once it is written.
+    pub(crate) fn planned(&self, i: usize, state: &PlanState) {
+        if let Ok(mut m) = self.states.lock() {
+            m.insert(i, state.clone());
+        }
     }
 
     /// Streamed frame `i` was written: its report goes to the journal, the

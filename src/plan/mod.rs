@@ -34,8 +34,10 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 mod decision;
+mod fold;
 use decision::{decide, fade, Tracks};
 pub use decision::{CurveMode, EffectDecision, Fade, Rule, Why};
+pub use fold::Fold;
 
 /// Seconds an effect takes to fade fully in or out.
 pub const EFFECT_FADE_S: f64 = 0.5;

@@ -1,130 +1,26 @@
-//! The pipeline: the only module with threads (docs/architecture.md).
-//!
-//! ```text
-//! read (1, in order) ──▶ decode + analyse (a worker) ──▶ plan (1, in order)
-//!     ──▶ render + encode (a worker) ──▶ write (1, in order)
-//! ```
-//! One pool of workers (one per core) runs both heavy stages, each worker
-//! taking a planned frame before a file to decode. Stages are joined by
-//! bounded crossbeam channels, and a fixed pool of
-//! permits (one per frame in flight, returned when a frame is written)
-//! bounds memory however long the sequence: a 10,000-frame shot holds no
-//! more frames than a 10-frame one. Decoded frames travel with their
-//! statistics, so each file is read once; a file byte-identical to the one
-//! before (a held frame) is not decoded or analysed again. Work is tagged
-//! with the frame's index and put back in order with small `BTreeMap`s.
+//! The thread engine under `map` and the farm's `render`: a reader, one
+//! pool of workers for decoding and rendering, the planner on the calling
+//! thread and an in-order writer, joined by bounded channels, with a fixed
+//! pool of permits (one per frame in flight) that keeps memory flat.
 
+use super::fault::{fault, guarded};
+use super::Progress;
 use crate::buffers::Recycler;
 use crate::config::Config;
 use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
-use crate::input::{decode_frame_streamed, probe_frame, Frame, FrameRange, Sequence, SequenceFrame};
-use crate::input::{Calibration, CalibrationSource};
-use crate::output::lock::{remove_stale_temporaries, OutputLock};
+use crate::input::{decode_frame_streamed, Frame, Sequence, SequenceFrame};
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
-use crate::plan::{frame_time_s, FramePlan, Planner};
+use crate::plan::FramePlan;
 use crate::render::{render_codes_into, CodesTarget, Rows};
-use crate::report::{absolute, FrameColour, FrameReport, Report, Resumed, RunCalibration, StageTimes};
-use crate::resume::{read_journal, Checkpoint, ResumeFiles, Saver, CHECKPOINT_VERSION};
+use crate::report::{absolute, FrameColour, FrameReport, StageTimes};
 use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::BTreeMap;
 use std::io::Read as _;
-use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-
-/// Told about a run's progress (the binary draws a progress bar with it).
-pub trait Progress: Sync {
-    /// The run will write `frames` frames.
-    fn begin(&self, _frames: usize) {}
-    /// Frame `number` was written to `path`.
-    fn frame_written(&self, _number: Option<i64>, _path: &Path) {}
-    /// The whole run is read with `calibration`, decided by its first frame `first`.
-    fn calibration(&self, _first: &Path, _calibration: &Calibration) {}
-}
-
-/// A [`Progress`] that ignores everything.
-pub struct NoProgress;
-impl Progress for NoProgress {}
-
-/// One `eyetone map` job.
-#[derive(Debug, Clone)]
-pub struct MapJob {
-    /// Input pattern, folder or file.
-    pub input: String,
-    /// Output pattern, folder or file.
-    pub output: String,
-    /// Frames to map.
-    pub range: Option<FrameRange>,
-    /// Treat missing frames as elapsed time instead of an error.
-    pub allow_gaps: bool,
-    /// What to compute.
-    pub config: Config,
-    /// How to encode.
-    pub encode: EncodeOptions,
-    /// Worker threads, which decode and render (`None` = rayon's thread count).
-    pub threads: Option<usize>,
-    /// Continue a killed run: frames whose PNG exists are not rendered again;
-    /// their statistics are folded into the eye's state first, so the result
-    /// is byte-identical to an uninterrupted run.
-    pub resume: bool,
-}
-
-/// Runs `f` (stage `stage` of the frame `sf`), turning a panic into an
-/// error naming the frame: a panicking thread would otherwise leave its
-/// frame's permit unreturned and the run waiting.
-fn guarded<T>(stage: &'static str, sf: &SequenceFrame, f: impl FnOnce() -> Result<T>) -> Result<T> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        fault(stage, sf)?;
-        f()
-    })) {
-        Ok(r) => r,
-        Err(panic) => {
-            let reason = crate::error::panic_message(&*panic, "panicked");
-            Err(Error::Stage {
-                path: sf.path.clone(),
-                frame: crate::error::FrameLabel(sf.number),
-                stage,
-                reason,
-            })
-        }
-    }
-}
-
-/// Test builds only: `EYETONE_FAULT=STAGE:N[:error|:sleep]` makes stage
-/// `STAGE` of frame number `N` panic (or fail, or take two seconds), so the
-/// tests can prove every failure ends the run (tests/faults.rs) and hold a
-/// run mid-way (tests/lock.rs). Release builds compile it out.
-#[cfg(debug_assertions)]
-fn fault(stage: &'static str, sf: &SequenceFrame) -> Result<()> {
-    let Ok(spec) = std::env::var("EYETONE_FAULT") else { return Ok(()) };
-    let mut it = spec.split(':');
-    let (want, n, how) = (it.next(), it.next().and_then(|v| v.parse::<i64>().ok()), it.next());
-    if want == Some(stage) && n == sf.number.or(Some(0)) {
-        if how == Some("sleep") {
-            std::thread::sleep(std::time::Duration::from_secs(2));
-            return Ok(());
-        }
-        if how == Some("error") {
-            return Err(Error::Stage {
-                path: sf.path.clone(),
-                frame: crate::error::FrameLabel(sf.number),
-                stage,
-                reason: "injected fault".into(),
-            });
-        }
-        panic!("injected panic in {stage}");
-    }
-    Ok(())
-}
-
-#[cfg(not(debug_assertions))]
-#[inline(always)]
-fn fault(_stage: &'static str, _sf: &SequenceFrame) -> Result<()> {
-    Ok(())
-}
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
@@ -132,20 +28,20 @@ fn ms(t: Instant) -> f64 {
 
 /// A frame file read by the reader: to decode, or byte-identical to the
 /// file before it (a held frame), whose decode and statistics are reused.
-enum Read {
+enum Fetched {
     Bytes { index: usize, bytes: Arc<Vec<u8>> },
     Repeat { index: usize },
 }
 
-enum Decoded {
+enum Analysed {
     Frame { index: usize, frame: Arc<Frame>, stats: Box<FrameStats>, times: StageTimes },
     Repeat { index: usize },
 }
 
-impl Decoded {
+impl Analysed {
     fn index(&self) -> usize {
         match self {
-            Decoded::Frame { index, .. } | Decoded::Repeat { index } => *index,
+            Analysed::Frame { index, .. } | Analysed::Repeat { index } => *index,
         }
     }
 }
@@ -248,10 +144,10 @@ impl Worker<'_> {
     /// Decodes and analyses one read file and sends it on to the planner (a
     /// repeat goes on as it is); false when the run is over for this worker
     /// (a failure, or nobody listening).
-    fn decode(&self, work: Read, dec_tx: &crossbeam_channel::Sender<Decoded>) -> bool {
+    fn decode(&self, work: Fetched, dec_tx: &crossbeam_channel::Sender<Analysed>) -> bool {
         let (index, bytes) = match work {
-            Read::Repeat { index } => return dec_tx.send(Decoded::Repeat { index }).is_ok(),
-            Read::Bytes { index, bytes } => (index, bytes),
+            Fetched::Repeat { index } => return dec_tx.send(Analysed::Repeat { index }).is_ok(),
+            Fetched::Bytes { index, bytes } => (index, bytes),
         };
         let sf = &self.seq.frames[index];
         let decoded = guarded("decode", sf, || {
@@ -262,7 +158,7 @@ impl Worker<'_> {
         }
         match decoded {
             Ok((frame, stats, times)) => {
-                let d = Decoded::Frame { index, frame: Arc::new(frame), stats: Box::new(stats), times };
+                let d = Analysed::Frame { index, frame: Arc::new(frame), stats: Box::new(stats), times };
                 dec_tx.send(d).is_ok()
             }
             Err(e) => {
@@ -347,17 +243,6 @@ impl Failure {
     }
 }
 
-/// Seconds between consecutive frames (gaps count as elapsed time).
-fn frame_dts(frames: &[SequenceFrame], dt_s: f64) -> Vec<f64> {
-    let mut out = vec![dt_s; frames.len()];
-    for (i, w) in frames.windows(2).enumerate() {
-        if let (Some(a), Some(b)) = (w[0].number, w[1].number) {
-            out[i + 1] = (b - a).max(1) as f64 * dt_s;
-        }
-    }
-    out
-}
-
 /// Statistics of `frames` (decoded in parallel and dropped).
 pub fn analyse_frames(
     frames: &[SequenceFrame],
@@ -378,163 +263,6 @@ pub fn analyse_frames(
             Ok(stats)
         })
         .collect()
-}
-
-/// Tone maps a sequence and writes numbered PNGs; returns the report.
-pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
-    let config = &job.config;
-    config.validate()?;
-    let seq = Sequence::discover(&job.input, job.range, job.allow_gaps)?;
-    let out = OutputPattern::parse(&job.output, seq.frames.len())?;
-    out.check_against(&seq)?;
-    let n = seq.frames.len();
-    // The header is enough to set up: every frame, the first included, is
-    // decoded once, in parallel, by the pipeline.
-    let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
-    // The first frame's calibration holds for the whole sequence.
-    let calibration = first.calibration;
-    progress.calibration(&seq.frames[0].path, &calibration);
-    let mut run_config = config.clone();
-    run_config.read.nits_per_unit = Some(calibration.nits_per_unit);
-    let view = run_config.resolve_view(first.view.as_ref());
-    run_config.validate()?;
-    let config = &run_config;
-    let dt_s = frame_time_s(config.fps, first.fps);
-    let analyser = Analyser::new(first.width, first.height, config.fov_deg);
-    let size = (first.width, first.height);
-    let dts = frame_dts(&seq.frames, dt_s);
-    crate::output::prepare_folder(&out.path(seq.frames[0].number))?;
-    let span = frame_span(&seq);
-    let _lock = OutputLock::acquire(&out.text(), span)?;
-    remove_stale_temporaries(&out.text(), span);
-    let files = ResumeFiles::of(&out.text());
-    // Resume: the frames whose PNG is on disk (a prefix: frames are written
-    // in order) are neither decoded nor rendered again when the checkpoint
-    // and the journal cover them; those past it are analysed and planned,
-    // not rendered.
-    let (on_disk, checkpoint) = resume_point(job, &seq, &out, config, &files.checkpoint)?;
-    let numbers: Vec<Option<i64>> = seq.frames.iter().map(|f| f.number).collect();
-    let (checkpoint, mut kept) = match checkpoint {
-        Some(c) => match read_journal(&files.journal, c.written, &numbers) {
-            Some(kept) => (Some(c), kept),
-            None => (None, Vec::new()),
-        },
-        None => (None, Vec::new()),
-    };
-    let from = kept.len();
-    let mut planner = start_planner(config, &analyser, &seq, checkpoint)?;
-    for (k, s) in analyse_frames(&seq.frames[from..on_disk], config, &analyser)?.iter().enumerate() {
-        let plan = planner.plan(s, dts[from + k]);
-        let sf = &seq.frames[from + k];
-        let (input, output) = (absolute(&sf.path), absolute(&out.path(sf.number)));
-        kept.push(FrameReport::new(s, &plan, &input, &output, StageTimes::default()));
-    }
-    let resumed = job.resume.then_some(Resumed {
-        on_disk,
-        from_checkpoint: from,
-        reanalysed: on_disk - from,
-        rendered: n - on_disk,
-    });
-    let head = Checkpoint {
-        version: CHECKPOINT_VERSION,
-        output_version: crate::OUTPUT_VERSION,
-        input: job.input.clone(),
-        output: job.output.clone(),
-        frames: numbers,
-        config: config.clone(),
-        encode: job.encode,
-        written: 0,
-        state: planner.state().clone(),
-    };
-    let saver = Saver::start(&files, head, &kept)?;
-    let rest = Sequence { frames: seq.frames[on_disk..].to_vec(), gaps: seq.gaps.clone() };
-    let mut plan_fn = |i: usize, stats: &FrameStats| {
-        let plan = planner.plan(stats, dts[on_disk + i]);
-        if let Ok(mut m) = saver.states.lock() {
-            m.insert(i, planner.state().clone());
-        }
-        Ok(plan)
-    };
-    let written = |i: usize, r: &FrameReport| saver.frame_written(i, r);
-    let reports = if rest.frames.is_empty() {
-        Vec::new()
-    } else {
-        let sizes = (Some(&analyser), size);
-        stream(&rest, &out, config, job.encode, job.threads, sizes, &mut plan_fn, progress, &written)?
-    };
-    kept.extend(reports);
-    let calibration = run_calibration(&seq, &calibration, &kept);
-    let paths = (absolute(Path::new(&job.input)), absolute(&out.text()));
-    let mut report =
-        Report::of_run(config, (&paths.0, &paths.1), Some(calibration), 1.0 / dt_s, resumed, kept);
-    report.view = Some(view);
-    Ok(report)
-}
-
-/// The first and last frame number of a sequence (0 for unnumbered).
-pub(crate) fn frame_span(seq: &Sequence) -> (i64, i64) {
-    let n = |f: Option<&SequenceFrame>| f.and_then(|f| f.number).unwrap_or(0);
-    (n(seq.frames.first()), n(seq.frames.last()))
-}
-
-/// Where a run starts: how many frames' PNGs are on disk already (a prefix:
-/// frames are written in order) and, with `--resume`, the checkpoint that
-/// covers them (refused when made with other options or input; not used
-/// with shot pooling, which needs the whole shot).
-fn resume_point(
-    job: &MapJob,
-    seq: &Sequence,
-    out: &OutputPattern,
-    config: &Config,
-    ckpt_path: &Path,
-) -> Result<(usize, Option<Checkpoint>)> {
-    if !job.resume {
-        return Ok((0, None));
-    }
-    let on_disk = seq.frames.iter().take_while(|f| out.path(f.number).exists()).count();
-    let c = Checkpoint::read(ckpt_path)?;
-    if let Some(c) = &c {
-        c.check_matches(ckpt_path, &job.input, &job.output, seq, config, &job.encode)?;
-    }
-    let usable = config.adaptation.model != crate::adapt::Model::Shot;
-    Ok((on_disk, c.filter(|c| usable && c.written <= on_disk)))
-}
-
-/// The planner before the first frame to plan: the checkpoint's state, or
-/// a new one, primed with the shot (shot pooling) or the pre-roll.
-fn start_planner(
-    config: &Config,
-    analyser: &Analyser,
-    seq: &Sequence,
-    checkpoint: Option<Checkpoint>,
-) -> Result<Planner> {
-    if let Some(c) = checkpoint {
-        return Ok(Planner::resume(config, analyser.view.clone(), c.state));
-    }
-    let mut p = Planner::new(config, analyser.view.clone());
-    if config.adaptation.model == crate::adapt::Model::Shot {
-        p.prime(&analyse_frames(&seq.frames, config, analyser)?);
-    } else if config.preroll_frames > 1 {
-        let k = config.preroll_frames.min(seq.frames.len());
-        p.prime(&analyse_frames(&seq.frames[..k], config, analyser)?);
-    }
-    Ok(p)
-}
-
-/// The run's calibration record: the first frame's, and the frames whose
-/// own calibration differs from it.
-fn run_calibration(seq: &Sequence, calibration: &Calibration, reports: &[FrameReport]) -> RunCalibration {
-    let first_file = reports.first().and_then(|r| r.file_nits_per_unit);
-    let disagreeing_frames = match calibration.source {
-        CalibrationSource::Option => Vec::new(),
-        _ => reports.iter().filter(|r| r.file_nits_per_unit != first_file).filter_map(|r| r.frame).collect(),
-    };
-    RunCalibration {
-        nits_per_unit: calibration.nits_per_unit,
-        source: calibration.source,
-        first_frame: absolute(&seq.frames[0].path),
-        disagreeing_frames,
-    }
 }
 
 /// A plan step: frame index and statistics in, plan out (in frame order).
@@ -589,8 +317,8 @@ pub fn stream(
     for _ in 0..in_flight {
         let _ = permit_tx.send(());
     }
-    let (read_tx, read_rx) = bounded::<Read>(in_flight);
-    let (dec_tx, dec_rx) = bounded::<Decoded>(in_flight);
+    let (read_tx, read_rx) = bounded::<Fetched>(in_flight);
+    let (dec_tx, dec_rx) = bounded::<Analysed>(in_flight);
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let pools = Pools::new(in_flight, threads);
@@ -630,7 +358,7 @@ fn read_files(
     failure: &Failure,
     files: &Recycler<u8>,
     permit_rx: Receiver<()>,
-    read_tx: Sender<Read>,
+    read_tx: Sender<Fetched>,
 ) {
     let mut last: Option<Arc<Vec<u8>>> = None;
     for index in 0..seq.frames.len() {
@@ -651,13 +379,13 @@ fn read_files(
         }
         let work = if last.as_ref().is_some_and(|l| **l == bytes) {
             files.give(bytes);
-            Read::Repeat { index }
+            Fetched::Repeat { index }
         } else {
             let bytes = Arc::new(bytes);
             if let Some(old) = last.replace(bytes.clone()).and_then(Arc::into_inner) {
                 files.give(old);
             }
-            Read::Bytes { index, bytes }
+            Fetched::Bytes { index, bytes }
         };
         if read_tx.send(work).is_err() {
             return;
@@ -672,9 +400,9 @@ fn read_files(
 /// slicing evicted each other's working set (docs/bench.md).
 fn work(
     worker: &Worker<'_>,
-    read_rx: Receiver<Read>,
+    read_rx: Receiver<Fetched>,
     plan_rx: Receiver<Planned>,
-    dec_tx: Sender<Decoded>,
+    dec_tx: Sender<Analysed>,
     enc_tx: Sender<Encoded>,
 ) {
     // Dropped once there is nothing left to decode, so that the planner
@@ -760,19 +488,19 @@ fn plan_frames(
     seq: &Sequence,
     failure: &Failure,
     planes: &Recycler<f32>,
-    dec_rx: Receiver<Decoded>,
+    dec_rx: Receiver<Analysed>,
     plan_tx: Sender<Planned>,
     plan: &mut PlanFn<'_>,
 ) {
-    let mut pending: BTreeMap<usize, Decoded> = BTreeMap::new();
+    let mut pending: BTreeMap<usize, Analysed> = BTreeMap::new();
     let mut next_plan = 0usize;
     let mut last: Option<(Arc<Frame>, FrameStats)> = None;
     for d in dec_rx.iter() {
         pending.insert(d.index(), d);
         while let Some(d) = pending.remove(&next_plan) {
             let (frame, stats, times) = match d {
-                Decoded::Frame { frame, stats, times, .. } => (frame, *stats, times),
-                Decoded::Repeat { index } => {
+                Analysed::Frame { frame, stats, times, .. } => (frame, *stats, times),
+                Analysed::Repeat { index } => {
                     let Some((frame, prev)) = &last else {
                         let e = Error::Stage {
                             path: seq.frames[index].path.clone(),
@@ -805,18 +533,4 @@ fn plan_frames(
             return;
         }
     }
-}
-
-/// Writes a JSON file atomically.
-pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let bytes = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::StateFile { path: path.to_path_buf(), reason: e.to_string() })?;
-    write_atomic(path, &bytes, None)
-}
-
-/// Reads a JSON file.
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_slice(&bytes)
-        .map_err(|e| Error::StateFile { path: PathBuf::from(path), reason: e.to_string() })
 }
