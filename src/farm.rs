@@ -198,7 +198,7 @@ pub fn plan(pieces: &[(String, StatsFile)], config: &Config, allow_gaps: bool) -
         }
     }
     let dt_s = frame_time_s(config.fps, first.file_fps);
-    let view = crate::stats::fovea::View::new(first.width, first.height, config.fov_deg);
+    let view = crate::view::View::new(first.width, first.height, config.fov_deg);
     // Only shot pooling and pre-roll need the statistics up front (a copy).
     let primer: Vec<FrameStats> =
         frames[..Fold::primer_len(config, frames.len())].iter().map(|f| (*f).clone()).collect();

@@ -18,6 +18,8 @@ pub mod effects;
 pub mod error;
 #[path = "farm.rs"]
 pub mod farm;
+#[path = "grid.rs"]
+pub mod grid;
 #[path = "html.rs"]
 pub mod html;
 #[path = "input/mod.rs"]

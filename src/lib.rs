@@ -58,8 +58,8 @@ pub mod internals;
 #[cfg(test)]
 use internals::testing;
 use internals::{
-    adapt, buffers, colour, config, curve, effects, error, html, input, json, metrics, output, pipeline,
-    plan, quantise, render, report, resume, rows, simd, stats, view,
+    adapt, buffers, colour, config, curve, effects, error, grid, html, input, json, metrics, output,
+    pipeline, plan, quantise, render, report, resume, rows, simd, stats, view,
 };
 
 /// The version of what eyetone writes: under one output version, the same

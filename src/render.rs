@@ -10,13 +10,13 @@ use crate::config::Quality;
 use crate::curve::ToneCurve;
 use crate::effects::cells::CellUpsampler;
 use crate::effects::{acuity, glare, scotopic};
+use crate::grid::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::input::Frame;
 use crate::plan::FramePlan;
 pub use crate::quantise::DisplayImage;
 use crate::quantise::{quantise_display_row, BitDepth, Codes};
 pub use crate::rows::Rows;
 use crate::simd::Avx2;
-use crate::stats::histogram::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The tone curve as rendering evaluates it: by formula (`exact`) or from a

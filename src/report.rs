@@ -4,9 +4,9 @@
 
 use crate::colour::{Chromaticities, InputColour, SpaceSource, WhiteBalance};
 use crate::config::Config;
+use crate::grid::{grid_ln_max, grid_ln_min};
 use crate::input::BadPixels;
 use crate::plan::{CurveMode, EffectDecision, FramePlan};
-use crate::stats::histogram::{grid_ln_max, grid_ln_min};
 use crate::stats::FrameStats;
 use serde::{Deserialize, Serialize};
 

@@ -137,7 +137,7 @@ impl ToneCurve {
 
     /// Display value of `lw_cd_m2`, linear, 1.0 = `Ldmax` (not clipped).
     pub fn display_value(&self, lw_cd_m2: f64) -> f64 {
-        if !(lw_cd_m2 >= crate::stats::histogram::LUM_MIN_CD_M2) {
+        if !(lw_cd_m2 >= crate::grid::LUM_MIN_CD_M2) {
             return 0.0;
         }
         match self {

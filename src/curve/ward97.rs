@@ -20,7 +20,7 @@ use super::{
     tvi::{log10_tvi, tvi_cd_m2},
     Display, ToneCurve,
 };
-use crate::stats::histogram::{bin_lower_ln, BINS_PER_LN, LUM_MIN_CD_M2};
+use crate::grid::{bin_lower_ln, BINS_PER_LN, LUM_MIN_CD_M2};
 use serde::{Deserialize, Serialize};
 
 /// Number of histogram bins (the paper's and pcond's 100).
@@ -276,7 +276,8 @@ pub fn build(input: &Ward97Input<'_>) -> Ward97 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stats::histogram::{bin_of_ln, LogHistogram};
+    use crate::grid::bin_of_ln;
+    use crate::stats::histogram::LogHistogram;
 
     fn hist_of(lums: &[(f64, f64)]) -> (LogHistogram, f64, f64) {
         let mut h = LogHistogram::default();

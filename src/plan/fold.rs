@@ -5,8 +5,8 @@
 use super::{FramePlan, PlanState, Planner};
 use crate::adapt::Model;
 use crate::config::Config;
-use crate::stats::fovea::View;
 use crate::stats::FrameStats;
+use crate::view::View;
 
 /// A planner stepping through a shot in frame order.
 #[derive(Debug, Clone)]

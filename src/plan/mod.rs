@@ -24,12 +24,11 @@ use crate::curve::{self, tvi::tvi_cd_m2, ward97, ToneCurve};
 use crate::effects::acuity::resolvable_cpd;
 use crate::effects::glare::{VeilWeights, VEIL_KEEP};
 use crate::effects::scotopic::PHOTOPIC_MIN_CD_M2;
-use crate::stats::fovea::View;
-use crate::stats::histogram::{
-    bin_lower_ln, grid_ln_max, grid_ln_min, LogHistogram, BINS_PER_LN, LUM_MIN_CD_M2,
-};
+use crate::grid::{bin_lower_ln, grid_ln_max, grid_ln_min, BINS_PER_LN, LUM_MIN_CD_M2};
+use crate::stats::histogram::LogHistogram;
 use crate::stats::structure::Structure;
 use crate::stats::{FrameStats, HistPart};
+use crate::view::View;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 

@@ -3,7 +3,7 @@
 //! full-resolution point samples (16 per cell) at positions fixed for the
 //! whole sequence, so that sampling itself cannot flicker (docs/science.md §3.2).
 
-pub use crate::view::{View, MAX_CELLS};
+use crate::view::View;
 
 /// Samples per foveal cell (pcond: n = 16 × foveal cells).
 pub const SAMPLES_PER_CELL: usize = 16;

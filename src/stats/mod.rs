@@ -10,10 +10,12 @@ pub mod fovea;
 pub mod histogram;
 pub mod structure;
 
+use crate::grid::{LUM_MAX_CD_M2, LUM_MIN_CD_M2};
 use crate::input::{BadPixels, Frame};
 use crate::simd::{dot_f64, min_max, sum_f64};
-use fovea::{SamplePattern, View};
-use histogram::{LogHistogram, LUM_MAX_CD_M2, LUM_MIN_CD_M2};
+use crate::view::View;
+use fovea::SamplePattern;
+use histogram::LogHistogram;
 use serde::{Deserialize, Serialize};
 use structure::Structure;
 
