@@ -31,6 +31,36 @@ pub fn blackwell_jnd_cd_m2(la_cd_m2: f64) -> f64 {
     0.0594 * (1.219 + la_cd_m2.max(0.0).powf(0.4)).powf(2.5)
 }
 
+/// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
+const RESPONSE_N: f64 = 0.73;
+
+/// Irawan et al. 2005: how much worse than the steadily adapted observer a
+/// mal-adapted eye (adaptation `a`, steady state `g`) sees contrast at `lw`.
+///
+/// The threshold of an eye adapted to `X` viewing `L` is taken as
+/// `ΔLt(X) · R'(X; X) / R'(L; X)` with the Naka–Rushton response
+/// `R = Lⁿ/(Lⁿ + Xⁿ)`, `n = 0.73` (Pattanaik 2000). The penalty is that
+/// threshold at `a` over the one at `g`, never below 1: in the steady state
+/// it is exactly 1 and Ward 97's ceiling is unchanged.
+pub fn maladapted_penalty(lw: f64, a: f64, g: f64) -> f64 {
+    if (a / g - 1.0).abs() < 1e-12 {
+        return 1.0;
+    }
+    let n = RESPONSE_N;
+    let ln_thr = |x: f64| {
+        // ln[ ΔLt(X)/X · (Lⁿ + Xⁿ)² / (L^(n−1) Xⁿ) ]  (constant factors cancel)
+        let ln_l = lw.max(crate::grid::LUM_MIN_CD_M2).ln();
+        let ln_x = x.max(crate::grid::LUM_MIN_CD_M2).ln();
+        let ln_sum = {
+            let (p, q) = (n * ln_l, n * ln_x);
+            let m = p.max(q);
+            m + ((p - m).exp() + (q - m).exp()).ln()
+        };
+        tvi_cd_m2(x).ln() - ln_x + 2.0 * ln_sum - (n - 1.0) * ln_l - n * ln_x
+    };
+    (ln_thr(a) - ln_thr(g)).exp().max(1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,5 +108,14 @@ mod tests {
         assert!((blackwell_jnd_cd_m2(0.0) - 0.0594 * 1.219f64.powf(2.5)).abs() < 1e-12);
         let l = 100f64;
         assert!((blackwell_jnd_cd_m2(l) - 0.0594 * (1.219 + l.powf(0.4)).powf(2.5)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn penalty_is_one_in_steady_state_and_grows_with_maladaptation() {
+        assert_eq!(maladapted_penalty(1.0, 5.0, 5.0), 1.0);
+        // Light-adapted eye (A = 100) looking at a dark scene (G = 0.1): dark contrasts vanish.
+        let p_dark = maladapted_penalty(0.05, 100.0, 0.1);
+        let p_near = maladapted_penalty(0.05, 0.2, 0.1);
+        assert!(p_dark > 5.0 && p_near < p_dark && p_near >= 1.0, "{p_dark} {p_near}");
     }
 }

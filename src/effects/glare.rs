@@ -16,6 +16,7 @@
 //! The weights depend only on the view, so they are computed once per
 //! sequence and a frame costs one F × F matrix–vector product (F ≈ 1000).
 
+use crate::stats::{FrameStats, HistPart};
 use crate::view::View;
 use rayon::prelude::*;
 
@@ -116,6 +117,25 @@ impl VeilWeights {
                 .collect();
         }
         (0..n).map(|j| crate::simd::dot_f64(&self.w[j * n..(j + 1) * n], &source_cd_m2[..n]) as f32).collect()
+    }
+}
+
+/// A frame's foveal cells as veiling glare leaves them.
+pub(crate) struct Veiled {
+    /// The veil `Lv` on each cell, cd/m².
+    pub(crate) veil_cd_m2: Vec<f32>,
+    /// Histogram part of the veiled cells, `0.92 Lf + Lv` (pcond).
+    pub(crate) part: HistPart,
+}
+
+impl Veiled {
+    /// The veil of `stats`' cells under `weights`, and their veiled
+    /// histogram part.
+    pub(crate) fn of(weights: &VeilWeights, view: &View, stats: &FrameStats) -> Veiled {
+        let source = crate::stats::fovea::veil_source(view, &stats.fovea_cd_m2, &stats.fovea_offsets);
+        let veil_cd_m2 = weights.veil(&source);
+        let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);
+        Veiled { part: HistPart::of_unit_samples(veiled), veil_cd_m2 }
     }
 }
 

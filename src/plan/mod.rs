@@ -20,23 +20,28 @@
 
 use crate::adapt::{self, EyeReport, Model, State};
 use crate::config::{Config, EffectMode, OnCut, Operator};
+use crate::curve::tvi::maladapted_penalty;
 use crate::curve::{self, tvi::tvi_cd_m2, ward97, ToneCurve};
-use crate::effects::acuity::resolvable_cpd;
-use crate::effects::glare::{VeilWeights, VEIL_KEEP};
+use crate::effects::acuity::{self, resolvable_cpd};
+use crate::effects::glare::{VeilWeights, Veiled};
 use crate::effects::scotopic::PHOTOPIC_MIN_CD_M2;
-use crate::grid::{bin_lower_ln, grid_ln_max, grid_ln_min, BINS_PER_LN, LUM_MIN_CD_M2};
-use crate::stats::histogram::LogHistogram;
+use crate::grid::LUM_MIN_CD_M2;
 use crate::stats::structure::Structure;
-use crate::stats::{FrameStats, HistPart};
+use crate::stats::FrameStats;
 use crate::view::View;
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 mod decision;
 mod fold;
+mod frame_plan;
+mod histogram;
+
 use decision::{decide, fade, Tracks};
 pub use decision::{CurveMode, EffectDecision, Fade, Rule, Why};
 pub use fold::Fold;
+pub use frame_plan::{plan_for_state, FramePlan, PlanState};
+pub use histogram::histogram_weight;
+use histogram::{add_into, frame_hist, RangedHistogram};
 
 /// Seconds an effect takes to fade fully in or out.
 pub const EFFECT_FADE_S: f64 = 0.5;
@@ -58,216 +63,11 @@ pub const SEQUENCE_STOP_FRACTION: f64 = 1e-4;
 pub const BLEND_FULL_FRACTION: f64 = 0.10;
 /// Fraction of the histogram weight left out at each end of the adaptation target.
 pub const TARGET_TRIM: f64 = 0.05;
-/// Naka–Rushton exponent of the photoreceptor response (Pattanaik 2000).
-const RESPONSE_N: f64 = 0.73;
 /// Cut detection: a frame whose structure changed by more than this from
 /// the frame before (`1 − r`, [`Structure::change_from`]) starts a shot.
 /// Set high: a missed cut costs a short adaptation, a false one the very
 /// light change the user came for.
 pub const CUT_SCORE: f64 = 0.7;
-
-/// Everything rendering needs for one frame.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FramePlan {
-    /// Frame number.
-    pub number: Option<i64>,
-    /// The tone curve.
-    pub curve: ToneCurve,
-    /// How the curve came about.
-    pub mode: CurveMode,
-    /// Veiling glare.
-    pub glare: EffectDecision,
-    /// Scotopic colour loss.
-    pub scotopic: EffectDecision,
-    /// Acuity loss.
-    pub acuity: EffectDecision,
-    /// Displayed adaptation over the frame's target (`A / G`): > 1 while
-    /// the eye is still light-adapted after a darkening.
-    pub adaptation_ratio: f64,
-    /// The frame's adaptation target `G` (the trimmed histogram log-mean the
-    /// eye steps toward), cd/m².
-    pub target_cd_m2: f64,
-    /// The adaptation level the frame is displayed for, cd/m²: the model's
-    /// state ([`EyeReport::adaptation_cd_m2`]) unless `--max-speed` holds it.
-    #[serde(default)]
-    pub display_adaptation_cd_m2: f64,
-    /// Factor on the real luminance that colour loss sees: the cones'
-    /// sensitivity relative to the steady state (1 adapted, less when the
-    /// cones are light- or dark-adapted away from the frame).
-    #[serde(default = "one")]
-    pub colour_lum_scale: f64,
-    /// The same for acuity, from the whole eye's adaptation.
-    #[serde(default = "one")]
-    pub acuity_lum_scale: f64,
-    /// The eye.
-    pub eye: EyeReport,
-    /// The adaptation model's own state after the step (what
-    /// [`PlanState::eye`] holds).
-    #[serde(default)]
-    pub eye_state: Option<State>,
-    /// This frame starts a new shot.
-    pub cut: bool,
-    /// Structural change from the previous frame (0 … 2), for cut detection.
-    pub cut_score: f64,
-    /// How exactly rendering evaluates the curve.
-    #[serde(default)]
-    pub quality: crate::config::Quality,
-    /// The display rendered for: its range, colour space and gamut mapping.
-    #[serde(default)]
-    pub display: crate::curve::Display,
-    /// The 1° cell grid, columns × rows (what the veil and rates are on).
-    #[serde(default)]
-    pub cells: [usize; 2],
-    /// The veil on each cell, cd/m², when glare runs (docs/science.md §4).
-    #[serde(default, skip_serializing_if = "Option::is_none", with = "cells_base64")]
-    pub veil_cd_m2: Option<Vec<f32>>,
-    /// Acuity's sampling rate on each cell, pixels per resolvable cycle
-    /// over the effect's strength (perimeter cells copied inward), when
-    /// acuity runs.
-    #[serde(default, skip_serializing_if = "Option::is_none", with = "cells_base64")]
-    pub acuity_rate: Option<Vec<f32>>,
-    /// The frame had no valid sample: the eye held its state through it.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub eye_held: bool,
-}
-
-/// Per-cell values in state files as base64 of their little-endian bytes:
-/// exact, smaller and faster to read than JSON decimals (docs/bench.md).
-mod cells_base64 {
-    use base64::{engine::general_purpose::STANDARD, Engine as _};
-    use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(cells: &Option<Vec<f32>>, s: S) -> Result<S::Ok, S::Error> {
-        match cells {
-            Some(v) => {
-                let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-                s.serialize_some(&STANDARD.encode(bytes))
-            }
-            None => s.serialize_none(),
-        }
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<f32>>, D::Error> {
-        let Some(text) = Option::<String>::deserialize(d)? else {
-            return Ok(None);
-        };
-        let bytes = STANDARD.decode(text).map_err(D::Error::custom)?;
-        if bytes.len() % 4 != 0 {
-            return Err(D::Error::custom("cell values are not whole f32s"));
-        }
-        Ok(Some(bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()))
-    }
-}
-
-impl FramePlan {
-    /// Veiling glare's strength as rendered (0 when it does not run).
-    pub fn glare_strength(&self) -> f32 {
-        if self.glare.ran {
-            self.glare.strength as f32
-        } else {
-            0.0
-        }
-    }
-}
-
-/// The cells' veil (when glare runs) and acuity's per-cell sampling rates
-/// (when it runs) for `stats`: the rates come from the veiled foveal image
-/// as the eye sees it (`acuity_lum_scale`), pcond's rate factor over
-/// Shaler's resolvable frequency (docs/science.md §4).
-fn cell_effects(
-    plan: &FramePlan,
-    stats: &FrameStats,
-    view: &View,
-    veil_cd_m2: Option<Vec<f32>>,
-) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
-    use crate::effects::{acuity, glare};
-    let (nx, ny) = (view.cells_x, view.cells_y);
-    let glare_s = plan.glare_strength();
-    let keep = 1.0 - glare_s * glare::VEIL_K;
-    let veil = veil_cd_m2.filter(|_| glare_s > 0.0);
-    if !plan.acuity.ran {
-        return (veil, None);
-    }
-    let s = plan.acuity.strength as f32;
-    let scale = plan.acuity_lum_scale;
-    let mut rate: Vec<f32> = (0..ny)
-        .flat_map(|cy| (0..nx).map(move |cx| (cx, cy)))
-        .map(|(cx, cy)| {
-            let i = cy * nx + cx;
-            let mut l = stats.fovea_cd_m2[i];
-            if let Some(v) = &veil {
-                l = keep * l + glare_s * v[i];
-            }
-            let r = (acuity::PCOND_RATE_FACTOR * view.pixels_per_degree(cx, cy)
-                / acuity::resolvable_cpd(l as f64 * scale)) as f32;
-            if r > 1.0 {
-                1.0 + s * (r - 1.0)
-            } else {
-                r
-            }
-        })
-        .collect();
-    acuity::copy_perimeter(&mut rate, nx, ny);
-    (veil, Some(rate))
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-/// The smoothed histogram with its exact range and log sums.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct Smoothed {
-    hist: LogHistogram,
-    ln_min: f64,
-    ln_max: f64,
-    sum_w_ln: f64,
-    sum_w: f64,
-}
-
-/// The sequential state: adaptation, smoothed histogram, effect hysteresis.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlanState {
-    eye: Option<State>,
-    hist: Option<Smoothed>,
-    tracks: Tracks,
-    /// The previous frame's structure grid, for cut detection.
-    prev_structure: Structure,
-    frames: u64,
-    /// ln of the previous frame's displayed adaptation level (cd/m²), for
-    /// the opt-in `--max-speed`.
-    prev_ln_display: f64,
-    /// Weight of the histogram curve against the linear fallback (fades).
-    histogram_weight: f64,
-    /// The last histogram-mode curve, for fading out of it.
-    last_histogram: Option<ToneCurve>,
-}
-
-impl PlanState {
-    /// The adaptation model's state after the last frame planned (`None`
-    /// before the first).
-    pub fn eye(&self) -> Option<&State> {
-        self.eye.as_ref()
-    }
-}
-
-/// Plans one frame, `dt_s` after the frame whose state is `state`, for an
-/// observer in that state: what [`Planner::resume`] and one
-/// [`Planner::plan`] give, with the state after it. Render the plan with
-/// [`crate::render::render`] or [`crate::render::render_codes`]. Each call
-/// works out the view's glare weights again: for many frames keep a
-/// [`Planner`].
-pub fn plan_for_state(
-    config: &Config,
-    view: View,
-    state: PlanState,
-    stats: &FrameStats,
-    dt_s: f64,
-) -> (FramePlan, PlanState) {
-    let mut p = Planner::resume(config, view, state);
-    let plan = p.plan(stats, dt_s);
-    (plan, p.state)
-}
 
 /// Folds [`FrameStats`] into [`FramePlan`]s.
 #[derive(Debug, Clone)]
@@ -276,196 +76,10 @@ pub struct Planner {
     view: View,
     state: PlanState,
     /// For `shot`: pooled histogram per shot, keyed by the shot's first frame index.
-    pooled: Option<Vec<(usize, Smoothed)>>,
+    pooled: Option<Vec<(usize, RangedHistogram)>>,
     index: usize,
     /// The view's glare weights, when glare may run (shared: up to 64 MB).
     veil: Option<Arc<VeilWeights>>,
-}
-
-/// A frame's foveal cells as veiling glare leaves them.
-struct Veiled {
-    /// The veil `Lv` on each cell, cd/m².
-    veil_cd_m2: Vec<f32>,
-    /// Histogram part of the veiled cells, `0.92 Lf + Lv` (pcond).
-    part: HistPart,
-}
-
-impl Veiled {
-    fn of(weights: &VeilWeights, view: &View, stats: &FrameStats) -> Veiled {
-        let source = crate::stats::fovea::veil_source(view, &stats.fovea_cd_m2, &stats.fovea_offsets);
-        let veil_cd_m2 = weights.veil(&source);
-        let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);
-        Veiled { part: HistPart::of_unit_samples(veiled), veil_cd_m2 }
-    }
-}
-
-/// The frame's histogram: the samples and the foveal cells, the cells
-/// blended with their `veiled` part at the glare's strength.
-fn frame_hist(stats: &FrameStats, veiled: Option<&HistPart>, glare: f64) -> Smoothed {
-    let mut parts: Vec<(&HistPart, f64)> = vec![(&stats.samples, 1.0)];
-    match (veiled, glare > 0.0) {
-        (Some(v), true) => {
-            parts.push((v, glare));
-            if glare < 1.0 {
-                parts.push((&stats.fovea, 1.0 - glare));
-            }
-        }
-        _ => parts.push((&stats.fovea, 1.0)),
-    }
-    let mut s = Smoothed {
-        hist: LogHistogram::default(),
-        ln_min: f64::INFINITY,
-        ln_max: f64::NEG_INFINITY,
-        sum_w_ln: 0.0,
-        sum_w: 0.0,
-    };
-    for (p, w) in parts {
-        s.hist.add_scaled(&p.hist, w);
-        if let (Some(a), Some(b)) = (p.ln_min, p.ln_max) {
-            s.ln_min = s.ln_min.min(a);
-            s.ln_max = s.ln_max.max(b);
-        }
-        s.sum_w_ln += w * p.sum_w_ln;
-        s.sum_w += w * p.sum_w;
-    }
-    s
-}
-
-impl Smoothed {
-    fn log_mean_cd_m2(&self) -> f64 {
-        if self.sum_w > 0.0 {
-            (self.sum_w_ln / self.sum_w).exp()
-        } else {
-            LUM_MIN_CD_M2
-        }
-    }
-
-    /// The same histogram moved by `delta_ln` (fractional shifts split a bin
-    /// between its two neighbours).
-    fn shifted(&self, delta_ln: f64) -> Smoothed {
-        let mut out = LogHistogram::default();
-        let n = out.bins.len();
-        let d = delta_ln * BINS_PER_LN;
-        let (k, f) = (d.floor(), d - d.floor());
-        for (i, &m) in self.hist.bins.iter().enumerate() {
-            if m <= 0.0 {
-                continue;
-            }
-            let j = i as f64 + k;
-            let at = |j: f64| (j.max(0.0) as usize).min(n - 1);
-            out.bins[at(j)] += m * (1.0 - f);
-            if f > 0.0 {
-                out.bins[at(j + 1.0)] += m * f;
-            }
-        }
-        let clamp = |v: f64| v.clamp(grid_ln_min(), grid_ln_max());
-        Smoothed {
-            hist: out,
-            ln_min: clamp(self.ln_min + delta_ln),
-            ln_max: clamp(self.ln_max + delta_ln),
-            sum_w_ln: self.sum_w_ln + delta_ln * self.sum_w,
-            sum_w: self.sum_w,
-        }
-    }
-
-    /// Log-mean of the central part of the weight (from `trim` to `1 − trim`), cd/m².
-    fn trimmed_log_mean_cd_m2(&self, trim: f64) -> f64 {
-        let total = self.hist.total();
-        if !(total > 0.0) {
-            return LUM_MIN_CD_M2;
-        }
-        let (lo, hi) = (trim * total, (1.0 - trim) * total);
-        let (mut acc, mut sw, mut swl) = (0.0, 0.0, 0.0);
-        for (i, &m) in self.hist.bins.iter().enumerate() {
-            if m <= 0.0 {
-                continue;
-            }
-            let take = (acc + m).min(hi) - acc.max(lo);
-            if take > 0.0 {
-                sw += take;
-                swl += take * (bin_lower_ln(i) + 0.5 / BINS_PER_LN);
-            }
-            acc += m;
-        }
-        if sw > 0.0 {
-            (swl / sw).exp()
-        } else {
-            self.log_mean_cd_m2()
-        }
-    }
-
-    fn blend(&mut self, h: &Smoothed, alpha: f64) {
-        if alpha >= 1.0 {
-            *self = h.clone();
-            return;
-        }
-        let keep = 1.0 - alpha;
-        for (a, b) in self.hist.bins.iter_mut().zip(&h.hist.bins) {
-            *a = *a * keep + *b * alpha;
-        }
-        self.sum_w_ln = self.sum_w_ln * keep + h.sum_w_ln * alpha;
-        self.sum_w = self.sum_w * keep + h.sum_w * alpha;
-        // Old weight decays geometrically; drop it once negligible.
-        let total = self.hist.total();
-        for a in self.hist.bins.iter_mut() {
-            if *a < 1e-9 * total {
-                *a = 0.0;
-            }
-        }
-        match self.hist.occupied() {
-            Some((lo, hi)) => {
-                // The range moves as smoothly as the weights (not as their
-                // union): a sudden new extreme would re-grid Ward 97's 100
-                // bins and step the whole curve. Weight outside the range is
-                // binned at its ends.
-                // Four times slower than the weights: render noise moves a
-                // frame's darkest and brightest samples every frame.
-                let ease = |old: f64, new: f64| {
-                    if old.is_finite() && new.is_finite() {
-                        old + (new - old) * (1.0 - (1.0 - alpha).powf(0.25))
-                    } else if new.is_finite() {
-                        new
-                    } else {
-                        old
-                    }
-                };
-                let (mn, mx) = (ease(self.ln_min, h.ln_min), ease(self.ln_max, h.ln_max));
-                self.ln_min = mn.max(bin_lower_ln(lo));
-                self.ln_max = mx.min(bin_lower_ln(hi) + 1.0 / BINS_PER_LN);
-            }
-            None => {
-                self.ln_min = f64::INFINITY;
-                self.ln_max = f64::NEG_INFINITY;
-            }
-        }
-    }
-}
-
-/// Irawan et al. 2005: how much worse than the steadily adapted observer a
-/// mal-adapted eye (adaptation `a`, steady state `g`) sees contrast at `lw`.
-///
-/// The threshold of an eye adapted to `X` viewing `L` is taken as
-/// `ΔLt(X) · R'(X; X) / R'(L; X)` with the Naka–Rushton response
-/// `R = Lⁿ/(Lⁿ + Xⁿ)`, `n = 0.73` (Pattanaik 2000). The penalty is that
-/// threshold at `a` over the one at `g`, never below 1: in the steady state
-/// it is exactly 1 and Ward 97's ceiling is unchanged.
-pub fn maladapted_penalty(lw: f64, a: f64, g: f64) -> f64 {
-    if (a / g - 1.0).abs() < 1e-12 {
-        return 1.0;
-    }
-    let n = RESPONSE_N;
-    let ln_thr = |x: f64| {
-        // ln[ ΔLt(X)/X · (Lⁿ + Xⁿ)² / (L^(n−1) Xⁿ) ]  (constant factors cancel)
-        let ln_l = lw.max(LUM_MIN_CD_M2).ln();
-        let ln_x = x.max(LUM_MIN_CD_M2).ln();
-        let ln_sum = {
-            let (p, q) = (n * ln_l, n * ln_x);
-            let m = p.max(q);
-            m + ((p - m).exp() + (q - m).exp()).ln()
-        };
-        tvi_cd_m2(x).ln() - ln_x + 2.0 * ln_sum - (n - 1.0) * ln_l - n * ln_x
-    };
-    (ln_thr(a) - ln_thr(g)).exp().max(1.0)
 }
 
 impl Planner {
@@ -515,7 +129,7 @@ impl Planner {
     /// the starting steady state.
     pub fn prime(&mut self, all: &[FrameStats]) {
         if self.config.adaptation.model == Model::Shot {
-            let mut pooled: Vec<(usize, Smoothed)> = Vec::new();
+            let mut pooled: Vec<(usize, RangedHistogram)> = Vec::new();
             let mut probe = Planner::with_veil(&self.config, self.view.clone(), None);
             for (i, s) in all.iter().enumerate() {
                 let cut = probe.is_cut(s);
@@ -547,7 +161,7 @@ impl Planner {
 
     /// A frame's histogram for pooling ahead of the plan: veiled in full
     /// when glare is forced on, else plain.
-    fn hint_hist(&self, stats: &FrameStats) -> Smoothed {
+    fn hint_hist(&self, stats: &FrameStats) -> RangedHistogram {
         match &self.veil {
             Some(w) if self.config.effects.glare == EffectMode::On => {
                 frame_hist(stats, Some(&Veiled::of(w, &self.view, stats).part), 1.0)
@@ -687,8 +301,16 @@ impl Planner {
             acuity_rate: None,
             eye_held: false,
         };
-        (plan.veil_cd_m2, plan.acuity_rate) =
-            cell_effects(&plan, stats, &self.view, veiled.map(|v| v.veil_cd_m2));
+        // The cells' veil when glare runs, and acuity's rates when it runs,
+        // from the cells as the veiled eye sees them.
+        let glare_s = plan.glare_strength();
+        plan.veil_cd_m2 = veiled.map(|v| v.veil_cd_m2).filter(|_| glare_s > 0.0);
+        if plan.acuity.ran {
+            let veil = plan.veil_cd_m2.as_deref().map(|v| (v, glare_s));
+            let s = plan.acuity.strength as f32;
+            plan.acuity_rate =
+                Some(acuity::cell_rates(&stats.fovea_cd_m2, veil, plan.acuity_lum_scale, s, &self.view));
+        }
         plan
     }
 
@@ -751,7 +373,14 @@ impl Planner {
 
     /// The histogram the curve is built from: the frame's own (none), the
     /// shot's pool (shot), or the smoothed shape placed at the eye's level.
-    fn histogram_shape(&mut self, h: &Smoothed, target: f64, ratio: f64, dt: f64, reset: bool) -> Smoothed {
+    fn histogram_shape(
+        &mut self,
+        h: &RangedHistogram,
+        target: f64,
+        ratio: f64,
+        dt: f64,
+        reset: bool,
+    ) -> RangedHistogram {
         match (&self.pooled, self.config.adaptation.model) {
             (Some(p), Model::Shot) => {
                 let k = p.iter().rposition(|(i, _)| *i <= self.index).unwrap_or(0);
@@ -814,7 +443,7 @@ impl Planner {
     /// the eye's level (`ratio` = A/G).
     fn curve(
         &mut self,
-        smoothed: &Smoothed,
+        smoothed: &RangedHistogram,
         a: f64,
         g: f64,
         ratio: f64,
@@ -931,22 +560,6 @@ impl Planner {
     }
 }
 
-/// The weight of the histogram curve against the linear fallback when the
-/// ceilings leave `remaining` of the histogram: a smooth step from pcond's
-/// give-up point ([`ward97::TOLERANCE`]) to [`BLEND_FULL_FRACTION`].
-pub fn histogram_weight(remaining: f64) -> f64 {
-    let x = ((remaining - ward97::TOLERANCE) / (BLEND_FULL_FRACTION - ward97::TOLERANCE)).clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
-
-fn add_into(acc: &mut Smoothed, h: &Smoothed) {
-    acc.hist.add_scaled(&h.hist, 1.0);
-    acc.ln_min = acc.ln_min.min(h.ln_min);
-    acc.ln_max = acc.ln_max.max(h.ln_max);
-    acc.sum_w_ln += h.sum_w_ln;
-    acc.sum_w += h.sum_w;
-}
-
 /// The frame time of a run: `--fps`, else the first frame's `framesPerSecond`, else 24.
 pub fn frame_time_s(fps_option: Option<f64>, file_fps: Option<f64>) -> f64 {
     1.0 / fps_option.or(file_fps).filter(|f| *f > 0.0).unwrap_or(24.0)
@@ -956,18 +569,4 @@ pub fn frame_time_s(fps_option: Option<f64>, file_fps: Option<f64>) -> f64 {
 fn _assert_send(p: Planner) -> impl Send {
     let _ = adapt::Params::default();
     p
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn penalty_is_one_in_steady_state_and_grows_with_maladaptation() {
-        assert_eq!(maladapted_penalty(1.0, 5.0, 5.0), 1.0);
-        // Light-adapted eye (A = 100) looking at a dark scene (G = 0.1): dark contrasts vanish.
-        let p_dark = maladapted_penalty(0.05, 100.0, 0.1);
-        let p_near = maladapted_penalty(0.05, 0.2, 0.1);
-        assert!(p_dark > 5.0 && p_near < p_dark && p_near >= 1.0, "{p_dark} {p_near}");
-    }
 }

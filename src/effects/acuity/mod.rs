@@ -7,42 +7,16 @@
 //! `(x + 0.5)/2^e − 0.5` with edge extrapolation. Pixels with `r < 1` are
 //! untouched. The pyramid streams and costs about one third of a frame.
 //!
-//! Two pcond details eyetone follows because the reference data need them
-//! (tests/pcond.rs; docs/science.md gives the agreement with and without):
-//! pcond's rate is `(π/180)/sqrt(Ω/2)/a` with `Ω` a pixel's solid angle, i.e.
-//! √2 × pixels-per-degree ([`PCOND_RATE_FACTOR`]); and the outer ring of cells
-//! takes the rates of its inner neighbours ([`copy_perimeter`]).
+//! The per-cell rates themselves are worked out by [`cell_rates`] when the
+//! frame is planned.
+
+mod rates;
+
+pub use rates::{cell_rates, copy_perimeter, resolvable_cpd, PCOND_RATE_FACTOR};
 
 use super::cells::CellUpsampler;
 use crate::buffers::Buffers;
 use crate::rows::Rows;
-
-/// Highest resolvable spatial frequency, cycles/degree, at adaptation `la_cd_m2`
-/// (Shaler 1937 fit): `a = 17.25 atan(1.4 log10 La + 0.35) + 25.72`.
-/// `La` is floored at 1e-7 cd/m², the bottom of the visible range: below
-/// about 6.6e-10 the fit would go negative.
-pub fn resolvable_cpd(la_cd_m2: f64) -> f64 {
-    let la = if la_cd_m2.is_nan() { 1e-7 } else { la_cd_m2.max(1e-7) };
-    17.25 * (1.4 * la.log10() + 0.35).atan() + 25.72
-}
-
-/// pcond's sampling-rate factor over pixels per degree (see the module comment).
-pub const PCOND_RATE_FACTOR: f64 = std::f64::consts::SQRT_2;
-
-/// Gives the border cells of an `nx × ny` grid the values of their inner neighbours.
-pub fn copy_perimeter(rate: &mut [f32], nx: usize, ny: usize) {
-    if nx < 3 || ny < 3 {
-        return;
-    }
-    for cx in 0..nx {
-        rate[cx] = rate[nx + cx];
-        rate[(ny - 1) * nx + cx] = rate[(ny - 2) * nx + cx];
-    }
-    for cy in 0..ny {
-        rate[cy * nx] = rate[cy * nx + 1];
-        rate[cy * nx + nx - 1] = rate[cy * nx + nx - 2];
-    }
-}
 
 /// One pyramid level, planar RGB.
 struct Level {
@@ -526,13 +500,6 @@ fn sample_row(row: &[f32], cx: Tap) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shaler_fit_values() {
-        assert!((resolvable_cpd(100.0) - 47.5).abs() < 0.1);
-        assert!((resolvable_cpd(1.0) - 31.5).abs() < 0.1);
-        assert!((resolvable_cpd(0.01) - 5.3).abs() < 0.1);
-    }
 
     /// The blurred image's planes (the input itself when no pixel needs blurring).
     fn blur(rgb: &mut [Vec<f32>; 3], width: usize, height: usize, rate: &[f32], nx: usize, ny: usize) {
