@@ -5,7 +5,7 @@
 //! flipped resolution strings. Luminance is `179 · Y` unless
 //! `--nits-per-unit` says otherwise (docs/science.md §0).
 
-use super::{FileBytes, Pixels, MAX_PIXELS};
+use super::{DecodeJob, Pixels, MAX_PIXELS};
 use crate::colour::{Chromaticities, FileSpace, InputSpace};
 use crate::error::{Error, Result};
 
@@ -26,7 +26,7 @@ struct Header {
 }
 
 /// The frame a Radiance file holds, from its header alone.
-pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
+pub(super) fn probe(file: &DecodeJob<'_>) -> Result<super::FrameInfo> {
     let h = header(file)?;
     let calibration =
         super::Calibration::resolve(file.opts.nits_per_unit, Some(super::RADIANCE_NITS_PER_UNIT));
@@ -34,8 +34,8 @@ pub(super) fn probe(file: &FileBytes<'_>) -> Result<super::FrameInfo> {
 }
 
 /// Reads and checks a Radiance file's header.
-fn header(file: &FileBytes<'_>) -> Result<Header> {
-    let FileBytes { bytes, path, number, .. } = *file;
+fn header(file: &DecodeJob<'_>) -> Result<Header> {
+    let DecodeJob { bytes, path, number, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let mut pos = 0usize;
     let mut line = || -> Option<String> {
@@ -108,8 +108,8 @@ fn header(file: &FileBytes<'_>) -> Result<Header> {
 }
 
 /// Decodes a Radiance file.
-pub(super) fn read(file: &FileBytes<'_>) -> Result<Pixels> {
-    let FileBytes { bytes, path, number, opts, pool, .. } = *file;
+pub(super) fn read(file: &DecodeJob<'_>) -> Result<Pixels> {
+    let DecodeJob { bytes, path, number, opts, pool, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { data_at, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze, .. } =
         header(file)?;

@@ -19,51 +19,14 @@ use crate::error::{Error, FrameLabel, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Largest frame eyetone accepts, in pixels (a header claiming more is
-/// rejected before anything is allocated): 2^28 ≈ 16k × 16k.
-pub const MAX_PIXELS: usize = 1 << 28;
+mod frame;
+pub(crate) use frame::check_budget;
+pub use frame::{frame_bytes, AlphaMode, BadPixels, Frame, MAX_PIXELS};
 
-/// cd/m² taken for 1.0 of a relative EXR (one with no `whiteLuminance`
-/// and no `--nits-per-unit`): SDR reference white, as `ffmpeg`'s tone
-/// mapping takes it. Renders and photographs merged to HDR are relative.
-pub const ASSUMED_NITS_PER_UNIT: f64 = 100.0;
-/// cd/m² per unit of a Radiance picture: its luminous efficacy, 179 lm/W
-/// (the picture's `EXPOSURE` lines are divided out on decoding, as pcond does).
-pub const RADIANCE_NITS_PER_UNIT: f64 = 179.0;
-
-/// Where a calibration came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CalibrationSource {
-    /// `--nits-per-unit` (or [`ReadOptions::nits_per_unit`]).
-    Option,
-    /// The file: an EXR's `whiteLuminance`, or Radiance's 179 lm/W.
-    File,
-    /// Neither: [`ASSUMED_NITS_PER_UNIT`].
-    Assumed,
-}
-
-/// The cd/m² of one unit of a file's values, and where that came from.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
-    /// cd/m² per unit.
-    pub nits_per_unit: f64,
-    /// Where it came from.
-    pub source: CalibrationSource,
-}
-
-impl Calibration {
-    /// The option if given, else the file's own value, else the assumption.
-    pub fn resolve(option: Option<f64>, file: Option<f64>) -> Calibration {
-        match (option, file) {
-            (Some(v), _) => Calibration { nits_per_unit: v, source: CalibrationSource::Option },
-            (None, Some(v)) => Calibration { nits_per_unit: v, source: CalibrationSource::File },
-            (None, None) => {
-                Calibration { nits_per_unit: ASSUMED_NITS_PER_UNIT, source: CalibrationSource::Assumed }
-            }
-        }
-    }
-}
+mod calibrate;
+use calibrate::CalibrationOnArrival;
+pub use calibrate::{Calibration, CalibrationSource, ASSUMED_NITS_PER_UNIT, RADIANCE_NITS_PER_UNIT};
+pub(crate) use calibrate::{RowCalibrator, RowsOnArrival};
 
 /// How to read input files.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -99,384 +62,6 @@ impl ReadOptions {
     }
 }
 
-/// Bytes a decoded frame of `pixels` takes: three f32 planes, alpha, and
-/// the luminance plane or pyramid level that rendering adds.
-pub fn frame_bytes(pixels: u64) -> u64 {
-    pixels.saturating_mul(20)
-}
-
-/// Refuses a frame of `width × height` over `opts.max_frame_bytes`.
-pub(crate) fn check_budget(
-    path: &Path,
-    number: Option<i64>,
-    (width, height): (usize, usize),
-    opts: &ReadOptions,
-) -> Result<()> {
-    let need_bytes = frame_bytes((width as u64).saturating_mul(height as u64));
-    match opts.max_frame_bytes {
-        Some(limit_bytes) if need_bytes > limit_bytes => Err(Error::FrameTooLarge {
-            path: path.into(),
-            frame: FrameLabel(number),
-            width,
-            height,
-            need_bytes,
-            limit_bytes,
-        }),
-        _ => Ok(()),
-    }
-}
-
-/// What to do with an input's alpha channel.
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum AlphaMode {
-    /// Read it and write RGBA PNGs with straight alpha.
-    #[default]
-    Keep,
-    /// Ignore it: the premultiplied colour, as over black, in RGB PNGs.
-    Drop,
-}
-
-/// Pixels that were not finite or negative and were set to 0.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BadPixels {
-    /// Pixels with a NaN channel.
-    pub nan: u64,
-    /// Pixels with an infinite channel.
-    pub inf: u64,
-    /// Pixels with a negative channel.
-    pub negative: u64,
-}
-
-/// One decoded frame, scene-linear Rec.709 in cd/m², row 0 at the top.
-#[derive(Debug, Clone)]
-pub struct Frame {
-    /// Frame number (from the file name), if any.
-    pub number: Option<i64>,
-    /// The file it came from.
-    pub path: PathBuf,
-    /// Width in pixels (the display window).
-    pub width: usize,
-    /// Height in pixels (the display window).
-    pub height: usize,
-    /// Red, green and blue planes: scene-linear Rec.709, cd/m², finite and ≥ 0.
-    pub rgb: [Vec<f32>; 3],
-    /// Photopic luminance, cd/m², finite and ≥ 0 (from the file's own
-    /// primaries); empty when it went row by row to a [`RowSink`]
-    /// ([`decode_frame_streamed`]).
-    pub lum_cd_m2: Vec<f32>,
-    /// Weights giving normalised scotopic luminance from the Rec.709 planes.
-    pub scotopic_weights: [f32; 3],
-    /// The colour space the frame was read in, where that came from, and
-    /// the adaptation of its white to the display's.
-    pub colour: InputColour,
-    /// The file's `framesPerSecond` attribute, if it has one.
-    pub fps: Option<f64>,
-    /// Pixels that were sanitised to 0.
-    pub bad: BadPixels,
-    /// Alpha (coverage), in [0, 1], when the file has it and
-    /// [`ReadOptions::alpha`] keeps it. The colour planes are then
-    /// premultiplied by it, as OpenEXR stores them: the image over black,
-    /// which is what the statistics see.
-    pub alpha: Option<Vec<f32>>,
-    /// The file's alpha was all zero while the frame holds light, so it was
-    /// left out (the frame is written opaque).
-    pub alpha_ignored: bool,
-    /// The calibration the frame was scaled with.
-    pub calibration: Calibration,
-    /// XXH3-64 of the file's bytes (0 for a frame made in memory): what the
-    /// farm's `render` checks a state file's frames by.
-    pub content_hash: u64,
-    /// The file's own calibration (an EXR's `whiteLuminance`, Radiance's
-    /// 179 lm/W), whether or not it was used.
-    pub file_nits_per_unit: Option<f64>,
-}
-
-impl Frame {
-    /// Builds a frame from linear RGB in the given primaries, in units of the
-    /// input (scaled by `nits_per_unit`), sanitising every channel.
-    pub fn from_rgb(
-        number: Option<i64>,
-        path: PathBuf,
-        width: usize,
-        height: usize,
-        rgb: [Vec<f32>; 3],
-        primaries: &Chromaticities,
-        nits_per_unit: f64,
-    ) -> Frame {
-        let colour = InputColour::new(*primaries);
-        Frame::from_rgb_in(number, path, width, height, rgb, &colour, nits_per_unit, Buffers::FRESH, None)
-    }
-
-    /// [`Frame::from_rgb`] read as `colour` says, taking the luminance
-    /// plane's memory from `pool`, or handing each row of luminance to
-    /// `rows` and keeping no plane.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn from_rgb_in(
-        number: Option<i64>,
-        path: PathBuf,
-        width: usize,
-        height: usize,
-        rgb: [Vec<f32>; 3],
-        colour: &InputColour,
-        nits_per_unit: f64,
-        pool: Buffers<'_, f32>,
-        rows: Option<RowSink<'_>>,
-    ) -> Frame {
-        let cal = RowCalibrator::new(width, height, colour, nits_per_unit, pool, rows);
-        Frame::calibrated(number, path, rgb, colour, nits_per_unit, cal)
-    }
-
-    /// A frame of `rgb` whose rows `cal` calibrates (those it has not yet).
-    fn calibrated(
-        number: Option<i64>,
-        path: PathBuf,
-        mut rgb: [Vec<f32>; 3],
-        colour: &InputColour,
-        nits_per_unit: f64,
-        mut cal: RowCalibrator<'_>,
-    ) -> Frame {
-        let (width, height) = (cal.width, cal.height);
-        debug_assert!(rgb.iter().all(|p| p.len() == width * height));
-        let [r, g, b] = &mut rgb;
-        cal.advance([r, g, b], height);
-        let (lum, bad) = (cal.lum, cal.bad);
-        Frame {
-            number,
-            path,
-            width,
-            height,
-            rgb,
-            lum_cd_m2: if cal.sink.is_some() { Vec::new() } else { lum },
-            scotopic_weights: cal.scotopic_weights,
-            colour: *colour,
-            fps: None,
-            bad,
-            alpha: None,
-            alpha_ignored: false,
-            calibration: Calibration::resolve(Some(nits_per_unit), None),
-            content_hash: 0,
-            file_nits_per_unit: None,
-        }
-    }
-}
-
-/// Calibrates a frame's rows in order and takes their luminance, handing
-/// each row to a [`RowSink`] or keeping a plane: after decoding
-/// ([`Frame::from_rgb_in`]), or, for an EXR whose blocks arrive in row
-/// order, block by block while their rows are still in cache (one pass over
-/// the frame's planes from memory fewer, `exr_file`).
-pub(crate) struct RowCalibrator<'s> {
-    width: usize,
-    height: usize,
-    to709: Option<[[f64; 3]; 3]>,
-    wy: [f32; 3],
-    scotopic_weights: [f32; 3],
-    scale: f32,
-    /// Rows calibrated so far.
-    done: usize,
-    /// The luminance plane, or one row when there is a sink.
-    lum: Vec<f32>,
-    sink: Option<RowSink<'s>>,
-    bad: BadPixels,
-    /// Rows with AVX2 when the CPU has it.
-    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-    avx2: Option<crate::simd::Avx2>,
-}
-
-impl<'s> RowCalibrator<'s> {
-    fn new(
-        width: usize,
-        height: usize,
-        colour: &InputColour,
-        nits_per_unit: f64,
-        pool: Buffers<'_, f32>,
-        sink: Option<RowSink<'s>>,
-    ) -> RowCalibrator<'s> {
-        let conv = colour.conversion();
-        // Every row is written before it is read: into the plane, or into
-        // the one row handed to the sink.
-        let lum = if sink.is_some() { vec![0.0; width] } else { pool.take_overwritten(width * height, 0.0) };
-        RowCalibrator {
-            width,
-            height,
-            to709: conv.to_working,
-            wy: conv.wy,
-            scotopic_weights: conv.scotopic_weights,
-            scale: nits_per_unit as f32,
-            done: 0,
-            lum,
-            sink,
-            bad: BadPixels::default(),
-            avx2: crate::simd::Avx2::detect(),
-        }
-    }
-
-    /// Calibrates the rows from the last one done up to `upto` (exclusive)
-    /// of the planes, which must be final up to there.
-    pub(crate) fn advance(&mut self, [r, g, b]: [&mut [f32]; 3], upto: usize) {
-        let w = self.width;
-        let calibrate = Calibrate { wy: self.wy, scale: self.scale, to709: self.to709.as_ref() };
-        for y in self.done..upto.min(self.height) {
-            let at = y * w..(y + 1) * w;
-            let lum_row = if self.sink.is_some() { &mut self.lum[..] } else { &mut self.lum[at.clone()] };
-            let [r, g, b] = [&mut r[at.clone()], &mut g[at.clone()], &mut b[at]];
-            #[cfg(target_arch = "x86_64")]
-            if self.avx2.is_some() {
-                // SAFETY: the `Avx2` token proves the CPU has AVX2.
-                #[allow(unsafe_code)]
-                unsafe {
-                    calibrate.row_avx2([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad)
-                };
-            } else {
-                calibrate.row([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad);
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            calibrate.row([&mut *r, &mut *g, &mut *b], lum_row, &mut self.bad);
-            if let Some(sink) = self.sink.as_mut() {
-                sink(y, lum_row, [r, g, b]);
-            }
-            self.done = y + 1;
-        }
-    }
-}
-
-/// A decoder's way to the [`RowCalibrator`] of the frame it decodes (the
-/// EXR block reader's; a trait object, so [`FileBytes`] needs no lifetime
-/// of the sink's).
-pub(crate) trait EarlyRows {
-    /// Starts calibrating a frame of this size, colour and calibration
-    /// as its rows arrive; `false` if that cannot be done (started before).
-    fn start(&self, width: usize, height: usize, colour: &InputColour, nits_per_unit: f64) -> bool;
-    /// Calibrates rows up to `upto` of the (final) planes (all of them,
-    /// once started).
-    fn advance(&self, rgb: [&mut [f32]; 3], upto: usize);
-}
-
-/// The [`EarlyRows`] of one [`decode`]: the sink until a decoder starts,
-/// then the calibrator.
-struct Early<'s, 'p> {
-    sink: Option<RowSink<'s>>,
-    pool: Buffers<'p, f32>,
-    cal: Option<RowCalibrator<'s>>,
-}
-
-impl EarlyRows for std::cell::RefCell<Early<'_, '_>> {
-    fn start(&self, width: usize, height: usize, colour: &InputColour, nits_per_unit: f64) -> bool {
-        let mut e = self.borrow_mut();
-        if e.cal.is_some() {
-            return false;
-        }
-        let sink = e.sink.take();
-        e.cal = Some(RowCalibrator::new(width, height, colour, nits_per_unit, e.pool, sink));
-        true
-    }
-
-    fn advance(&self, rgb: [&mut [f32]; 3], upto: usize) {
-        if let Some(c) = self.borrow_mut().cal.as_mut() {
-            c.advance(rgb, upto);
-        }
-    }
-}
-
-/// How a [`RowCalibrator`] calibrates a row and takes its luminance.
-struct Calibrate<'a> {
-    /// Photopic luminance weights on the file's RGB.
-    wy: [f32; 3],
-    /// cd/m² per unit.
-    scale: f32,
-    /// To Rec.709 from the file's primaries, when they differ.
-    to709: Option<&'a [[f64; 3]; 3]>,
-}
-
-impl Calibrate<'_> {
-    /// Calibrates one row in place and writes its luminance. Most rows hold
-    /// only finite, non-negative values that stay finite when calibrated:
-    /// those take a branch-free loop the compiler vectorises; the rest go
-    /// pixel by pixel ([`sanitise_row`]).
-    #[inline(always)]
-    fn row(&self, [r, g, b]: [&mut [f32]; 3], lum_row: &mut [f32], bad: &mut BadPixels) {
-        let (wy, scale) = (self.wy, self.scale);
-        let max_bits =
-            [&*r, &*g, &*b].iter().map(|p| p.iter().fold(0u32, |m, v| m.max(v.to_bits()))).max().unwrap_or(0);
-        // Bits below +∞'s order exactly the non-negative finite floats (−0 excluded).
-        let clean = max_bits < f32::INFINITY.to_bits() && (f32::from_bits(max_bits) * scale).is_finite();
-        if clean && self.to709.is_none() && scale == 1.0 {
-            // Nothing to write back: a pass over the planes saved.
-            for i in 0..lum_row.len() {
-                lum_row[i] = wy[0] * r[i] + wy[1] * g[i] + wy[2] * b[i];
-            }
-        } else if clean && self.to709.is_none() {
-            for i in 0..lum_row.len() {
-                let px = [r[i] * scale, g[i] * scale, b[i] * scale];
-                lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-                r[i] = px[0];
-                g[i] = px[1];
-                b[i] = px[2];
-            }
-        } else {
-            sanitise_row([r, g, b], lum_row, wy, scale, self.to709, bad);
-        }
-    }
-
-    /// [`Calibrate::row`] compiled with AVX2: eight lanes, and an unsigned
-    /// maximum in one instruction (baseline SSE2 has none); the same bits.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn row_avx2(&self, row: [&mut [f32]; 3], lum_row: &mut [f32], bad: &mut BadPixels) {
-        self.row(row, lum_row, bad)
-    }
-}
-
-/// One row the fast paths cannot take, pixel by pixel: NaN, ±∞ and
-/// negative samples (and values the calibration overflows) become 0 and are
-/// counted, the rest are calibrated by `scale` and converted to Rec.709 by
-/// `to709`; `lum_row` gets the photopic luminance (weights `wy`).
-#[inline]
-fn sanitise_row(
-    [r, g, b]: [&mut [f32]; 3],
-    lum_row: &mut [f32],
-    wy: [f32; 3],
-    scale: f32,
-    to709: Option<&[[f64; 3]; 3]>,
-    bad: &mut BadPixels,
-) {
-    for i in 0..lum_row.len() {
-        let mut px = [r[i], g[i], b[i]];
-        let (mut nan, mut inf, mut neg) = (false, false, false);
-        for c in px.iter_mut() {
-            if c.is_nan() {
-                nan = true;
-                *c = 0.0;
-            } else if c.is_infinite() {
-                inf = true;
-                *c = 0.0;
-            } else if *c < 0.0 {
-                neg = true;
-                *c = 0.0;
-            }
-            *c *= scale;
-            if !c.is_finite() {
-                // A huge finite value times the calibration overflowed.
-                inf = true;
-                *c = 0.0;
-            }
-        }
-        bad.nan += nan as u64;
-        bad.inf += inf as u64;
-        bad.negative += neg as u64;
-        lum_row[i] = wy[0] * px[0] + wy[1] * px[1] + wy[2] * px[2];
-        if let Some(m) = to709 {
-            let v = crate::colour::mul3v(m, &[px[0] as f64, px[1] as f64, px[2] as f64]);
-            px = [v[0] as f32, v[1] as f32, v[2] as f32];
-        }
-        r[i] = px[0];
-        g[i] = px[1];
-        b[i] = px[2];
-    }
-}
-
 /// XXH3-64 of a file's bytes, a fingerprint of what a frame was made from
 /// (not a cryptographic hash: it catches a changed file, not a forged one).
 pub fn content_hash(bytes: &[u8]) -> u64 {
@@ -501,14 +86,14 @@ pub fn decode_frame(bytes: &[u8], path: &Path, number: Option<i64>, opts: &ReadO
 /// A frame file in memory as the decoders take it: `path` and `number` name
 /// it in errors, `pool` lends the planes' memory.
 #[derive(Clone, Copy)]
-struct FileBytes<'a> {
+struct DecodeJob<'a> {
     bytes: &'a [u8],
     path: &'a Path,
     number: Option<i64>,
     opts: &'a ReadOptions,
     pool: Buffers<'a, f32>,
-    /// Where a decoder may calibrate rows as they arrive ([`EarlyRows`]).
-    early: Option<&'a dyn EarlyRows>,
+    /// Where a decoder may calibrate rows as they arrive ([`RowsOnArrival`]).
+    early: Option<&'a dyn RowsOnArrival>,
 }
 
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
@@ -536,10 +121,10 @@ fn decode(
     pool: Buffers<'_, f32>,
     rows: Option<RowSink<'_>>,
 ) -> Result<Frame> {
-    let early = std::cell::RefCell::new(Early { sink: rows, pool, cal: None });
-    let file = FileBytes { bytes, path, number, opts, pool, early: Some(&early) };
+    let early = std::cell::RefCell::new(CalibrationOnArrival { sink: rows, pool, cal: None });
+    let file = DecodeJob { bytes, path, number, opts, pool, early: Some(&early) };
     let px = by_format(&file, exr_file::read, hdr::read)?;
-    let Early { sink, cal, .. } = early.into_inner();
+    let CalibrationOnArrival { sink, cal, .. } = early.into_inner();
     let nits = px.calibration.nits_per_unit;
     let cal = match cal {
         // A decoder starts calibrating only where its planes are the frame's.
@@ -664,7 +249,7 @@ pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
     const HEAD_BYTES: u64 = 1 << 20;
     let probe = |bytes: &[u8]| {
         by_format(
-            &FileBytes { bytes, path, number, opts, pool: Buffers::FRESH, early: None },
+            &DecodeJob { bytes, path, number, opts, pool: Buffers::FRESH, early: None },
             exr_file::probe,
             hdr::probe,
         )
@@ -684,9 +269,9 @@ pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Resu
 /// Runs the OpenEXR or the Radiance reader on `file`, chosen by its first
 /// bytes, turning a decoder panic into an error that names the file.
 fn by_format<T>(
-    file: &FileBytes<'_>,
-    exr: fn(&FileBytes<'_>) -> Result<T>,
-    radiance: fn(&FileBytes<'_>) -> Result<T>,
+    file: &DecodeJob<'_>,
+    exr: fn(&DecodeJob<'_>) -> Result<T>,
+    radiance: fn(&DecodeJob<'_>) -> Result<T>,
 ) -> Result<T> {
     let (bytes, path, number) = (file.bytes, file.path, file.number);
     if bytes.len() < 4 {
@@ -718,6 +303,7 @@ fn by_format<T>(
 
 #[cfg(test)]
 mod tests {
+    use super::calibrate::Calibrate;
     use super::*;
 
     #[test]
@@ -840,9 +426,13 @@ mod tests {
                 assert_eq!(bits(&rows.concat_rows()), bits(&want.lum_cd_m2), "{name}");
                 // The blocks were calibrated by the block reader (top-down as
                 // they came, bottom-up once the top one came).
-                let cell = std::cell::RefCell::new(Early { sink: None, pool: Buffers::FRESH, cal: None });
+                let cell = std::cell::RefCell::new(CalibrationOnArrival {
+                    sink: None,
+                    pool: Buffers::FRESH,
+                    cal: None,
+                });
                 let pool = Buffers::FRESH;
-                let file = FileBytes {
+                let file = DecodeJob {
                     bytes: &bytes,
                     path: &path,
                     number: None,
