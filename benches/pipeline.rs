@@ -24,12 +24,10 @@ use common::median;
 use exr::prelude::*;
 use eyetone::internals::input::decode_frame_streamed;
 use eyetone::internals::output::{encode_codes_into, quantise, write_atomic};
-use eyetone::Analyser;
-use eyetone::Planner;
-use eyetone::{read_frame, ReadOptions, Sequence};
-use eyetone::{render, DisplayImage};
-use eyetone::{BitDepth, Codes};
-use eyetone::{Config, EffectMode, Effects, Quality};
+use eyetone::{
+    read_frame, render, Analyser, BitDepth, Codes, Config, DisplayImage, EffectMode, Effects, Planner,
+    Quality, ReadOptions, Sequence,
+};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;

@@ -14,12 +14,10 @@ use exr::prelude::Compression;
 use eyetone::internals::buffers::Recycler;
 use eyetone::internals::output::quantise;
 use eyetone::internals::render::{render_codes_into, CodesTarget, Rows};
-use eyetone::Analyser;
-use eyetone::Planner;
-use eyetone::{encode_codes, BitDepth, Compression as Deflate};
-use eyetone::{read_frame, ReadOptions};
-use eyetone::{render, render_codes};
-use eyetone::{Config, EffectMode, Effects, Quality};
+use eyetone::{
+    encode_codes, read_frame, render, render_codes, Analyser, BitDepth, Compression as Deflate, Config,
+    EffectMode, Effects, Planner, Quality, ReadOptions,
+};
 use std::hint::black_box;
 
 fn size() -> (usize, usize) {

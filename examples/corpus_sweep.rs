@@ -5,12 +5,7 @@
 //!
 //! `cargo run --release --example corpus_sweep -- ../shared/corpus`
 
-use eyetone::render;
-use eyetone::Analyser;
-use eyetone::Config;
-use eyetone::Planner;
-use eyetone::{encode_png, EncodeOptions};
-use eyetone::{read_frame, ReadOptions};
+use eyetone::{encode_png, read_frame, render, Analyser, Config, EncodeOptions, Planner, ReadOptions};
 use std::path::{Path, PathBuf};
 
 fn files(dir: &Path, out: &mut Vec<PathBuf>) {

@@ -9,11 +9,7 @@
 //! `cargo run --release --example fuzz_input -- SECONDS [SEED_DIR...]`
 
 use eyetone::internals::input::decode_frame;
-use eyetone::render;
-use eyetone::Analyser;
-use eyetone::Planner;
-use eyetone::ReadOptions;
-use eyetone::{Config, EffectMode, Effects};
+use eyetone::{render, Analyser, Config, EffectMode, Effects, Planner, ReadOptions};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

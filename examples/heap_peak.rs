@@ -7,10 +7,7 @@
 //! (`EYETONE_BENCH_KEEP=folder cargo bench --bench memory` leaves a 960×540
 //! sequence to try it on).
 
-use eyetone::Config;
-use eyetone::EncodeOptions;
-use eyetone::FrameRange;
-use eyetone::{map, MapJob, NoProgress};
+use eyetone::{map, Config, EncodeOptions, FrameRange, MapJob, NoProgress};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 

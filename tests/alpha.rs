@@ -1,6 +1,6 @@
-//! Issue 16: alpha is kept. An RGBA EXR (premultiplied, as OpenEXR stores
-//! colour) gives an RGBA PNG with straight alpha: the input's alpha,
-//! quantised, and the colour un-premultiplied.
+//! Alpha: an RGBA EXR (premultiplied, as OpenEXR stores colour) gives an
+//! RGBA PNG with straight alpha, the input's alpha quantised and the colour
+//! un-premultiplied.
 
 mod util;
 use std::path::Path;

@@ -1,6 +1,6 @@
-//! Issue 16: real files look right by default. A relative EXR (no
-//! `whiteLuminance`) is read as 1.0 = 100 cd/m² and the run says so; a
-//! calibrated one keeps its meaning; `--nits-per-unit` beats both.
+//! Calibration: a relative EXR (no `whiteLuminance`) is read as 1.0 = 100
+//! cd/m² and the run says so; a calibrated one keeps its meaning;
+//! `--nits-per-unit` beats both.
 
 mod util;
 use serde_json::Value;

@@ -1,6 +1,6 @@
-//! Issue 15: `check` in CI-style use. With its default thresholds it passes
-//! on eyetone's own output for light transitions (content, not flicker) and
-//! fails, naming the frame, on the same output with flicker injected.
+//! `check`: it passes eyetone's own output for light transitions (content,
+//! not flicker) under every temporal model, and fails, naming the frame, on
+//! the same output with flicker injected.
 
 mod util;
 use std::path::Path;

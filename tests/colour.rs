@@ -1,5 +1,5 @@
-//! Issue 30: input spaces, the eye's white, highlights that keep their
-//! hue, and display targets (made charts; the oracle comparison against
+//! Colour: input spaces, the eye's white, highlights that keep their hue,
+//! and display targets, on made charts (the comparison against
 //! `colour-science` is scripts/colour-oracle.py, run by .ci/run).
 
 mod util;
@@ -160,7 +160,7 @@ fn oklab(c: [f64; 3]) -> [f64; 3] {
 
 /// Mean and p95 OkLab hue difference, degrees, between the frame's colour
 /// after the curve's scale and what the display shows, over pixels whose
-/// input OkLab chroma is above 0.05 (issue 30's measure).
+/// input OkLab chroma is above 0.05 (the measure the hue tables in docs/bench.md use).
 fn hue_error(frame: &eyetone::Frame, gamut: eyetone::GamutMapping) -> (f64, f64) {
     use eyetone::internals::config::EffectMode::Off;
     use eyetone::{Config, Effects};
@@ -196,7 +196,7 @@ fn hue_error(frame: &eyetone::Frame, gamut: eyetone::GamutMapping) -> (f64, f64)
 fn highlights_keep_their_hue_where_clipping_each_channel_loses_it() {
     use eyetone::internals::colour::GamutMapping::{Clip, Desaturate, Oklab};
     // An ACEScg chart of saturated patches at 2-8x the white of a grey
-    // surround, and the real vase (Radiance) that shipped with issue 30.
+    // surround, and the real vase (Radiance) in tests/data/real.
     let d = tempfile::tempdir().unwrap();
     let chart = d.path().join("ap1.exr");
     let hues = [

@@ -4,11 +4,8 @@
 //! for a cut; and cuts between every pair of real images, all of which
 //! must be found.
 
-use eyetone::Analyser;
-use eyetone::Chromaticities;
-use eyetone::Config;
-use eyetone::Planner;
-use eyetone::{read_frame, Frame, ReadOptions};
+mod util;
+use eyetone::{read_frame, Analyser, Chromaticities, Config, Frame, Planner, ReadOptions};
 use std::path::Path;
 
 const W: usize = 192;
@@ -257,4 +254,43 @@ fn cuts_between_real_images_are_found() {
         }
     }
     assert!(missed.is_empty(), "{} of {n} cuts wrong: {missed:?}", missed.len());
+}
+
+/// The shipped sequences, mapped by the binary: the cut reel's cuts, and
+/// no light change taken for one.
+fn cut_report(name: &str) -> serde_json::Value {
+    util::map_and_measure(name, &[], false).0
+}
+
+#[test]
+fn the_cut_reel_has_its_thirteen_cuts_and_nothing_else() {
+    let r = cut_report("cut-reel");
+    let cuts: Vec<i64> = r["cuts"].as_array().unwrap().iter().map(|c| c.as_i64().unwrap()).collect();
+    let want: Vec<i64> = (1..14).map(|k| 6 * k + 1).collect();
+    assert_eq!(cuts, want);
+}
+
+#[test]
+fn light_changes_are_never_cuts() {
+    for name in [
+        "lights-off",
+        "partial-lights-off",
+        "lights-on",
+        "fast-sunrise",
+        "sunrise",
+        "flash",
+        "blink",
+        "noisy-static",
+    ] {
+        let r = cut_report(name);
+        assert_eq!(r["cuts"].as_array().unwrap().len(), 0, "{name}: {}", r["cuts"]);
+        let worst = r["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["cut_score"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        // Margin under the threshold (0.7): the partial lights-off scores 0.56.
+        assert!(worst < 0.6, "{name}: cut score {worst}");
+    }
 }

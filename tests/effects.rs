@@ -1,13 +1,10 @@
-//! Issue 4: veiling glare, scotopic colour loss and acuity loss, and their
-//! skip rules (library level, synthetic frames).
+//! Veiling glare, scotopic colour loss and acuity loss, and their skip
+//! rules, at library level on synthetic frames.
 
-use eyetone::Analyser;
-use eyetone::Chromaticities;
-use eyetone::Frame;
-use eyetone::{render, DisplayImage};
-use eyetone::{Adaptation, AdaptationParams};
-use eyetone::{Config, EffectMode, Effects};
-use eyetone::{FramePlan, Planner};
+use eyetone::{
+    render, Adaptation, AdaptationParams, Analyser, Chromaticities, Config, DisplayImage, EffectMode,
+    Effects, Frame, FramePlan, Planner,
+};
 
 fn make(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3]) -> Frame {
     let mut rgb = [vec![0.0; w * h], vec![0.0; w * h], vec![0.0; w * h]];

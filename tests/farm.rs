@@ -1,5 +1,6 @@
-//! Issue 8: analyse, plan and render in separate processes give the bytes of
-//! one `map`; thread counts do not change bytes; a state refuses other input.
+//! The farm: analyse, plan and render in separate processes give the bytes
+//! of one `map`; thread counts do not change bytes; a state refuses other
+//! input.
 
 mod util;
 use std::path::Path;

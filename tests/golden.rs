@@ -1,12 +1,6 @@
-//! Behaviour-preserving refactors prove it (issue 18): every shipped
-//! sequence is mapped with four option sets and the PNG bytes are hashed;
-//! the hashes were made before the refactor and are committed in
-//! `tests/data/golden-hashes.txt`. A change that is meant to change the
-//! output raises `eyetone::OUTPUT_VERSION`, regenerates them with
-//! `EYETONE_BLESS=1 cargo test --test golden` and says why in its commit.
-//! The file's first line is the output version its hashes are of: blessing
-//! other hashes under the same version fails, so no change of the bytes
-//! leaves checkpoints and farm states of the old ones accepted.
+//! Output bytes held to committed hashes: every shipped sequence mapped
+//! with several option sets, the PNG bytes hashed and compared with
+//! `tests/data/golden-hashes.txt`, under one `OUTPUT_VERSION`.
 
 mod util;
 use std::fmt::Write as _;
@@ -84,7 +78,7 @@ fn output_bytes_match_the_committed_hashes() {
 
 #[test]
 fn gamut_clip_gives_output_version_2s_default_bytes() {
-    // Issue 30 changed only what gamut mapping moves: `--gamut clip` must
+    // Output version 4 changed only what gamut mapping moves: `--gamut clip` must
     // give, byte for byte, what the default gave before it.
     let hashes = |text: &str, label: &str| -> Vec<(String, String)> {
         text.lines()

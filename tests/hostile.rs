@@ -1,6 +1,5 @@
-//! Issue 17: hostile input never takes the process down. DWA chunks whose
-//! size counters the `exr` crate would trust (and abort on, allocating
-//! petabytes) are refused with a message naming the file.
+//! Hostile input never takes the process down: damaged headers, chunk
+//! tables and DWA size counters are refused with a message naming the file.
 
 mod util;
 use std::path::Path;

@@ -46,7 +46,7 @@ fn a_run_page_has_three_panels_a_filmstrip_and_one_row_per_shot() {
     assert_eq!(count(settings, "<td class=\"key\">fps</td>"), 1, "{settings}");
     assert!(settings.contains(&row("fps", "24")), "{settings}");
     assert!(settings.contains("field of view</td><td class=\"key\">40.0° (Default)"), "{settings}");
-    // The colour pipeline (issue 30): space and its source, white, display, gamut mapping.
+    // The colour pipeline: space and its source, white, display, gamut mapping.
     assert!(settings.contains(&row("input space", "rec709 (Assumed), white balance bradford")), "{settings}");
     assert!(settings.contains(&row("display", "srgb (100 cd/m², range 100)")), "{settings}");
     assert!(settings.contains("gamut mapping</td><td class=\"key\">oklab, at most"), "{settings}");

@@ -168,3 +168,38 @@ fn a_single_files_digits_are_no_frame_number() {
         stderr(&o)
     );
 }
+
+#[test]
+fn gaps_size_changes_and_unwritable_outputs_are_clear_errors() {
+    let d = tempfile::tempdir().unwrap();
+    for n in [1, 2, 4, 5] {
+        write_exr(&d.path().join(format!("g.{n:04}.exr")), 16, 8, |x, _| (1.0 + x as f32, 1.0, 1.0));
+    }
+    let pat = d.path().join("g.%04d.exr");
+    let out = d.path().join("o/f.%04d.png");
+    let r = eyetone(&["map", pat.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+    assert_eq!(r.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("frame 3 is missing") && e.contains("pass --allow-gaps"), "{e}");
+    eyetone_ok(&["map", pat.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q", "--allow-gaps"]);
+    assert_eq!(pngs(&d.path().join("o")).len(), 4);
+    // A frame of another size.
+    write_exr(&d.path().join("g.0003.exr"), 8, 8, |_, _| (1.0, 1.0, 1.0));
+    let r =
+        eyetone(&["map", pat.to_str().unwrap(), "-o", d.path().join("p/f.%04d.png").to_str().unwrap(), "-q"]);
+    assert_eq!(r.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("g.0003.exr") && e.contains("8 x 8"), "{e}");
+    // An output folder that cannot exist (under a regular file).
+    std::fs::write(d.path().join("file"), b"x").unwrap();
+    let r = eyetone(&[
+        "map",
+        pat.to_str().unwrap(),
+        "-o",
+        d.path().join("file/f.%04d.png").to_str().unwrap(),
+        "-q",
+        "--allow-gaps",
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(!String::from_utf8_lossy(&r.stderr).contains("panicked"));
+}

@@ -3,13 +3,10 @@
 //! Metric: |ΔL*| of display luminance relative to Ldmax, over all pixels.
 
 use eyetone::internals::colour::lstar;
-use eyetone::render;
-use eyetone::Analyser;
-use eyetone::Ceiling;
-use eyetone::Planner;
-use eyetone::{read_frame, ReadOptions};
-use eyetone::{Adaptation, AdaptationParams};
-use eyetone::{Config, EffectMode, Effects};
+use eyetone::{
+    read_frame, render, Adaptation, AdaptationParams, Analyser, Ceiling, Config, EffectMode, Effects,
+    Planner, ReadOptions,
+};
 use std::path::PathBuf;
 
 fn data() -> PathBuf {
@@ -43,7 +40,7 @@ fn compare(scene: &str, variant: &str, ceiling: Ceiling, effects: Effects) -> Ou
             let p = &img.rgb[i * 3..i * 3 + 3];
             let y = 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
             // What a display shows: pcond's floats clipped at its peak, as
-            // our output is gamut mapped into it (issue 30).
+            // our output is gamut mapped into it.
             (lstar(y) - lstar((reference.lum_cd_m2[i] as f64).min(1.0))).abs()
         })
         .collect();

@@ -1,16 +1,13 @@
-//! Issue 7: property tests over the per-frame path with hostile inputs.
+//! Property tests of the per-frame path (statistics, plan, render) on
+//! hostile inputs: every output finite and in range.
 
 use eyetone::internals::curve::tvi::tvi_cd_m2;
 use eyetone::internals::curve::ward97;
 use eyetone::internals::stats::histogram::LogHistogram;
-use eyetone::render;
-use eyetone::Analyser;
-use eyetone::Chromaticities;
-use eyetone::Display;
-use eyetone::Frame;
-use eyetone::Planner;
-use eyetone::{Adaptation, AdaptationParams};
-use eyetone::{Config, EffectMode, Effects};
+use eyetone::{
+    render, Adaptation, AdaptationParams, Analyser, Chromaticities, Config, Display, EffectMode, Effects,
+    Frame, Planner,
+};
 use proptest::prelude::*;
 
 /// Hostile channel values: NaN, ±Inf, negatives, subnormals, zeros, 1e-10 … 1e10.

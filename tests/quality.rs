@@ -1,6 +1,6 @@
-//! Issue 6: the fast paths against the exact reference on the shipped
-//! sequences: `balanced` max ΔL* ≤ 0.5 and ≥ 99.9 % of 8-bit values
-//! identical; `fast` max ΔL* ≤ 1.5.
+//! The quality presets against the exact path on the shipped sequences:
+//! `balanced` max ΔL* ≤ 0.5 with ≥ 99.9 % of 8-bit values identical,
+//! `fast` max ΔL* ≤ 1.5.
 
 mod util;
 use util::*;

@@ -1,7 +1,6 @@
-//! Issue 17: a resume that resumes. A run killed with SIGKILL mid-sequence
-//! and resumed leaves the PNGs it had written untouched, decodes and
-//! renders only the missing frames, and ends byte-identical to an
-//! uninterrupted run.
+//! Resume: a run killed with SIGKILL and resumed leaves the PNGs it had
+//! written untouched, decodes and renders only the missing frames and ends
+//! byte-identical to an uninterrupted run, its report whole.
 
 mod util;
 use serde_json::Value;
@@ -169,4 +168,19 @@ fn a_killed_run_resumes_where_it_stopped() {
     for (x, y) in a.iter().zip(&pngs(&part)) {
         assert!(std::fs::read(x).unwrap() == std::fs::read(y).unwrap(), "{} differs", y.display());
     }
+}
+
+#[test]
+fn resume_after_deleting_the_tail_is_byte_identical() {
+    let d = tempfile::tempdir().unwrap();
+    let input = seq("lights-off");
+    let a = d.path().join("a/f.%04d.png");
+    eyetone_ok(&["map", &input, "-o", a.to_str().unwrap(), "-q"]);
+    let full: Vec<Vec<u8>> = pngs(&d.path().join("a")).iter().map(|p| std::fs::read(p).unwrap()).collect();
+    for p in pngs(&d.path().join("a")).iter().skip(30) {
+        std::fs::remove_file(p).unwrap();
+    }
+    eyetone_ok(&["map", &input, "-o", a.to_str().unwrap(), "-q", "--resume"]);
+    let after: Vec<Vec<u8>> = pngs(&d.path().join("a")).iter().map(|p| std::fs::read(p).unwrap()).collect();
+    assert!(full == after, "resumed frames differ");
 }

@@ -1,5 +1,5 @@
-//! Issues 3 and 5: eyetone's own output on the shipped sequences, measured
-//! with its flicker metrics (binary level, default settings unless stated).
+//! eyetone's own output on the shipped sequences, measured with its flicker
+//! metrics (binary level, default settings unless stated).
 
 mod util;
 use serde_json::Value;
@@ -32,16 +32,14 @@ fn lights_off_drops_on_the_drop_frame_then_rises_monotonically() {
     assert!(b[71] > b[24] + 0.2, "detail comes back: {} → {}", b[24], b[71]);
 }
 
+/// The tone curve's jitter (M4) stays under one JND on a lights-off, a
+/// sunrise and the flash's recovery.
 #[test]
-fn lights_off_curve_moves_smoothly() {
-    let m = run("lights-off", &[]);
-    assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
-}
-
-#[test]
-fn sunrise_curve_moves_smoothly() {
-    let m = run("sunrise", &[]);
-    assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
+fn the_curve_moves_smoothly_through_every_transition() {
+    for name in ["lights-off", "sunrise", "flash"] {
+        let m = run(name, &[]);
+        assert!(shot(&m, "m4") <= 1.0, "{name}: M4 {}", shot(&m, "m4"));
+    }
 }
 
 /// The rod-to-cone hand-over shortens the eye's lag during a steady sunrise
@@ -118,13 +116,7 @@ fn the_flash_dazzles_without_strobing_the_curve() {
 }
 
 #[test]
-fn the_flash_recovery_is_under_one_jnd() {
-    let m = run("flash", &[]);
-    assert!(shot(&m, "m4") <= 1.0, "M4 {}", shot(&m, "m4"));
-}
-
-#[test]
-fn night_street_decisions_do_not_toggle_and_check_exits_non_zero_on_failure() {
+fn night_street_decisions_do_not_toggle() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.%04d.png");
     let report = dir.path().join("r.json");
@@ -145,20 +137,6 @@ fn night_street_decisions_do_not_toggle_and_check_exits_non_zero_on_failure() {
         assert!(ran[0], "{effect} does not run on the night street");
         assert!(ran.iter().all(|&x| x == ran[0]), "{effect} toggles within the shot: {ran:?}");
     }
-    // A passing check exits 0; an impossible threshold exits 1 naming the frame.
-    let ok =
-        eyetone(&["check", out.to_str().unwrap(), "--report", report.to_str().unwrap(), "--max-m2", "100"]);
-    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
-    let bad = eyetone(&[
-        "check",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--max-gbf-jump",
-        "0.001",
-    ]);
-    assert_eq!(bad.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("worst at frame"));
 }
 
 /// Writes a PNG of one grey level with the given colour type and depth.

@@ -1,15 +1,12 @@
-//! Issue 15: a frame is rendered for an observer in the model's state. The
-//! state is plain data: taken after frame k − 1 (here, or in another
-//! process), it plans and renders frame k alone to the bytes `map` wrote.
+//! A frame rendered for an observer in the model's state: the state is
+//! plain data, and taken after frame k − 1 (here, or in another process) it
+//! plans and renders frame k alone to the bytes `map` wrote.
 
 mod util;
 use eyetone::internals::plan::plan_for_state;
-use eyetone::render_codes;
-use eyetone::Analyser;
-use eyetone::Report;
-use eyetone::{encode_codes, Compression};
-use eyetone::{read_frame, ReadOptions};
-use eyetone::{PlanState, Planner};
+use eyetone::{
+    encode_codes, read_frame, render_codes, Analyser, Compression, PlanState, Planner, ReadOptions, Report,
+};
 use util::*;
 
 #[test]

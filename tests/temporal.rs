@@ -1,11 +1,10 @@
-//! Issue 3: adaptation through time, on synthetic frames (library level).
+//! Adaptation through time at library level, on synthetic frames: frame
+//! rate invariance, finite state on black and NaN frames, the target the eye
+//! settles on.
 
-use eyetone::Analyser;
-use eyetone::Chromaticities;
-use eyetone::Frame;
-use eyetone::Planner;
-use eyetone::{Adaptation, AdaptationParams};
-use eyetone::{Config, EffectMode, Effects};
+use eyetone::{
+    Adaptation, AdaptationParams, Analyser, Chromaticities, Config, EffectMode, Effects, Frame, Planner,
+};
 
 fn frame(level: f32) -> Frame {
     let (w, h) = (96, 54);
@@ -140,28 +139,6 @@ fn state_stays_finite_on_black_constant_and_nan_frames() {
         // Compared by hand: a failing assert_eq would print 4000 histogram bins.
         assert!(s == an.analyse(&black), "NaN/Inf/negative frames have the statistics of the black frame");
     }
-}
-
-#[test]
-fn lights_off_is_not_a_cut_but_a_new_scene_is() {
-    let an = Analyser::new(96, 54, 40.0);
-    let mut p = Planner::new(&config(Adaptation::Pattanaik00), an.view.clone());
-    let a = an.analyse(&frame(1.0));
-    let b = an.analyse(&frame(1e-3));
-    // A different scene: the image mirrored.
-    let mut m = frame(1.0);
-    for c in m.rgb.iter_mut() {
-        for row in c.chunks_mut(96) {
-            row.reverse();
-        }
-    }
-    for row in m.lum_cd_m2.chunks_mut(96) {
-        row.reverse();
-    }
-    let c = an.analyse(&m);
-    assert!(!p.plan(&a, 0.04).cut);
-    assert!(!p.plan(&b, 0.04).cut, "a 1000× light change is not a cut");
-    assert!(p.plan(&c, 0.04).cut, "a new composition is a cut");
 }
 
 #[test]

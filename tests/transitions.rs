@@ -1,6 +1,6 @@
-//! Issue 15: light transitions as the eye lives them. The display follows
-//! the adaptation model, light changes are never taken for cuts, and real
-//! cuts are found. On the shipped sequences (made by `examples/make_sequences`).
+//! Light transitions as the eye lives them, on the shipped sequences: the
+//! display follows the adaptation model, a lights-off blinds then recovers,
+//! a sunrise dazzles then adapts.
 
 mod util;
 use serde_json::Value;
@@ -13,39 +13,6 @@ fn run(name: &str, extra: &[&str]) -> (Value, Value) {
 
 fn mean_lstar(m: &Value) -> Vec<f64> {
     m["frames"].as_array().unwrap().iter().map(|f| f["mean_lstar"].as_f64().unwrap()).collect()
-}
-
-#[test]
-fn the_cut_reel_has_its_thirteen_cuts_and_nothing_else() {
-    let (r, _) = run("cut-reel", &[]);
-    let cuts: Vec<i64> = r["cuts"].as_array().unwrap().iter().map(|c| c.as_i64().unwrap()).collect();
-    let want: Vec<i64> = (1..14).map(|k| 6 * k + 1).collect();
-    assert_eq!(cuts, want);
-}
-
-#[test]
-fn light_changes_are_never_cuts() {
-    for name in [
-        "lights-off",
-        "partial-lights-off",
-        "lights-on",
-        "fast-sunrise",
-        "sunrise",
-        "flash",
-        "blink",
-        "noisy-static",
-    ] {
-        let (r, _) = run(name, &[]);
-        assert_eq!(r["cuts"].as_array().unwrap().len(), 0, "{name}: {}", r["cuts"]);
-        let worst = r["frames"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|f| f["cut_score"].as_f64().unwrap())
-            .fold(0.0, f64::max);
-        // Margin under the threshold (0.7): the partial lights-off scores 0.56.
-        assert!(worst < 0.6, "{name}: cut score {worst}");
-    }
 }
 
 #[test]

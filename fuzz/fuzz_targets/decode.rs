@@ -4,13 +4,8 @@
 //! error, or an output of the wrong size is a finding.
 #![no_main]
 
-use eyetone::{Config, EffectMode, Effects};
-use eyetone::ReadOptions;
+use eyetone::{Analyser, BitDepth, Config, EffectMode, Effects, Planner, ReadOptions, render_codes};
 use eyetone::internals::input::decode_frame;
-use eyetone::BitDepth;
-use eyetone::Planner;
-use eyetone::render_codes;
-use eyetone::Analyser;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

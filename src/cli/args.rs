@@ -3,12 +3,11 @@
 //! mirrored here).
 
 use clap::{Args, Parser, Subcommand};
-use eyetone::{Adaptation, AdaptationParams};
-use eyetone::{AlphaMode, FrameRange, ReadOptions};
-use eyetone::{BitDepth, Compression};
-use eyetone::{Ceiling, Display};
-use eyetone::{Config, Cuts, EffectMode, Effects, OnCut, Operator, Quality};
-use eyetone::{DisplaySpace, GamutMapping, InputSpace, WhiteBalance};
+use eyetone::{
+    Adaptation, AdaptationParams, AlphaMode, BitDepth, Ceiling, Compression, Config, Cuts, Display,
+    DisplaySpace, EffectMode, Effects, FrameRange, GamutMapping, InputSpace, OnCut, Operator, Quality,
+    ReadOptions, WhiteBalance,
+};
 use std::path::PathBuf;
 
 /// Tone maps HDR frame sequences the way a human eye sees them over time.

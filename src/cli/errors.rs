@@ -1,8 +1,7 @@
 //! The library's errors in the command line's terms: settings by their
 //! flags, and the flag that gets past a refusal.
 
-use eyetone::CheckNote;
-use eyetone::{Error, OptionError, RunDifference, SequenceError, Setting};
+use eyetone::{CheckNote, Error, OptionError, RunDifference, SequenceError, Setting};
 
 /// The flag that sets `setting`.
 pub(crate) fn flag(setting: Setting) -> &'static str {

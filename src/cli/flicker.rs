@@ -2,10 +2,8 @@
 
 use super::args::{CheckArgs, FlickerArgs, ReportArgs};
 use anyhow::Context;
-use eyetone::FlickerReport;
-use eyetone::ReadOptions;
+use eyetone::{FlickerReport, ReadOptions, Report};
 
-use eyetone::Report;
 use std::io::IsTerminal;
 use std::path::Path;
 

@@ -2,8 +2,7 @@
 
 use super::args::MapArgs;
 use super::progress::Bar;
-use eyetone::EncodeOptions;
-use eyetone::MapJob;
+use eyetone::{EncodeOptions, MapJob};
 
 use std::path::Path;
 

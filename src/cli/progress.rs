@@ -1,7 +1,6 @@
 //! The progress bar of long runs, on a terminal only, and the run's notes.
 
-use eyetone::Progress;
-use eyetone::{Calibration, CalibrationSource};
+use eyetone::{Calibration, CalibrationSource, Progress};
 use std::io::IsTerminal;
 use std::path::Path;
 
