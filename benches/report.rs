@@ -1,6 +1,6 @@
 //! The shot page of a long shot: size and time of `eyetone report` on a
 //! 10,000-frame run (the 72 frames of lights-off, hard-linked over and over;
-//! `EYETONE_BENCH_FRAMES` sets the count). Issue 20's targets: under 5 MB,
+//! `EYETONE_BENCH_FRAMES` sets the count). The targets: under 5 MB,
 //! under 30 s on a 2-core machine. Prints a Markdown table.
 //!
 //! `cargo bench --bench report`

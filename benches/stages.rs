@@ -114,7 +114,7 @@ fn stages(c: &mut Criterion) {
     g.finish();
 }
 
-/// The render's last step per gamut mapping and display (issue 30), on an
+/// The render's last step per gamut mapping and display, on an
 /// ACEScg frame of saturated hues from 20 to 20,000 cd/m² (about a fifth
 /// of its pixels past the sRGB display's peak or gamut), effects off.
 fn gamut_and_displays(

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""eyetone's colour against an independent implementation (issue 30).
+"""eyetone's colour against an independent implementation.
 
 The oracle is PyPI's colour-science: for charts in ACES2065-1 (AP0), ACEScg
 (AP1), Rec.2020, P3-D65 and CIE XYZ, written by OpenEXR's own C++ library
