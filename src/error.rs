@@ -290,6 +290,19 @@ pub enum OptionError {
     /// An output file that is one of the input's frames.
     #[error("output {} would overwrite an input frame", .0.display())]
     OutputIsInput(PathBuf),
+    /// Frames mapped one at a time cannot use what needs the frames ahead.
+    #[error(
+        "shot pooling (adaptation shot) and a pre-roll need the whole shot up front; map its files instead"
+    )]
+    NeedsWholeShot,
+    /// A saved mapper state of another format or output version.
+    #[error("a mapper state of format {found}, output version {output_version}; this eyetone reads format 1 of output version {}", crate::OUTPUT_VERSION)]
+    StateVersion {
+        /// Its format version.
+        found: u32,
+        /// Its output version.
+        output_version: u32,
+    },
 }
 
 /// A sequence that cannot be read as one: nothing matched, frames twice or

@@ -26,6 +26,8 @@ pub mod html;
 pub mod input;
 #[path = "json.rs"]
 pub mod json;
+#[path = "mapper.rs"]
+pub mod mapper;
 #[path = "metrics/mod.rs"]
 pub mod metrics;
 #[path = "output/mod.rs"]

@@ -58,7 +58,7 @@ pub mod internals;
 #[cfg(test)]
 use internals::testing;
 use internals::{
-    adapt, buffers, colour, config, curve, effects, error, grid, html, input, json, metrics, output,
+    adapt, buffers, colour, config, curve, effects, error, grid, html, input, json, mapper, metrics, output,
     pipeline, plan, quantise, render, report, resume, rows, simd, stats, view,
 };
 
@@ -90,6 +90,7 @@ pub use input::{
 };
 
 // The stages one by one: statistics, the eye's fold, rendering, encoding.
+pub use mapper::{Mapper, MapperState};
 pub use output::{encode_codes, encode_png};
 pub use plan::{FramePlan, PlanState, Planner};
 pub use quantise::{Codes, DisplayImage};

@@ -118,6 +118,23 @@ impl Frame {
         Frame::from_rgb_in(number, path, width, height, rgb, &colour, nits_per_unit, Buffers::FRESH, None)
     }
 
+    /// Gives the frame a premultiplied alpha plane (as OpenEXR stores it),
+    /// clamped to [0, 1] with NaN as 0. An alpha of zeros over a frame with
+    /// light in it covers nothing (a photograph's unused channel): as
+    /// straight alpha it would make the whole frame invisible, so it is
+    /// dropped and [`Frame::alpha_ignored`] set.
+    pub fn set_alpha(&mut self, mut alpha: Vec<f32>) {
+        for v in alpha.iter_mut() {
+            *v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+        }
+        if alpha.iter().all(|&v| v == 0.0) && self.rgb.iter().any(|p| p.iter().any(|&v| v > 0.0)) {
+            self.alpha = None;
+            self.alpha_ignored = true;
+        } else {
+            self.alpha = Some(alpha);
+        }
+    }
+
     /// [`Frame::from_rgb`] read as `colour` says, taking the luminance
     /// plane's memory from `pool`, or handing each row of luminance to
     /// `rows` and keeping no plane.

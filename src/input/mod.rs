@@ -137,20 +137,8 @@ fn decode(
     let mut frame = Frame::calibrated(number, path.to_path_buf(), px.rgb, &px.colour, nits, cal);
     frame.fps = px.fps;
     frame.content_hash = content_hash(bytes);
-    frame.alpha = px.alpha.map(|mut a| {
-        for v in a.iter_mut() {
-            *v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-        }
-        a
-    });
-    // An alpha channel of zeros over an image with light in it covers
-    // nothing (a photograph's unused channel, Carrots in the corpus): as
-    // straight alpha it would make the whole frame invisible.
-    if frame.alpha.as_ref().is_some_and(|a| a.iter().all(|&v| v == 0.0))
-        && frame.rgb.iter().any(|p| p.iter().any(|&v| v > 0.0))
-    {
-        frame.alpha = None;
-        frame.alpha_ignored = true;
+    if let Some(a) = px.alpha {
+        frame.set_alpha(a);
     }
     frame.calibration = px.calibration;
     frame.file_nits_per_unit = px.file_nits_per_unit;

@@ -326,7 +326,7 @@ pub fn stream(
     let mut reports: Vec<FrameReport> = Vec::new();
     std::thread::scope(|scope| {
         let (worker, failure, pools) = (&worker, &failure, &pools);
-        scope.spawn(move || read_files(seq, failure, &pools.files, permit_rx, read_tx));
+        scope.spawn(move || read_files(seq, failure, progress, &pools.files, permit_rx, read_tx));
         for _ in 0..threads {
             let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
             let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
@@ -356,6 +356,7 @@ pub fn stream(
 fn read_files(
     seq: &Sequence,
     failure: &Failure,
+    progress: &dyn Progress,
     files: &Recycler<u8>,
     permit_rx: Receiver<()>,
     read_tx: Sender<Fetched>,
@@ -371,6 +372,9 @@ fn read_files(
         }
         if failure.cancelled() {
             return;
+        }
+        if progress.cancelled() {
+            return failure.set(index, Error::Cancelled);
         }
         let path = &seq.frames[index].path;
         let mut bytes = files.take();

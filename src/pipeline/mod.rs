@@ -42,6 +42,12 @@ pub trait Progress: Sync {
     fn frame_written(&self, _number: Option<i64>, _path: &Path) {}
     /// The whole run is read with `calibration`, decided by its first frame `first`.
     fn calibration(&self, _first: &Path, _calibration: &Calibration) {}
+    /// Whether to stop: asked before each frame is read. The run then ends
+    /// with [`crate::Error::Cancelled`] once the frames in flight are
+    /// dropped; every frame written is whole, and `--resume` continues.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// A [`Progress`] that ignores everything.
