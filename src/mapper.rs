@@ -6,9 +6,11 @@
 //! ([`MapperState`]) and carries the eye across processes.
 
 use crate::adapt::Model;
+use crate::buffers::Buffers;
+use crate::colour::{Chromaticities, FileSpace, InputColour};
 use crate::config::Config;
 use crate::error::{Error, FrameLabel, OptionError, Result};
-use crate::input::Frame;
+use crate::input::{AlphaMode, Frame};
 use crate::plan::{Fold, FramePlan, PlanState};
 use crate::quantise::{BitDepth, Codes};
 use crate::report::{FrameColour, FrameReport, StageTimes};
@@ -121,6 +123,36 @@ impl Mapper {
             last_number,
             state: state.cloned(),
         }
+    }
+
+    /// A frame of `width × height` linear RGB planes, read as the mapper's
+    /// options say (`nits_per_unit`, default 1: the planes are cd/m²; the
+    /// input space, default Rec.709; the white balance), with a
+    /// premultiplied `alpha` plane kept unless the options drop it.
+    pub fn frame(&self, width: usize, height: usize, rgb: [Vec<f32>; 3], alpha: Option<Vec<f32>>) -> Frame {
+        let read = &self.config.read;
+        let colour = InputColour::resolve(
+            FileSpace::Absent,
+            Chromaticities::REC709,
+            read.input_space,
+            read.white_balance,
+        );
+        let nits = read.nits_per_unit.unwrap_or(1.0);
+        let mut frame = Frame::from_rgb_in(
+            None,
+            "memory".into(),
+            width,
+            height,
+            rgb,
+            &colour,
+            nits,
+            Buffers::FRESH,
+            None,
+        );
+        if let Some(a) = alpha.filter(|_| read.alpha == AlphaMode::Keep) {
+            frame.set_alpha(a);
+        }
+        frame
     }
 
     /// Frames pushed so far.
