@@ -298,8 +298,11 @@ fn filmstrip_frames(m: &FlickerReport, n: usize) -> Vec<(usize, String)> {
     }
     let index_of = |frame: Option<i64>| m.frames.iter().position(|f| f.frame == frame && frame.is_some());
     let w = m.worst();
+    // A worst frame worth a look: a tenth of a JND or more (a smaller one
+    // is render noise, once the run's curve has explained its eye).
+    const WORTH_LSTAR: f64 = 0.05;
     for (frame, name) in [
-        (w.gbf_jump_frame.filter(|_| w.gbf_jump > 0.0), "worst GBF_jump"),
+        (w.gbf_jump_frame.filter(|_| w.gbf_jump >= WORTH_LSTAR), "worst GBF_jump"),
         (w.m4_frame.filter(|_| w.m4.is_some_and(|v| v > 0.0)), "worst M4"),
         (w.m3_frames.first().copied(), "first reversal (M3)"),
     ] {

@@ -108,15 +108,18 @@ fn flicker_injected_into_a_passing_output_fails_check() {
     let err = failed_naming_a_frame(&check(&out, "lights-on", &report));
     assert!(err.contains("GBF_jump"), "{err}");
 
-    // A whole-frame pump of 1 L* following the small blinking light.
+    // A whole-frame pump of 1.5 L* following the small blinking light. The
+    // eye's own response to the blink (0.6 L* on the frame's mean) is what
+    // the run's curve explains, so what is left is the pump: over GBF_jump's
+    // 1 L* (a global pump is GBF's to find; M2 reads pixels).
     let (d, out, report) = passing_blink();
     for t in 0..48usize {
         if (t * 11 / 48) % 2 == 0 {
-            shift_lstar(&d.path().join(format!("f.{:04}.png", t + 1)), 1.0);
+            shift_lstar(&d.path().join(format!("f.{:04}.png", t + 1)), 1.5);
         }
     }
     let err = failed_naming_a_frame(&check(&out, "blink", &report));
-    assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
+    assert!(err.contains("GBF_jump") && err.contains("worst at frame"), "{err}");
 }
 
 /// Render noise moves every input pixel, so M2 has none to measure: the

@@ -25,10 +25,12 @@ fn page(name: &str, extra: &[&str]) -> (tempfile::TempDir, String) {
 fn a_run_page_has_three_panels_a_filmstrip_and_one_row_per_shot() {
     let (_d, h) = page("lights-off", &[]);
     assert_eq!(count(&h, "<g class=\"panel\">"), 3, "levels, output L*, effects");
-    // Twelve evenly spaced thumbnails and the worst GBF_jump frame (the drop).
-    assert_eq!(count(&h, "<figure class=\"thumb"), 13);
-    assert_eq!(count(&h, "data:image/png;base64,"), 13);
-    assert!(h.contains("frame 27 — worst GBF_jump"), "the worst frame is labelled");
+    // Twelve evenly spaced thumbnails. The drop at frame 25 is the eye's
+    // (the run's curve explains it), so no frame is worth a "worst" look:
+    // GBF_jump is render noise, 0.003 L*.
+    assert_eq!(count(&h, "<figure class=\"thumb"), 12);
+    assert_eq!(count(&h, "data:image/png;base64,"), 12);
+    assert!(!h.contains("worst GBF_jump"), "no worst frame for noise");
     assert_eq!(count(&h, "<tr class=\"shot\">"), 1);
     assert_eq!(count(&h, "class=\"pass\""), 5, "every metric passes on lights-off");
     assert_eq!(count(&h, "class=\"fail\""), 0);

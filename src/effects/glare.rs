@@ -121,17 +121,17 @@ impl VeilWeights {
 }
 
 /// A frame's foveal cells as veiling glare leaves them.
-pub(crate) struct Veiled {
+pub struct Veiled {
     /// The veil `Lv` on each cell, cd/m².
-    pub(crate) veil_cd_m2: Vec<f32>,
+    pub veil_cd_m2: Vec<f32>,
     /// Histogram part of the veiled cells, `0.92 Lf + Lv` (pcond).
-    pub(crate) part: HistPart,
+    pub part: HistPart,
 }
 
 impl Veiled {
     /// The veil of `stats`' cells under `weights`, and their veiled
     /// histogram part.
-    pub(crate) fn of(weights: &VeilWeights, view: &View, stats: &FrameStats) -> Veiled {
+    pub fn of(weights: &VeilWeights, view: &View, stats: &FrameStats) -> Veiled {
         let source = crate::stats::fovea::veil_source(view, &stats.fovea_cd_m2, &stats.fovea_offsets);
         let veil_cd_m2 = weights.veil(&source);
         let veiled = stats.fovea_cd_m2.iter().zip(&veil_cd_m2).map(|(&l, &lv)| (VEIL_KEEP * l + lv) as f64);

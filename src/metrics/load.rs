@@ -88,11 +88,23 @@ pub(super) fn eotf_table<const N: usize>(transfer: Transfer) -> &'static [f64] {
     cell.get_or_init(|| (0..N).map(|c| f(c as f64 / (N - 1) as f64)).collect())
 }
 
-/// One frame decoded for [`measure`]: its PNG and, with the input, the
-/// input's ln luminance per pixel with its key and robust level (log2).
+/// One frame decoded for [`measure`]: its PNG and, with the input, what
+/// the input says.
 pub(super) struct Loaded {
     pub(super) png: DecodedPng,
-    pub(super) input: Option<(Vec<f32>, f64, f64)>,
+    pub(super) input: Option<LoadedInput>,
+}
+
+/// An input frame as the metrics read it.
+pub(super) struct LoadedInput {
+    /// ln luminance per pixel, cd/m².
+    pub(super) ln: Vec<f32>,
+    /// Its key and robust level, log2 cd/m².
+    pub(super) key_ev: f64,
+    pub(super) level_ev: f64,
+    /// The veil the run's glare puts on each foveal cell at full strength,
+    /// cd/m² (with the run's report only).
+    pub(super) veil_cells: Option<Vec<f32>>,
 }
 
 /// Memory lent to [`load`] from frame to frame, as `map` lends its
@@ -112,11 +124,18 @@ impl LoadPools {
     }
 }
 
+/// What the glare of a run does to its input, for [`super::explain`]: the
+/// view's statistics and veil weights, made for the first input frame's
+/// size, as the planner makes them.
+pub(super) type VeilModel =
+    std::sync::OnceLock<Option<(crate::stats::Analyser, crate::effects::glare::VeilWeights)>>;
+
 pub(super) fn load(
     out: &SequenceFrame,
     input: Option<&SequenceFrame>,
     opts: &FlickerOptions,
     pools: &LoadPools,
+    veil: Option<&VeilModel>,
 ) -> Result<Loaded> {
     use std::io::Read as _;
     let png = decode_png(&out.path, out.number, pools)?;
@@ -130,19 +149,46 @@ pub(super) fn load(
             // The luminance comes a row at a time, in order, as `map`'s statistics take it.
             let mut ln = pools.rows.take();
             ln.clear();
-            let mut rows =
-                |_: usize, lum: &[f32], _: [&[f32]; 3]| ln.extend(lum.iter().map(|&v| v.max(1e-7).ln()));
+            // With the run's report, the frame's statistics too, as `map`
+            // takes them, for the veil its glare puts on each cell.
+            let model = veil.map(|m| {
+                m.get_or_init(|| {
+                    let info = crate::input::probe_frame(&f.path, f.number, &opts.read).ok()?;
+                    let fov = opts.report.as_ref().map_or(40.0, |r| r.config.fov_deg);
+                    let an = crate::stats::Analyser::new(info.width, info.height, fov);
+                    let weights = crate::effects::glare::VeilWeights::new(&an.view);
+                    Some((an, weights))
+                })
+            });
+            let model = model.and_then(|m| m.as_ref());
+            let mut stats_rows = model.map(|(an, _)| an.rows());
+            let mut rows = |y: usize, lum: &[f32], rgb: [&[f32]; 3]| {
+                ln.extend(lum.iter().map(|&v| v.max(1e-7).ln()));
+                if let Some(r) = stats_rows.as_mut() {
+                    r.row(y, lum, Some(rgb));
+                }
+            };
             let fr = decode_frame_streamed(&bytes, &f.path, f.number, &opts.read, &pools.rows, &mut rows);
             pools.bytes.give(bytes);
+            let fr = fr?;
+            let veil_cells = match (model, stats_rows) {
+                (Some((an, weights)), Some(r))
+                    if (fr.width, fr.height) == (an.view.width, an.view.height) =>
+                {
+                    let stats = r.finish(&fr);
+                    Some(crate::effects::glare::Veiled::of(weights, &an.view, &stats).veil_cd_m2)
+                }
+                _ => None,
+            };
             // With a sink the decoder keeps no luminance plane: `ln` is all of it.
-            for plane in fr?.rgb {
+            for plane in fr.rgb {
                 pools.rows.give(plane);
             }
             let mean = ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len().max(1) as f64;
             let mut scratch = pools.rows.take();
             let level = trimmed_mean(&ln, &mut scratch) / std::f64::consts::LN_2;
             pools.rows.give(scratch);
-            Some((ln, mean / std::f64::consts::LN_2, level))
+            Some(LoadedInput { ln, key_ev: mean / std::f64::consts::LN_2, level_ev: level, veil_cells })
         }
         None => None,
     };
@@ -157,13 +203,14 @@ pub(super) fn next_loaded(
     (seq, input): (&Sequence, Option<&Sequence>),
     opts: &FlickerOptions,
     pools: &LoadPools,
+    veil: Option<&VeilModel>,
 ) -> Result<Loaded> {
     use rayon::prelude::*;
     if loaded.is_empty() {
         let end = (i + 2 * rayon::current_num_threads().max(1)).min(seq.frames.len());
         let got: Vec<Result<Loaded>> = (i..end)
             .into_par_iter()
-            .map(|j| load(&seq.frames[j], input.map(|s| &s.frames[j]), opts, pools))
+            .map(|j| load(&seq.frames[j], input.map(|s| &s.frames[j]), opts, pools, veil))
             .collect();
         for l in got {
             loaded.push_back(l?);

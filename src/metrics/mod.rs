@@ -54,11 +54,12 @@ use crate::report::Report;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+mod explain;
 mod kernels;
 pub use kernels::{gbf_hf, gbf_jump, non_smooth_step, p95, reversals, static_steps, turn_back, EyeTrack};
 
 mod load;
-use load::{next_loaded, LoadPools, Loaded};
+use load::{next_loaded, LoadPools, Loaded, LoadedInput, VeilModel};
 
 mod pixel;
 pub use pixel::near_any;
@@ -66,6 +67,9 @@ use pixel::{static_reach_px, trimmed_mean, PixelFlicker};
 
 mod jitter;
 use jitter::curve_jitter;
+
+mod measures;
+pub use measures::{FlickerReport, FrameMeasure, M2Scope, ShotMetrics};
 
 /// Input key change below which a frame counts as "input static" for `GBF_jump`, EV.
 pub const JUMP_STATIC_EV: f64 = 0.05;
@@ -82,155 +86,6 @@ pub const STATIC_PIXEL_LN: f32 = 0.01;
 pub const STATIC_REACH_CELLS: f64 = 2.0;
 /// Lowest display luminance (relative) entering the output key; about the first 8-bit code.
 const KEY_FLOOR: f64 = 1e-4;
-
-/// Per-frame measurements.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FrameMeasure {
-    /// Frame number.
-    pub frame: Option<i64>,
-    /// Mean L* of the output (display luminance relative to white).
-    pub mean_lstar: f64,
-    /// log2 of the output's geometric-mean display luminance.
-    pub output_key_ev: f64,
-    /// log2 of the input's geometric-mean luminance (cd/m²), if known.
-    pub input_key_ev: Option<f64>,
-    /// log2 of the input's robust level (cd/m²: the 5 %-trimmed geometric
-    /// mean, or the report's adaptation target), which decides whether
-    /// the input is static.
-    #[serde(default)]
-    pub input_level_ev: Option<f64>,
-    /// log2 of the eye's adaptation luminance from the report, if known.
-    pub adaptation_ev: Option<f64>,
-    /// log2 of the cones' adaptation (cd/m²) from the report, if known.
-    #[serde(default)]
-    pub cone_ev: Option<f64>,
-    /// log2 of the rods' adaptation (scotopic cd/m²) from the report, if known.
-    #[serde(default)]
-    pub rod_ev: Option<f64>,
-    /// This frame starts a shot.
-    pub cut: bool,
-}
-
-/// The metrics of one shot.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ShotMetrics {
-    /// First frame number.
-    pub first: Option<i64>,
-    /// Last frame number.
-    pub last: Option<i64>,
-    /// M1: RMS of mean L* around its local quadratic trend over ±0.25 s,
-    /// on static input, L*.
-    pub gbf_hf: f64,
-    /// Frame furthest from the local trend (the largest residual in GBF_hf).
-    #[serde(default)]
-    pub gbf_hf_frame: Option<i64>,
-    /// M1: largest second difference of mean L* on static input, L*.
-    pub gbf_jump: f64,
-    /// Frame of the largest step.
-    pub gbf_jump_frame: Option<i64>,
-    /// M2: 95th percentile of the per-pixel RMS non-smooth ΔL*.
-    pub m2: Option<f64>,
-    /// Number of pixels M2 was computed over.
-    pub m2_pixels: usize,
-    /// Which pixels M2 covers: the static ones (with `--input`) or all.
-    #[serde(default)]
-    pub m2_scope: M2Scope,
-    /// The first and last frame of the shot M2 is from (in a whole run's
-    /// worst, the worst shot's), where it has frame numbers.
-    #[serde(default)]
-    pub m2_frames: Option<(i64, i64)>,
-    /// The frame whose step in contributes most to M2 (over the pixels
-    /// whose input has not moved so far).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub m2_frame: Option<i64>,
-    /// M3: fraction of frames with a brightness reversal.
-    pub m3: f64,
-    /// Frames with a reversal.
-    pub m3_frames: Vec<i64>,
-    /// M4: largest back-and-forth step of the tone curve on static input,
-    /// in display JNDs (with a report).
-    pub m4: Option<f64>,
-    /// Frame of the largest curve step.
-    pub m4_frame: Option<i64>,
-}
-
-/// Which pixels M2 was computed over.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum M2Scope {
-    /// Pixels whose input is static (the input was given).
-    #[default]
-    StaticPixels,
-    /// Every pixel: without the input, static pixels cannot be told.
-    AllPixels,
-}
-
-/// The metrics of a whole sequence.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FlickerReport {
-    /// Frames per second used for the local fits.
-    pub fps: f64,
-    /// Whether every frame's input key was known (from `--input` or the
-    /// report), so the metrics could be limited to static input. When
-    /// false they count light changes as flicker.
-    #[serde(default)]
-    pub gated: bool,
-    /// Per shot.
-    pub shots: Vec<ShotMetrics>,
-    /// Per frame.
-    pub frames: Vec<FrameMeasure>,
-}
-
-impl FlickerReport {
-    /// The worst value of each metric over the shots.
-    pub fn worst(&self) -> ShotMetrics {
-        let mut w = ShotMetrics {
-            first: self.frames.first().and_then(|f| f.frame),
-            last: self.frames.last().and_then(|f| f.frame),
-            gbf_hf: 0.0,
-            gbf_hf_frame: None,
-            gbf_jump: 0.0,
-            gbf_jump_frame: None,
-            m2: None,
-            m2_pixels: 0,
-            m2_scope: M2Scope::StaticPixels,
-            m2_frames: None,
-            m2_frame: None,
-            m3: 0.0,
-            m3_frames: vec![],
-            m4: None,
-            m4_frame: None,
-        };
-        for s in &self.shots {
-            if s.gbf_hf >= w.gbf_hf {
-                w.gbf_hf = s.gbf_hf;
-                w.gbf_hf_frame = s.gbf_hf_frame;
-            }
-            if s.gbf_jump >= w.gbf_jump {
-                w.gbf_jump = s.gbf_jump;
-                w.gbf_jump_frame = s.gbf_jump_frame;
-            }
-            if let Some(m) = s.m2 {
-                if w.m2.is_none_or(|x| m > x) {
-                    w.m2 = Some(m);
-                    w.m2_frames = s.m2_frames;
-                    w.m2_frame = s.m2_frame;
-                }
-                w.m2_pixels += s.m2_pixels;
-                w.m2_scope = s.m2_scope;
-            }
-            w.m3 = w.m3.max(s.m3);
-            w.m3_frames.extend(&s.m3_frames);
-            if let Some(m) = s.m4 {
-                if w.m4.is_none_or(|x| m > x) {
-                    w.m4 = Some(m);
-                    w.m4_frame = s.m4_frame;
-                }
-            }
-        }
-        w
-    }
-}
 
 /// L* at or above which a pixel is at the display's white (M2).
 const WHITE_LSTAR: f32 = 99.99;
@@ -254,11 +109,20 @@ pub struct FlickerOptions {
 
 /// The M1, M2 and M3 metrics of the shot `f` (its per-pixel accumulator `px`).
 fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bool) -> ShotMetrics {
-    let b: Vec<f64> = f.iter().map(|m| m.mean_lstar).collect();
+    // The output's brightness, less what the run's curve explains where
+    // every frame of the shot has it.
+    let explained: Option<Vec<f64>> = f.iter().map(|m| m.explained_lstar).collect();
+    let b: Vec<f64> = match &explained {
+        Some(e) => explain::dead_banded(&f.iter().zip(e).map(|(m, e)| m.mean_lstar - e).collect::<Vec<_>>()),
+        None => f.iter().map(|m| m.mean_lstar).collect(),
+    };
     let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
     let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
     let level: Option<Vec<f64>> = f.iter().map(|m| m.input_level_ev).collect();
-    let steady = static_steps(level.as_deref(), f.len());
+    let mut steady = static_steps(level.as_deref(), f.len());
+    for (s, m) in steady.iter_mut().zip(f) {
+        *s &= !m.picture_changed;
+    }
     let half = (0.25 * fps).round() as usize;
     let (jump, jt) = gbf_jump(&b, &steady);
     let (hf, hf_t) = gbf_hf(&b, &steady, half);
@@ -291,6 +155,25 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     }
 }
 
+/// A frame's input key and level (log2 cd/m²) as its report gives them.
+fn report_levels(rep: Option<&crate::report::FrameReport>) -> (Option<f64>, Option<f64>) {
+    (rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2()), rep.map(|r| r.target_cd_m2.max(1e-7).log2()))
+}
+
+const SIZE_CHANGED: &str = "frame size differs from the previous frame";
+
+/// The input sequence, when the options give one: as many frames as the output.
+fn input_sequence(seq: &Sequence, opts: &FlickerOptions) -> Result<Option<Sequence>> {
+    let Some(i) = &opts.input else { return Ok(None) };
+    let inp = Sequence::discover(i, opts.frames, true)?;
+    if inp.frames.len() != seq.frames.len() {
+        return Err(
+            SequenceError::LengthMismatch { input: inp.frames.len(), output: seq.frames.len() }.into()
+        );
+    }
+    Ok(Some(inp))
+}
+
 /// `opts` reading the input with the run's calibration unless they say otherwise.
 fn with_run_calibration(opts: &FlickerOptions) -> FlickerOptions {
     let run_nits = opts.report.as_ref().and_then(|r| r.calibration.as_ref()).map(|c| c.nits_per_unit);
@@ -303,20 +186,9 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let opts = &with_run_calibration(opts);
     let seq = Sequence::discover_in(output, opts.frames, &["png"])?;
     let fps = opts.fps.or(opts.report.as_ref().map(|r| r.fps)).unwrap_or(24.0);
-    let input = match &opts.input {
-        Some(i) => Some(Sequence::discover(i, opts.frames, true)?),
-        None => None,
-    };
-    if let Some(inp) = &input {
-        if inp.frames.len() != seq.frames.len() {
-            return Err(
-                SequenceError::LengthMismatch { input: inp.frames.len(), output: seq.frames.len() }.into()
-            );
-        }
-    }
+    let input = input_sequence(&seq, opts)?;
     let by_number: std::collections::HashMap<Option<i64>, &crate::report::FrameReport> =
         opts.report.iter().flat_map(|r| r.frames.iter().rev().map(|f| (f.frame, f))).collect();
-    let by_frame = |n: Option<i64>| by_number.get(&n).copied();
     let mut frames: Vec<FrameMeasure> = Vec::with_capacity(seq.frames.len());
     let mut shots: Vec<ShotMetrics> = Vec::new();
     let mut shot_start = 0usize;
@@ -327,22 +199,22 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     let fov_deg = opts.report.as_ref().map_or(crate::config::Config::default().fov_deg, |r| r.config.fov_deg);
     let mut loaded: std::collections::VecDeque<Loaded> = std::collections::VecDeque::new();
     let pools = LoadPools::new(2 * rayon::current_num_threads().max(1));
+    // With the run's report and its input, what its glare does to the input.
+    let veil: Option<VeilModel> = (opts.report.is_some() && input.is_some()).then(VeilModel::new);
     for (i, sf) in seq.frames.iter().enumerate() {
         let Loaded { png: d, input: inp } =
-            next_loaded(&mut loaded, i, (&seq, input.as_ref()), opts, &pools)?;
-        let rep = by_frame(sf.number);
+            next_loaded(&mut loaded, i, (&seq, input.as_ref()), opts, &pools, veil.as_ref())?;
+        let rep = by_number.get(&sf.number).copied();
         let cut = i > 0 && (rep.is_some_and(|r| r.cut) || sf.number.is_some_and(|n| opts.cuts.contains(&n)));
-        let mut input_key_ev = rep.map(|r| r.log_mean_cd_m2.max(1e-7).log2());
-        let mut input_level_ev = rep.map(|r| r.target_cd_m2.max(1e-7).log2());
-        let mut in_ln: Option<Vec<f32>> = None;
-        if let Some((ln, key_ev, level_ev)) = inp {
+        // The input's key and level: the input's own, else the report's.
+        let (mut input_key_ev, mut input_level_ev) = report_levels(rep);
+        let (mut in_ln, mut veil_cells) = (None, None);
+        if let Some(LoadedInput { ln, key_ev, level_ev, veil_cells: v }) = inp {
             if ln.len() != d.lstar.len() {
                 let f = input.as_ref().map_or(&sf.path, |s| &s.frames[i].path);
                 return Err(Error::decode(f, sf.number, "input and output frames differ in size"));
             }
-            input_key_ev = Some(key_ev);
-            input_level_ev = Some(level_ev);
-            in_ln = Some(ln);
+            (input_key_ev, input_level_ev, in_ln, veil_cells) = (Some(key_ev), Some(level_ev), Some(ln), v);
         }
         if cut {
             if let Some(p) = &px {
@@ -356,15 +228,26 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             return Err(Error::Png {
                 path: sf.path.clone(),
                 frame: FrameLabel(sf.number),
-                reason: "frame size differs from the previous frame".into(),
+                reason: SIZE_CHANGED.into(),
             });
         }
+        // The step into the frame is static when the input's level held.
         let steady = match (frames.last(), input_level_ev) {
             (Some(p), Some(k)) if i > shot_start => {
                 p.input_level_ev.is_some_and(|pk| (k - pk).abs() < JUMP_STATIC_EV)
             }
             _ => true,
         };
+        // With the run's curve and the input, what the curve explains, and
+        // whether the step changed the picture (a flash over part of it).
+        let model = veil.as_ref().and_then(|v| v.get()).and_then(|m| m.as_ref());
+        let prev = prev_in.as_deref().filter(|_| i > shot_start);
+        let (explained, picture_changed) =
+            explain::Explained::of(rep, opts.report.as_ref(), in_ln.as_deref(), prev)
+                .map_or((None, false), |e| {
+                    e.with_veil(veil_cells.as_deref(), model).explain(d.width, pools.rows.take())
+                });
+        let explained_lstar = explained.as_ref().map(|(_, m)| *m);
         let acc = px.get_or_insert_with(|| {
             let (w, n) = (d.width, d.lstar.len());
             PixelFlicker::new(n, w, static_reach_px(w, n / w.max(1), fov_deg))
@@ -372,13 +255,15 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
         if let (Some(pi), Some(ci), true) = (&prev_in, &in_ln, steady) {
             acc.input_step(pi, ci);
         }
-        let done = acc.push(d.lstar, steady);
+        let done = acc.push(d.lstar, explained.map(|(e, _)| e), steady);
         for row in done.into_iter().chain(std::mem::replace(&mut prev_in, in_ln)) {
             pools.rows.give(row);
         }
         frames.push(FrameMeasure {
             frame: sf.number,
             mean_lstar: d.mean_lstar,
+            explained_lstar,
+            picture_changed,
             output_key_ev: d.key_ev,
             input_key_ev,
             input_level_ev,
@@ -394,8 +279,7 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
     if let Some(r) = &opts.report {
         curve_jitter(r, &opts.cuts, &mut shots);
     }
-    let gated = frames.iter().all(|f| f.input_level_ev.is_some());
-    Ok(FlickerReport { fps, gated, shots, frames })
+    Ok(FlickerReport { fps, gated: frames.iter().all(|f| f.input_level_ev.is_some()), shots, frames })
 }
 
 #[cfg(test)]
@@ -417,7 +301,7 @@ mod tests {
         ];
         let mut px = PixelFlicker::new(2, 2, 0);
         for f in frames {
-            px.push(f.to_vec(), true);
+            px.push(f.to_vec(), None, true);
         }
         let rms = |i: usize| (px.sum_sq[i] / px.count as f64).sqrt();
         assert_eq!(rms(0), 0.0, "leaving the white plateau is not flicker");
@@ -425,7 +309,7 @@ mod tests {
         // Without the plateau the same step is read.
         let mut px = PixelFlicker::new(1, 1, 0);
         for v in [99.0f32, 99.0, 94.0, 91.0] {
-            px.push(vec![v], true);
+            px.push(vec![v], None, true);
         }
         assert!(px.sum_sq[0] > 0.0);
     }

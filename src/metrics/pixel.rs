@@ -30,6 +30,8 @@ pub(super) fn trimmed_mean(v: &[f32], scratch: &mut Vec<f32>) -> f64 {
 pub(super) struct PixelFlicker {
     /// The two frames before, as L*.
     pub(super) prev: [Option<Vec<f32>>; 2],
+    /// What the run's curve explains of them ([`super::explain`]), if known.
+    pub(super) prev_explained: [Option<Vec<f32>>; 2],
     /// Whether the step into each of those frames was static.
     pub(super) prev_steady: [bool; 2],
     /// Per pixel, the sum of squared non-smooth steps.
@@ -57,6 +59,7 @@ impl PixelFlicker {
     pub(super) fn new(n: usize, width: usize, reach_px: usize) -> PixelFlicker {
         PixelFlicker {
             prev: [None, None],
+            prev_explained: [None, None],
             prev_steady: [false, false],
             sum_sq: vec![0.0; n],
             count: 0,
@@ -68,14 +71,26 @@ impl PixelFlicker {
         }
     }
 
-    /// Takes the next frame's L* and whether the step into it was static;
-    /// gives back the L* of the frame it no longer needs.
-    pub(super) fn push(&mut self, lstar: Vec<f32>, steady: bool) -> Option<Vec<f32>> {
+    /// Takes the next frame's L*, what the run's curve explains of it (if
+    /// known) and whether the step into it was static; gives back the
+    /// buffers of the frame it no longer needs.
+    pub(super) fn push(
+        &mut self,
+        lstar: Vec<f32>,
+        explained: Option<Vec<f32>>,
+        steady: bool,
+    ) -> Vec<Vec<f32>> {
         if let [Some(p2), Some(p1)] = &self.prev {
             if steady && self.prev_steady[1] {
                 let mut added = 0.0;
-                for ((((s, &a), &m), &c), &moved) in
-                    self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar).zip(&self.moved)
+                // Each step less the step the curve explains, where it is
+                // known for all three frames.
+                let ex = match (&self.prev_explained, &explained) {
+                    ([Some(e2), Some(e1)], Some(e0)) => Some((e2, e1, e0)),
+                    _ => None,
+                };
+                for (i, ((((s, &a), &m), &c), &moved)) in
+                    self.sum_sq.iter_mut().zip(p2).zip(p1).zip(&lstar).zip(&self.moved).enumerate()
                 {
                     // A pixel held at the display's white for two frames has
                     // no level to judge its first step out by: its light was
@@ -85,7 +100,14 @@ impl PixelFlicker {
                     if a >= WHITE_LSTAR && m >= WHITE_LSTAR {
                         continue;
                     }
-                    let d = non_smooth_step((m - a) as f64, (c - m) as f64).powi(2);
+                    let (da, dc) = match ex {
+                        Some((e2, e1, e0)) => {
+                            let dead = super::explain::dead_band;
+                            (dead((m - a) - (e1[i] - e2[i])), dead((c - m) - (e0[i] - e1[i])))
+                        }
+                        None => (m - a, c - m),
+                    };
+                    let d = non_smooth_step(da as f64, dc as f64).powi(2);
                     *s += d;
                     added += if moved { 0.0 } else { d };
                 }
@@ -97,10 +119,11 @@ impl PixelFlicker {
             }
         }
         self.frames += 1;
-        let done = self.prev[0].take();
+        let done = [self.prev[0].take(), self.prev_explained[0].take()];
         self.prev = [self.prev[1].take(), Some(lstar)];
+        self.prev_explained = [self.prev_explained[1].take(), explained];
         self.prev_steady = [self.prev_steady[1], steady];
-        done
+        done.into_iter().flatten().collect()
     }
 
     /// The index in the shot of the frame whose step added most, if any did.
