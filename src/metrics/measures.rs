@@ -19,7 +19,7 @@ pub struct FrameMeasure {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub explained_lstar: Option<f64>,
     /// The step into this frame changed the picture (more than
-    /// [`explain::CHANGED_FRACTION`] of the pixels by more than a factor
+    /// 1 % of the pixels by more than a factor
     /// 1.5), so it is not static however the frame's level moved (known
     /// with the run's report and its input only).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
