@@ -14,6 +14,7 @@ trap 'rm -rf "$tmp"' EXIT
   echo "Made by \`scripts/flicker-table.sh\` (default options except \`--adaptation\`)."
   echo "On static input only (README, Measuring flicker): GBF_hf and GBF_jump in L*, M2 = 95th percentile per-pixel RMS non-smooth ΔL* over static pixels (none within two foveal cells of an input change; - where none are left),"
   echo "M3 = fraction of frames with a brightness reversal, M4 = largest back-and-forth curve step in display JNDs (the cut reel: its last shot)."
+  echo "With the run's report and its input, GBF and M2 read what the run's own tone curve does not explain (docs/science.md §6)."
   echo
   echo "| sequence | adaptation | GBF_hf | GBF_jump | M2 | M3 | M4 |"
   echo "|---|---|---|---|---|---|---|"

@@ -157,3 +157,19 @@ fn local_flicker_away_from_a_moving_light_fails_check() {
     let err = failed_naming_a_frame(&check(&out, "blink", &report));
     assert!(err.contains("M2") && err.contains("frames 1-48"), "{err}");
 }
+
+/// Render noise moves every pixel's input, so M2 has no static pixel; with
+/// the run's report the curve explains the noise's own wobble of the mean
+/// (0.15 L* of GBF_jump without it), and ±0.7 L* on alternate frames is
+/// found.
+#[test]
+fn flicker_on_a_noisy_render_is_found_with_the_report() {
+    let d = tempfile::tempdir().unwrap();
+    let (out, report) = map(d.path(), "noisy-static", "pattanaik00");
+    assert!(check(&out, "noisy-static", &report).status.success());
+    for n in 20..=30 {
+        shift_lstar(&d.path().join(format!("f.{n:04}.png")), if n % 2 == 0 { 0.7 } else { -0.7 });
+    }
+    let err = failed_naming_a_frame(&check(&out, "noisy-static", &report));
+    assert!(err.contains("GBF_jump"), "{err}");
+}

@@ -73,11 +73,15 @@ fn the_sunrise_darkens_only_where_the_eye_outruns_it() {
 
 #[test]
 fn noisy_static_holds_still_and_per_frame_mapping_does_not() {
-    let m = run("noisy-static", &[]);
+    // The output as it is, without the input to explain it by: a
+    // per-frame mapping's curve follows the noise, and its own report would
+    // explain that away (M4 is the curve's own measure).
+    let raw = |extra: &[&str]| map_and_measure("noisy-static", extra, false).1;
+    let m = raw(&[]);
     let hf = shot(&m, "gbf_hf");
     assert!(hf <= 0.1, "GBF_hf {hf}");
     assert!(shot(&m, "m4") <= 1.0);
-    let none = run("noisy-static", &["--adaptation", "none"]);
+    let none = raw(&["--adaptation", "none"]);
     let hf_none = shot(&none, "gbf_hf");
     assert!(hf_none >= 2.0 * hf, "per-frame mapping should flicker more: {hf_none} vs {hf}");
 }

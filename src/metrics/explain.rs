@@ -5,15 +5,6 @@
 //! (docs/science.md §6). The metrics then read the output less what the
 //! curve explains.
 
-/// A step of the input is a change of the picture, not of its light level
-/// only, when more than this fraction of its pixels changed by more than
-/// [`CHANGED_PIXEL_LN`].
-pub const CHANGED_FRACTION: f64 = 0.01;
-/// A pixel changed by more than this (ln units, a factor of 1.5) counts for
-/// [`CHANGED_FRACTION`]: render noise stays well under it, a light switched
-/// on or off well over.
-pub const CHANGED_PIXEL_LN: f32 = 0.4;
-
 /// Steps of what the curve leaves unexplained below this are read as none,
 /// L*: the explanation is exact only to rounding (a few thousandths of an
 /// L*), and a step's sign decides how the kernels read the next one
@@ -115,21 +106,13 @@ pub(super) fn expected_lstar(
     sum / in_ln.len().max(1) as f64
 }
 
-/// The fraction of pixels whose input changed by more than
-/// [`CHANGED_PIXEL_LN`] from `prev` to `cur` (ln cd/m²).
-pub(super) fn changed_fraction(prev: &[f32], cur: &[f32]) -> f64 {
-    let n = prev.iter().zip(cur).filter(|(&a, &b)| (b - a).abs() > CHANGED_PIXEL_LN).count();
-    n as f64 / cur.len().max(1) as f64
-}
-
 /// One frame of a run as [`Explained::explain`] takes it.
 pub(super) struct Explained<'a> {
     /// The frame's report entry and the run's report.
     pub(super) frame: &'a crate::report::FrameReport,
     pub(super) run: &'a crate::report::Report,
-    /// Its input, ln cd/m², and the frame before's (none at a shot's start).
+    /// Its input, ln cd/m².
     pub(super) ln: &'a [f32],
-    pub(super) prev: Option<&'a [f32]>,
     /// The veil the run's glare would put on each cell, and the view of the cells.
     pub(super) veil_cells: Option<&'a [f32]>,
     pub(super) model: Option<&'a (crate::stats::Analyser, crate::effects::glare::VeilWeights)>,
@@ -141,9 +124,8 @@ impl<'a> Explained<'a> {
         frame: Option<&'a crate::report::FrameReport>,
         run: Option<&'a crate::report::Report>,
         ln: Option<&'a [f32]>,
-        prev: Option<&'a [f32]>,
     ) -> Option<Explained<'a>> {
-        Some(Explained { frame: frame?, run: run?, ln: ln?, prev, veil_cells: None, model: None })
+        Some(Explained { frame: frame?, run: run?, ln: ln?, veil_cells: None, model: None })
     }
 
     /// The same, with the veil its glare puts on the cells.
@@ -155,13 +137,12 @@ impl<'a> Explained<'a> {
         Explained { veil_cells, model, ..self }
     }
 
-    /// Each pixel's expected L* (into `buffer`) with their mean, and
-    /// whether the step into the frame changed the picture. `None` for a
-    /// report without curves.
-    pub(super) fn explain(&self, width: usize, mut buffer: Vec<f32>) -> (Option<(Vec<f32>, f64)>, bool) {
+    /// Each pixel's expected L* (into `buffer`) with their mean; `None`
+    /// for a report without curves.
+    pub(super) fn explain(&self, width: usize, mut buffer: Vec<f32>) -> Option<(Vec<f32>, f64)> {
         let r = self.frame;
         if r.curve.is_empty() {
-            return (None, false);
+            return None;
         }
         let glare = (r.glare.ran && r.glare.strength > 0.0).then_some(r.glare.strength as f32);
         let veiled = match (glare, self.veil_cells, self.model) {
@@ -170,7 +151,6 @@ impl<'a> Explained<'a> {
         };
         let curve = (&r.curve[..], self.run.curve_ln_start, self.run.curve_ln_step);
         let mean = expected_lstar(curve, self.ln, veiled, width, &mut buffer);
-        let changed = self.prev.is_some_and(|p| changed_fraction(p, self.ln) > CHANGED_FRACTION);
-        (Some((buffer, mean)), changed)
+        Some((buffer, mean))
     }
 }

@@ -18,12 +18,6 @@ pub struct FrameMeasure {
     /// report and its input only; docs/science.md §6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub explained_lstar: Option<f64>,
-    /// The step into this frame changed the picture (more than
-    /// 1 % of the pixels by more than a factor
-    /// 1.5), so it is not static however the frame's level moved (known
-    /// with the run's report and its input only).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub picture_changed: bool,
     /// log2 of the input's robust level (cd/m²: the 5 %-trimmed geometric
     /// mean, or the report's adaptation target), which decides whether
     /// the input is static.

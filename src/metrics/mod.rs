@@ -119,10 +119,7 @@ fn shot_metrics(f: &[FrameMeasure], px: &PixelFlicker, fps: f64, pixel_gated: bo
     let out_ev: Vec<f64> = f.iter().map(|m| m.output_key_ev).collect();
     let in_ev: Option<Vec<f64>> = f.iter().map(|m| m.input_key_ev).collect();
     let level: Option<Vec<f64>> = f.iter().map(|m| m.input_level_ev).collect();
-    let mut steady = static_steps(level.as_deref(), f.len());
-    for (s, m) in steady.iter_mut().zip(f) {
-        *s &= !m.picture_changed;
-    }
+    let steady = static_steps(level.as_deref(), f.len());
     let half = (0.25 * fps).round() as usize;
     let (jump, jt) = gbf_jump(&b, &steady);
     let (hf, hf_t) = gbf_hf(&b, &steady, half);
@@ -238,15 +235,10 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             }
             _ => true,
         };
-        // With the run's curve and the input, what the curve explains, and
-        // whether the step changed the picture (a flash over part of it).
+        // With the run's curve and the input, what the curve explains.
         let model = veil.as_ref().and_then(|v| v.get()).and_then(|m| m.as_ref());
-        let prev = prev_in.as_deref().filter(|_| i > shot_start);
-        let (explained, picture_changed) =
-            explain::Explained::of(rep, opts.report.as_ref(), in_ln.as_deref(), prev)
-                .map_or((None, false), |e| {
-                    e.with_veil(veil_cells.as_deref(), model).explain(d.width, pools.rows.take())
-                });
+        let explained = explain::Explained::of(rep, opts.report.as_ref(), in_ln.as_deref())
+            .and_then(|e| e.with_veil(veil_cells.as_deref(), model).explain(d.width, pools.rows.take()));
         let explained_lstar = explained.as_ref().map(|(_, m)| *m);
         let acc = px.get_or_insert_with(|| {
             let (w, n) = (d.width, d.lstar.len());
@@ -263,7 +255,6 @@ pub fn measure(output: &str, opts: &FlickerOptions) -> Result<FlickerReport> {
             frame: sf.number,
             mean_lstar: d.mean_lstar,
             explained_lstar,
-            picture_changed,
             output_key_ev: d.key_ev,
             input_key_ev,
             input_level_ev,
