@@ -119,8 +119,10 @@ fn frames_over_the_memory_limit_are_refused_from_their_header() {
 fn a_chunk_declaring_more_bytes_than_the_file_holds_is_refused_before_reading() {
     let d = tempfile::tempdir().unwrap();
     let found = root().join("tests/data/fuzz/chunk-declares-1836016384-bytes.exr");
-    let out =
-        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("o.png").to_str().unwrap(), "-q"]);
+    // Its 8,345,848 × 1 frame is over the default budget (acuity's column
+    // taps): a budget that admits it leaves the chunk check to refuse it.
+    let (f, o) = (found.to_str().unwrap(), d.path().join("o.png"));
+    let out = eyetone(&["map", f, "-o", o.to_str().unwrap(), "-q", "--memory-limit", "100000"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(

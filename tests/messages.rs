@@ -48,7 +48,7 @@ fn a_memory_limit_is_said_in_the_units_given() {
     let o = eyetone(&["map", &seq("lights-off"), "-o", out.to_str().unwrap(), "-q", "--memory-limit", "1"]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("needs about 0.27 MB, over the memory limit of 0.12 MB a frame"), "{e}");
+    assert!(e.contains("needs about 0.29 MB, over the memory limit of 0.12 MB a frame"), "{e}");
     assert!(e.contains("an eighth of --memory-limit, here 1 MB; raise it with --memory-limit"), "{e}");
     assert!(!e.contains(" 0 MB"), "{e}");
 }

@@ -269,7 +269,7 @@ pub(crate) struct CommonArgs {
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
     pub(crate) layer: Option<String>,
-    /// Memory for frames, MB: a frame needing more than an eighth of it (20 bytes a pixel) is refused from its header, before anything is allocated. Default: half of the machine's memory.
+    /// Memory for frames, MB: a frame needing more than an eighth of it (20 bytes a pixel, plus acuity's column taps on wide frames) is refused from its header, before anything is allocated. Default: half of the machine's memory.
     #[arg(long, value_name = "MB")]
     pub(crate) memory_limit: Option<u64>,
     /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.

@@ -8,10 +8,15 @@ use super::*;
 /// rejected before anything is allocated): 2^28 ≈ 16k × 16k.
 pub const MAX_PIXELS: usize = 1 << 28;
 
-/// Bytes a decoded frame of `pixels` takes: three f32 planes, alpha, and
-/// the luminance plane or pyramid level that rendering adds.
-pub fn frame_bytes(pixels: u64) -> u64 {
-    pixels.saturating_mul(20)
+/// Bytes a decoded frame of `width × height` takes: three f32 planes,
+/// alpha, and the luminance plane or pyramid level that rendering adds (20
+/// a pixel), and acuity's column taps: 12 bytes a column for each pyramid
+/// level, a level for each halving of the larger side. On a wide strip the
+/// taps outweigh the frame.
+pub fn frame_bytes(width: u64, height: u64) -> u64 {
+    let levels = 65 - u64::from(width.max(height).max(1).leading_zeros());
+    let taps = width.saturating_mul(12).saturating_mul(levels);
+    width.saturating_mul(height).saturating_mul(20).saturating_add(taps)
 }
 
 /// Refuses a frame of `width × height` over `opts.max_frame_bytes`.
@@ -21,7 +26,7 @@ pub(crate) fn check_budget(
     (width, height): (usize, usize),
     opts: &ReadOptions,
 ) -> Result<()> {
-    let need_bytes = frame_bytes((width as u64).saturating_mul(height as u64));
+    let need_bytes = frame_bytes(width as u64, height as u64);
     match opts.max_frame_bytes {
         Some(limit_bytes) if need_bytes > limit_bytes => Err(Error::FrameTooLarge {
             path: path.into(),
