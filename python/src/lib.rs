@@ -95,9 +95,8 @@ fn to_py(py: Python<'_>, e: eyetone::Error) -> PyErr {
     }
 }
 
-/// Every keyword `map` takes.
-const MAP_OPTIONS: &[&str] = &[
-    "frames",
+/// The per-frame settings: every keyword a [`PyMapper`] takes, and `map` too.
+const SETTINGS: &[&str] = &[
     "operator",
     "ceiling",
     "adaptation",
@@ -118,51 +117,27 @@ const MAP_OPTIONS: &[&str] = &[
     "input_space",
     "white_balance",
     "nits_per_unit",
+    "alpha",
+    "no_cut_detection",
+    "on_cut",
+    "quality",
+    "bit_depth",
+];
+
+/// The keywords only a run over files takes (`map`'s besides [`SETTINGS`]).
+const RUN_OPTIONS: &[&str] = &[
+    "frames",
     "fps",
     "layer",
     "memory_limit",
-    "alpha",
     "cuts",
-    "no_cut_detection",
-    "on_cut",
     "preroll",
     "allow_gaps",
-    "quality",
-    "bit_depth",
     "png_compression",
     "report",
     "threads",
     "resume",
     "progress",
-];
-
-/// The keywords a [`PyMapper`] takes: the per-frame settings.
-const MAPPER_OPTIONS: &[&str] = &[
-    "operator",
-    "ceiling",
-    "adaptation",
-    "time_scale",
-    "ev_up",
-    "ev_down",
-    "histogram_tau",
-    "max_speed",
-    "glare",
-    "scotopic",
-    "acuity",
-    "human",
-    "fov",
-    "display",
-    "ld_max",
-    "ld_range",
-    "gamut",
-    "input_space",
-    "white_balance",
-    "nits_per_unit",
-    "alpha",
-    "no_cut_detection",
-    "on_cut",
-    "quality",
-    "bit_depth",
 ];
 
 /// Keyword arguments read as the command line reads its flags.
@@ -172,7 +147,8 @@ struct Options<'py> {
 }
 
 impl<'py> Options<'py> {
-    fn of(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>, allowed: &[&str]) -> PyResult<Options<'py>> {
+    fn of(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>, lists: &[&[&str]]) -> PyResult<Options<'py>> {
+        let allowed: Vec<&str> = lists.iter().flat_map(|l| l.iter().copied()).collect();
         let mut given = Vec::new();
         if let Some(d) = kwargs {
             for (k, v) in d.iter() {
@@ -432,7 +408,7 @@ fn map(
     output: String,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
-    let o = Options::of(py, options, MAP_OPTIONS)?;
+    let o = Options::of(py, options, &[SETTINGS, RUN_OPTIONS])?;
     let config = o.config()?;
     let encode = EncodeOptions {
         bit_depth: o.bit_depth(config.display.space)?,
@@ -533,7 +509,7 @@ impl PyMapper {
     #[new]
     #[pyo3(signature = (fps = 24.0, **options))]
     fn new(py: Python<'_>, fps: f64, options: Option<&Bound<'_, PyDict>>) -> PyResult<PyMapper> {
-        let o = Options::of(py, options, MAPPER_OPTIONS)?;
+        let o = Options::of(py, options, &[SETTINGS])?;
         let config = o.config()?;
         let depth = o.bit_depth(config.display.space)?;
         let inner = Mapper::new(config, fps, depth).map_err(|e| to_py(py, e))?;
@@ -695,8 +671,8 @@ fn _eyetone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OptionError", py.get_type::<OptionError>())?;
     m.add("FlickerError", py.get_type::<FlickerError>())?;
     m.add("OUTPUT_VERSION", eyetone::OUTPUT_VERSION)?;
-    m.add("MAP_OPTIONS", MAP_OPTIONS.to_vec())?;
-    m.add("MAPPER_OPTIONS", MAPPER_OPTIONS.to_vec())?;
+    m.add("MAP_OPTIONS", [SETTINGS, RUN_OPTIONS].concat())?;
+    m.add("MAPPER_OPTIONS", SETTINGS.to_vec())?;
     m.add_function(wrap_pyfunction!(map, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(flicker, m)?)?;
