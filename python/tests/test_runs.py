@@ -9,6 +9,8 @@ import sys
 import threading
 import time
 
+import numpy as np
+
 import eyetone
 from conftest import ROOT, pngs, read_png, run_cli, sequence
 
@@ -70,3 +72,25 @@ def test_ctrl_c_stops_cleanly_and_resume_continues(tmp_path, cli):
     assert len(a) == 48
     for x, y in zip(a, b):
         assert read_png(x).tobytes() == read_png(y).tobytes(), f"{x.name} differs after resume"
+
+
+def test_map_options_the_readme_names_take_effect(tmp_path, capfd):
+    # `frames` as a tuple maps only those; `report` writes the run's report;
+    # `progress` draws its line on stderr, and nothing is drawn without it.
+    r = eyetone.map(sequence("blink"), tmp_path / "a/f.%04d.png", frames=(3, 7), report=tmp_path / "r.json")
+    assert [f["frame"] for f in r.frames] == [3, 4, 5, 6, 7]
+    assert [p.name for p in pngs(tmp_path / "a")] == [f"f.{n:04d}.png" for n in range(3, 8)]
+    assert eyetone.Report(__import__("json").loads((tmp_path / "r.json").read_text())).frames == r.frames
+    assert "frames" not in capfd.readouterr().err
+    eyetone.map(sequence("blink"), tmp_path / "b/f.%04d.png", frames="1-4", progress=True)
+    assert "4/4 frames" in capfd.readouterr().err
+
+
+def test_a_mappers_nits_per_unit_scales_its_frames():
+    # Frames in units of 2 cd/m², halved, are the same light as the frames in cd/m².
+    frame = eyetone.read(sequence("lights-off") % 1)[0]
+    a = eyetone.Mapper().push(frame)[0]
+    b = eyetone.Mapper(nits_per_unit=2).push(np.ascontiguousarray(frame / 2))[0]
+    c = eyetone.Mapper().push(np.ascontiguousarray(frame / 2))[0]
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c), "ignoring nits_per_unit would show half the light"

@@ -154,7 +154,10 @@ pub(super) fn load(
             let model = veil.map(|m| {
                 m.get_or_init(|| {
                     let info = crate::input::probe_frame(&f.path, f.number, &opts.read).ok()?;
-                    let fov = opts.report.as_ref().map_or(40.0, |r| r.config.fov_deg);
+                    let fov = opts
+                        .report
+                        .as_ref()
+                        .map_or(crate::config::Config::default().fov_deg, |r| r.config.fov_deg);
                     let an = crate::stats::Analyser::new(info.width, info.height, fov);
                     let weights = crate::effects::glare::VeilWeights::new(&an.view);
                     Some((an, weights))
