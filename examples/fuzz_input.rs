@@ -88,7 +88,7 @@ fn main() {
     let current = std::env::temp_dir().join("eyetone-fuzz-current.bin");
     // A frame budget as `map` sets one from physical memory (--memory-limit):
     // without one, a header may legally ask for gigabytes.
-    let opts = ReadOptions { max_frame_bytes: Some(256 << 20), ..ReadOptions::default() };
+    let opts = ReadOptions { memory_limit_bytes: Some(256 << 20), ..ReadOptions::default() };
     let on = EffectMode::On;
     let config = Config { effects: Effects { glare: on, scotopic: on, acuity: on }, ..Config::default() };
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);

@@ -26,9 +26,9 @@ pub enum Error {
     /// An option is out of its valid range, or the options do not fit together.
     #[error(transparent)]
     InvalidOption(#[from] OptionError),
-    /// A frame is larger than the memory a frame may take
-    /// ([`crate::input::ReadOptions::max_frame_bytes`]).
-    #[error("{path}{}: a {width} x {height} frame needs about {}, over the memory limit of {} a frame", frame.suffix(), megabytes(*need_bytes), megabytes(*limit_bytes))]
+    /// A run of frames like this one would take more than the memory limit
+    /// ([`crate::input::ReadOptions::memory_limit_bytes`]).
+    #[error("{path}{}: a run of {width} x {height} frames needs about {} ({frames_in_flight} frame(s) in flight on {threads} thread(s)), over the memory limit of {}", frame.suffix(), megabytes(*need_bytes), megabytes(*limit_bytes))]
     FrameTooLarge {
         /// The file.
         path: PathBuf,
@@ -38,10 +38,14 @@ pub enum Error {
         width: usize,
         /// Height in pixels.
         height: usize,
-        /// What decoding it would take, bytes.
+        /// What the run would take at its peak, bytes ([`crate::input::run_bytes`]).
         need_bytes: u64,
         /// The limit, bytes.
         limit_bytes: u64,
+        /// Frames the run holds at once.
+        frames_in_flight: usize,
+        /// Its worker threads.
+        threads: usize,
     },
     /// A file could not be read or written.
     #[error("{path}: {source}")]

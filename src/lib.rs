@@ -86,7 +86,8 @@ pub use output::{BitDepth, Compression, EncodeOptions};
 
 // Reading frames.
 pub use input::{
-    read_frame, AlphaMode, Calibration, CalibrationSource, Frame, FrameRange, ReadOptions, Sequence,
+    read_frame, AlphaMode, Calibration, CalibrationSource, Frame, FrameRange, ReadOptions, RunMemory,
+    Sequence,
 };
 
 // The stages one by one: statistics, the eye's fold, rendering, encoding.

@@ -87,17 +87,19 @@ fn a_tiny_file_declaring_a_huge_frame_is_refused_before_allocating() {
 fn frames_over_the_memory_limit_are_refused_from_their_header() {
     let d = tempfile::tempdir().unwrap();
     // A fuzzing find: a 10 x 20 data window in a 1 x 150994926 display
-    // window, under the pixel limit; it needed 2.9 GB before the budget.
+    // window, under the pixel limit; it needed 2.9 GB before the budget
+    // (the estimate: 2.1 GB, over a 2 GB limit; the default, half the
+    // machine's memory, may admit it).
     let found = root().join("tests/data/fuzz/display-window-1x150994926.exr");
-    let out =
-        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("o.png").to_str().unwrap(), "-q"]);
+    let (f, o) = (found.to_str().unwrap(), d.path().join("o.png"));
+    let out = eyetone(&["map", f, "-o", o.to_str().unwrap(), "-q", "--memory-limit", "2000"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("memory limit") && err.contains("--memory-limit"), "{err}");
     // A second: a data window far larger than the display window.
     let found = root().join("tests/data/fuzz/data-window-over-budget.exr");
-    let out =
-        eyetone(&["map", found.to_str().unwrap(), "-o", d.path().join("p.png").to_str().unwrap(), "-q"]);
+    let (f, o) = (found.to_str().unwrap(), d.path().join("p.png"));
+    let out = eyetone(&["map", f, "-o", o.to_str().unwrap(), "-q", "--memory-limit", "2000"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     // A legal frame over a budget set low, refused the same way; and mapped under a larger one.

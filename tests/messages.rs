@@ -45,11 +45,24 @@ fn a_frame_range_outside_the_sequence_names_the_sequences_frames() {
 fn a_memory_limit_is_said_in_the_units_given() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("f.%04d.png");
-    let o = eyetone(&["map", &seq("lights-off"), "-o", out.to_str().unwrap(), "-q", "--memory-limit", "1"]);
+    let o = eyetone(&[
+        "map",
+        &seq("lights-off"),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+        "--memory-limit",
+        "1",
+        "--threads",
+        "2",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("needs about 0.29 MB, over the memory limit of 0.12 MB a frame"), "{e}");
-    assert!(e.contains("an eighth of --memory-limit, here 1 MB; raise it with --memory-limit"), "{e}");
+    assert!(
+        e.contains("a run of 160 x 90 frames needs about 24 MB (4 frame(s) in flight on 2 thread(s))"),
+        "{e}"
+    );
+    assert!(e.contains("over the memory limit of 1 MB; raise --memory-limit MB, or run fewer frames"), "{e}");
     assert!(!e.contains(" 0 MB"), "{e}");
 }
 

@@ -10,7 +10,7 @@ use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    let opts = ReadOptions { max_frame_bytes: Some(256 << 20), ..ReadOptions::default() };
+    let opts = ReadOptions { memory_limit_bytes: Some(256 << 20), ..ReadOptions::default() };
     let Ok(frame) = decode_frame(data, Path::new("fuzz-case"), Some(1), &opts) else {
         return;
     };

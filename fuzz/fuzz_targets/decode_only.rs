@@ -12,7 +12,7 @@ use std::path::Path;
 fuzz_target!(|data: &[u8]| {
     // Frames up to 256 MB, as --memory-limit would refuse larger ones
     // from the header (the fuzzer runs under a 2 GB RSS limit).
-    let opts = ReadOptions { max_frame_bytes: Some(256 << 20), ..ReadOptions::default() };
+    let opts = ReadOptions { memory_limit_bytes: Some(256 << 20), ..ReadOptions::default() };
     if let Ok(frame) = decode_frame(data, Path::new("fuzz-case"), Some(1), &opts) {
         let n = frame.width * frame.height;
         assert!(frame.rgb.iter().all(|p| p.len() == n));

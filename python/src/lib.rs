@@ -247,7 +247,8 @@ impl<'py> Options<'py> {
                 nits_per_unit: self.number("nits_per_unit")?,
                 layer: self.text("layer")?,
                 alpha: self.choice("alpha", AlphaMode::Keep)?,
-                max_frame_bytes: Some(memory_limit.unwrap_or_else(half_of_memory) / 8),
+                memory_limit_bytes: Some(memory_limit.unwrap_or_else(half_of_memory)),
+                run_memory: Default::default(),
                 input_space,
                 white_balance: self.choice("white_balance", WhiteBalance::Bradford)?,
             },
@@ -576,7 +577,8 @@ fn read(
         nits_per_unit,
         layer,
         alpha: AlphaMode::from_str(alpha, true).map_err(|_| bad("alpha", alpha, "keep, drop"))?,
-        max_frame_bytes: Some(half_of_memory() / 8),
+        memory_limit_bytes: Some(half_of_memory()),
+        run_memory: Default::default(),
         input_space: input_space
             .map(|s| {
                 s.parse::<InputSpace>().map_err(|e| {

@@ -269,7 +269,7 @@ pub(crate) struct CommonArgs {
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
     pub(crate) layer: Option<String>,
-    /// Memory for frames, MB: a frame needing more than an eighth of it (20 bytes a pixel, plus acuity's column taps on wide frames) is refused from its header, before anything is allocated. Default: half of the machine's memory.
+    /// Memory for the run, MB: a frame is refused from its header, before anything is allocated, when a run of frames like it would need more (the frames in flight, two more than --threads, each with its planes, codes and file; each thread's rows and acuity's pyramid; the formula is in the README). Default: half of the machine's memory.
     #[arg(long, value_name = "MB")]
     pub(crate) memory_limit: Option<u64>,
     /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.
@@ -312,9 +312,10 @@ impl CommonArgs {
                 nits_per_unit: self.nits_per_unit,
                 layer: self.layer.clone(),
                 alpha: self.alpha,
-                max_frame_bytes: Some(
-                    self.memory_limit.map_or_else(super::system::half_of_memory, |mb| mb << 20) / 8,
+                memory_limit_bytes: Some(
+                    self.memory_limit.map_or_else(super::system::half_of_memory, |mb| mb << 20),
                 ),
+                run_memory: Default::default(),
                 input_space: self.input_space,
                 white_balance: self.white_balance,
             },

@@ -36,10 +36,10 @@ pub(crate) fn message(e: &anyhow::Error) -> String {
         Error::Sequence(SequenceError::StatisticsGap { .. }) => {
             format!("{lib} (pass --allow-gaps to plan across the gap)")
         }
-        Error::FrameTooLarge { limit_bytes, .. } => format!(
-            "{lib}: a frame may take an eighth of --memory-limit, here {}; raise it with --memory-limit MB",
-            eyetone::megabytes(limit_bytes * 8)
-        ),
+        Error::FrameTooLarge { threads, .. } if *threads > 1 => {
+            format!("{lib}; raise --memory-limit MB, or run fewer frames at once with --threads")
+        }
+        Error::FrameTooLarge { .. } => format!("{lib}; raise it with --memory-limit MB"),
         Error::StaleCheckpoint { path, differs: RunDifference::Encoding } => format!(
             "{}: this checkpoint was made for other PNG options (--bit-depth or --png-compression); \
              remove it to start again, or run without --resume",

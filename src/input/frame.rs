@@ -8,26 +8,94 @@ use super::*;
 /// rejected before anything is allocated): 2^28 ≈ 16k × 16k.
 pub const MAX_PIXELS: usize = 1 << 28;
 
-/// Bytes a decoded frame of `width × height` takes: three f32 planes,
-/// alpha, and the luminance plane or pyramid level that rendering adds (20
-/// a pixel), and acuity's column taps: 12 bytes a column for each pyramid
-/// level, a level for each halving of the larger side. On a wide strip the
-/// taps outweigh the frame.
-pub fn frame_bytes(width: u64, height: u64) -> u64 {
-    let levels = 65 - u64::from(width.max(height).max(1).leading_zeros());
-    let taps = width.saturating_mul(12).saturating_mul(levels);
-    width.saturating_mul(height).saturating_mul(20).saturating_add(taps)
+/// What a run holds at once, which its memory limit is checked against
+/// ([`run_bytes`]). [`Default`] is one frame read alone, at the costliest
+/// output (16-bit codes with alpha) and with acuity's pyramid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunMemory {
+    /// Frames decoded, rendered or encoded at once: each holds its planes,
+    /// its file's bytes and its codes.
+    pub frames_in_flight: usize,
+    /// Worker threads: each holds a frame's rows of working space, and
+    /// acuity's pyramid while it renders.
+    pub threads: usize,
+    /// Bytes an output code takes: 1 (8-bit PNG) or 2 (16-bit).
+    pub code_bytes: u8,
+    /// Whether acuity may run (`--acuity` other than off).
+    pub acuity: bool,
 }
 
-/// Refuses a frame of `width × height` over `opts.max_frame_bytes`.
+impl Default for RunMemory {
+    fn default() -> RunMemory {
+        RunMemory { frames_in_flight: 1, threads: 1, code_bytes: 2, acuity: true }
+    }
+}
+
+/// A run's fixed cost: the program, its libraries, stacks and allocator.
+const RUN_BASE_BYTES: u64 = 24 << 20;
+/// A frame's luminance and analysis planes and its PNG, a pixel, beside its
+/// f32 planes (4 bytes a channel) and its codes.
+const FRAME_BYTES_A_PIXEL: u64 = 2;
+/// A worker's row buffers a column of the frame (decoding, blurring and
+/// rendering a row): what makes a wide strip dear.
+const ROW_BYTES_A_COLUMN: u64 = 52;
+
+/// Bytes a run of `width × height` frames of `channels` (3, or 4 with alpha
+/// kept) read from files of `file_bytes` takes at its peak, at most
+/// (`benches/memory.rs` holds it to measured peaks):
+///
+/// `24 MiB + frames_in_flight · ((2 + (4 + code_bytes) · channels) · pixels + file_bytes)
+///  + threads · (52 · width + acuity's pyramid)`,
+///
+/// acuity's pyramid being 12 bytes a pixel of every level, each halving
+/// both sides down to one pixel (a third of the frame when square, all of it
+/// on a strip). `extra_pixels`: planes held beside the frame's (a data
+/// window decoded before it is placed in the display window).
+pub fn run_bytes(
+    (width, height): (u64, u64),
+    extra_pixels: u64,
+    file_bytes: u64,
+    channels: u8,
+    run: &RunMemory,
+) -> u64 {
+    let pixels = width.saturating_mul(height).saturating_add(extra_pixels);
+    let pixel_bytes = FRAME_BYTES_A_PIXEL + (4 + u64::from(run.code_bytes)) * u64::from(channels);
+    let per_frame = pixels.saturating_mul(pixel_bytes).saturating_add(file_bytes);
+    let pyramid = if run.acuity { pyramid_bytes(width, height) } else { 0 };
+    let per_thread = width.saturating_mul(ROW_BYTES_A_COLUMN).saturating_add(pyramid);
+    RUN_BASE_BYTES
+        .saturating_add(per_frame.saturating_mul(run.frames_in_flight as u64))
+        .saturating_add(per_thread.saturating_mul(run.threads as u64))
+}
+
+/// Bytes of acuity's pyramid over a `width × height` frame: three f32
+/// planes at every level, each halving both sides (to one pixel), and its
+/// column taps (12 bytes a column a level) when they are tabled.
+fn pyramid_bytes(width: u64, height: u64) -> u64 {
+    let levels = 64 - u64::from(width.max(height).leading_zeros());
+    let planes = (1..=levels).fold(0u64, |sum, e| {
+        let level = (width >> e).max(1).saturating_mul((height >> e).max(1));
+        sum.saturating_add(level.saturating_mul(12))
+    });
+    let taps = if levels < height { width.saturating_mul(12 * (levels + 1)) } else { 0 };
+    planes.saturating_add(taps)
+}
+
+/// Refuses a frame of `width × height` (and `extra_pixels` held beside it)
+/// from a file of `file_bytes`, with an alpha channel or not, when a run of
+/// them would take more than `opts.memory_limit_bytes`.
 pub(crate) fn check_budget(
-    path: &Path,
-    number: Option<i64>,
+    (path, number): (&Path, Option<i64>),
     (width, height): (usize, usize),
+    extra_pixels: usize,
+    (file_bytes, alpha): (usize, bool),
     opts: &ReadOptions,
 ) -> Result<()> {
-    let need_bytes = frame_bytes(width as u64, height as u64);
-    match opts.max_frame_bytes {
+    let run = opts.run_memory;
+    let channels = if alpha && opts.alpha == AlphaMode::Keep { 4 } else { 3 };
+    let size = (width as u64, height as u64);
+    let need_bytes = run_bytes(size, extra_pixels as u64, file_bytes as u64, channels, &run);
+    match opts.memory_limit_bytes {
         Some(limit_bytes) if need_bytes > limit_bytes => Err(Error::FrameTooLarge {
             path: path.into(),
             frame: FrameLabel(number),
@@ -35,6 +103,8 @@ pub(crate) fn check_budget(
             height,
             need_bytes,
             limit_bytes,
+            frames_in_flight: run.frames_in_flight,
+            threads: run.threads,
         }),
         _ => Ok(()),
     }

@@ -102,7 +102,7 @@ fn header(file: &DecodeJob<'_>) -> Result<Header> {
     if w == 0 || h == 0 || w.checked_mul(h).is_none_or(|n| n > MAX_PIXELS) {
         return Err(err(format!("picture of {w} x {h} pixels is empty or too large")));
     }
-    super::check_budget(path, number, (w, h), file.opts)?;
+    super::check_budget((path, number), (w, h), 0, (file.file_len, false), file.opts)?;
     let view = super::FileView::from_radiance(&view_options);
     Ok(Header { data_at: pos, width: w, height: h, flip_x, flip_y, exposure, primaries, xyze, view })
 }

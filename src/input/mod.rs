@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 mod frame;
 pub(crate) use frame::check_budget;
-pub use frame::{frame_bytes, AlphaMode, BadPixels, Frame, MAX_PIXELS};
+pub use frame::{run_bytes, AlphaMode, BadPixels, Frame, RunMemory, MAX_PIXELS};
 
 mod calibrate;
 use calibrate::CalibrationOnArrival;
@@ -40,11 +40,17 @@ pub struct ReadOptions {
     /// Whether an EXR's alpha channel (`A` of the layer) is read and written.
     #[serde(default)]
     pub alpha: AlphaMode,
-    /// Refuse a frame whose decoded planes would take more than this many
-    /// bytes, from its header, before anything is allocated (`None`: no
-    /// limit but [`MAX_PIXELS`]). The binary sets it from `--memory-limit`.
+    /// Refuse a frame when a run of frames like it ([`run_bytes`] of
+    /// `run_memory`) would take more than this many bytes, from its header,
+    /// before anything is allocated (`None`: no limit but [`MAX_PIXELS`]).
+    /// The binary sets it from `--memory-limit`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_frame_bytes: Option<u64>,
+    pub memory_limit_bytes: Option<u64>,
+    /// What the run holds at once, which the limit is checked against: set
+    /// by [`crate::map`] from its threads and options; one frame alone for
+    /// [`read_frame`].
+    #[serde(skip)]
+    pub run_memory: RunMemory,
     /// The colour space frames are read in, over the file's own (`None`:
     /// the file's, else the format's standard).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -94,6 +100,8 @@ struct DecodeJob<'a> {
     pool: Buffers<'a, f32>,
     /// Where a decoder may calibrate rows as they arrive ([`RowsOnArrival`]).
     early: Option<&'a dyn RowsOnArrival>,
+    /// The file's length: `bytes` may be only its head (a probe).
+    file_len: usize,
 }
 
 /// [`decode_frame`], taking the planes' memory from `pool` (which the
@@ -122,7 +130,7 @@ fn decode(
     rows: Option<RowSink<'_>>,
 ) -> Result<Frame> {
     let early = std::cell::RefCell::new(CalibrationOnArrival { sink: rows, pool, cal: None });
-    let file = DecodeJob { bytes, path, number, opts, pool, early: Some(&early) };
+    let file = DecodeJob { bytes, path, number, opts, pool, early: Some(&early), file_len: bytes.len() };
     let px = by_format(&file, exr_file::read, hdr::read)?;
     let CalibrationOnArrival { sink, cal, .. } = early.into_inner();
     let nits = px.calibration.nits_per_unit;
@@ -235,22 +243,26 @@ impl FileView {
 pub fn probe_frame(path: &Path, number: Option<i64>, opts: &ReadOptions) -> Result<FrameInfo> {
     use std::io::Read as _;
     const HEAD_BYTES: u64 = 1 << 20;
-    let probe = |bytes: &[u8]| {
+    let probe = |bytes: &[u8], file_len: usize| {
         by_format(
-            &DecodeJob { bytes, path, number, opts, pool: Buffers::FRESH, early: None },
+            &DecodeJob { bytes, path, number, opts, pool: Buffers::FRESH, early: None, file_len },
             exr_file::probe,
             hdr::probe,
         )
     };
     let mut head = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(HEAD_BYTES).read_to_end(&mut head))
-        .map_err(|e| Error::io(path, e))?;
-    match probe(&head) {
+    let file_len = std::fs::File::open(path)
+        .and_then(|f| Ok((f.metadata()?.len(), f.take(HEAD_BYTES).read_to_end(&mut head)?)))
+        .map_err(|e| Error::io(path, e))?
+        .0;
+    match probe(&head, file_len as usize) {
         Ok(info) => Ok(info),
         // Shorter than the head: that was the whole file.
         Err(e) if (head.len() as u64) < HEAD_BYTES => Err(e),
-        Err(_) => probe(&std::fs::read(path).map_err(|e| Error::io(path, e))?),
+        Err(_) => {
+            let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+            probe(&bytes, bytes.len())
+        }
     }
 }
 
@@ -427,6 +439,7 @@ mod tests {
                     opts: &opts,
                     pool,
                     early: Some(&cell),
+                    file_len: bytes.len(),
                 };
                 exr_file::read(&file).unwrap();
                 let done = cell.borrow().cal.as_ref().map(|c| c.done);

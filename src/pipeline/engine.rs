@@ -7,9 +7,11 @@ use super::fault::{fault, guarded};
 use super::Progress;
 use crate::buffers::Recycler;
 use crate::config::Config;
+use crate::config::EffectMode;
 use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
-use crate::input::{decode_frame_streamed, Frame, Sequence, SequenceFrame};
+use crate::input::{decode_frame_streamed, Frame, ReadOptions, RunMemory, Sequence, SequenceFrame};
+use crate::output::BitDepth;
 use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
 use crate::plan::FramePlan;
 use crate::render::{render_codes_into, CodesTarget, Rows};
@@ -68,14 +70,14 @@ struct Encoded {
 fn decode_and_analyse(
     bytes: &[u8],
     f: &SequenceFrame,
-    config: &Config,
+    read: &ReadOptions,
     analyser: Option<&Analyser>,
     (w, h): (usize, usize),
     planes: &Recycler<f32>,
 ) -> Result<(Frame, FrameStats, StageTimes)> {
     let t = Instant::now();
     let mut rows = analyser.map(Analyser::rows);
-    let frame = decode_frame_streamed(bytes, &f.path, f.number, &config.read, planes, &mut |y, l, rgb| {
+    let frame = decode_frame_streamed(bytes, &f.path, f.number, read, planes, &mut |y, l, rgb| {
         if let Some(r) = rows.as_mut() {
             r.row(y, l, Some(rgb))
         }
@@ -104,7 +106,8 @@ fn decode_and_analyse(
 struct Worker<'a> {
     seq: &'a Sequence,
     out: &'a OutputPattern,
-    config: &'a Config,
+    /// The run's read options, checked against what this run holds.
+    read: ReadOptions,
     encode: EncodeOptions,
     size: (usize, usize),
     rows: Rows,
@@ -151,7 +154,7 @@ impl Worker<'_> {
         };
         let sf = &self.seq.frames[index];
         let decoded = guarded("decode", sf, || {
-            decode_and_analyse(&bytes, sf, self.config, self.analyser, self.size, &self.pools.planes)
+            decode_and_analyse(&bytes, sf, &self.read, self.analyser, self.size, &self.pools.planes)
         });
         if let Some(b) = Arc::into_inner(bytes) {
             self.pools.files.give(b);
@@ -243,6 +246,29 @@ impl Failure {
     }
 }
 
+/// What a run of [`stream`] over `frames` frames on `threads` workers
+/// (default: one per core) holds at once, for its memory limit.
+pub fn run_memory(
+    frames: usize,
+    threads: Option<usize>,
+    config: &Config,
+    encode: &EncodeOptions,
+) -> RunMemory {
+    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    RunMemory {
+        // One frame in flight per worker would leave no slack for a slow
+        // frame; `threads + 2` keeps every worker busy with less peak
+        // memory than more (docs/bench.md).
+        frames_in_flight: (threads + 2).min(frames.max(1)),
+        threads,
+        code_bytes: match encode.bit_depth {
+            BitDepth::Eight => 1,
+            BitDepth::Sixteen => 2,
+        },
+        acuity: config.effects.acuity != EffectMode::Off,
+    }
+}
+
 /// Statistics of `frames` (decoded in parallel and dropped).
 pub fn analyse_frames(
     frames: &[SequenceFrame],
@@ -250,13 +276,16 @@ pub fn analyse_frames(
     analyser: &Analyser,
 ) -> Result<Vec<FrameStats>> {
     use rayon::prelude::*;
-    let planes = Recycler::new(3 * rayon::current_num_threads());
+    let threads = rayon::current_num_threads();
+    let planes = Recycler::new(3 * threads);
+    let run = RunMemory { frames_in_flight: threads, threads, code_bytes: 0, acuity: false };
+    let read = &ReadOptions { run_memory: run, ..config.read.clone() };
     frames
         .par_iter()
         .map(|f| {
             let bytes = std::fs::read(&f.path).map_err(|e| Error::io(&f.path, e))?;
             let size = (analyser.view.width, analyser.view.height);
-            let (frame, stats, _) = decode_and_analyse(&bytes, f, config, Some(analyser), size, &planes)?;
+            let (frame, stats, _) = decode_and_analyse(&bytes, f, read, Some(analyser), size, &planes)?;
             for plane in frame.rgb {
                 planes.give(plane);
             }
@@ -302,10 +331,8 @@ pub fn stream(
     written: &WrittenFn<'_>,
 ) -> Result<Vec<FrameReport>> {
     let n = seq.frames.len();
-    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    // Frames in flight: one per worker would leave no slack for a slow
-    // frame; `threads + 2` keeps every worker busy with less peak memory
-    // than more (docs/bench.md).
+    let memory = run_memory(n, threads, config, &encode);
+    let threads = memory.threads;
     let in_flight = threads + 2;
     // With a worker per core the frames are the parallelism; with fewer
     // (`--threads` below the core count) each frame's rows are shared out.
@@ -322,7 +349,8 @@ pub fn stream(
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let pools = Pools::new(in_flight, threads);
-    let worker = Worker { seq, out, config, encode, size, rows, analyser, failure: &failure, pools: &pools };
+    let read = ReadOptions { run_memory: memory, ..config.read.clone() };
+    let worker = Worker { seq, out, read, encode, size, rows, analyser, failure: &failure, pools: &pools };
     let mut reports: Vec<FrameReport> = Vec::new();
     std::thread::scope(|scope| {
         let (worker, failure, pools) = (&worker, &failure, &pools);

@@ -19,12 +19,12 @@
 mod engine;
 mod fault;
 
-pub use engine::{analyse_frames, stream, PlanFn, WrittenFn};
+pub use engine::{analyse_frames, run_memory, stream, PlanFn, WrittenFn};
 
 use crate::config::Config;
 use crate::error::Result;
 use crate::input::sequence::OutputPattern;
-use crate::input::{probe_frame, FrameRange, Sequence, SequenceFrame};
+use crate::input::{probe_frame, FrameRange, ReadOptions, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
 use crate::output::lock::{remove_stale_temporaries, OutputLock};
 use crate::output::EncodeOptions;
@@ -87,7 +87,9 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     let n = seq.frames.len();
     // The header is enough to set up: every frame, the first included, is
     // decoded once, in parallel, by the pipeline.
-    let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read)?;
+    let memory = run_memory(seq.frames.len(), job.threads, config, &job.encode);
+    let read = ReadOptions { run_memory: memory, ..config.read.clone() };
+    let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &read)?;
     // The first frame's calibration holds for the whole sequence.
     let calibration = first.calibration;
     progress.calibration(&seq.frames[0].path, &calibration);

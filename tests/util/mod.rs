@@ -31,6 +31,60 @@ pub fn children_peak_rss() -> u64 {
     u.ru_maxrss as u64 * 1024
 }
 
+/// Runs `eyetone` with `args`: its exit code, its stderr and its peak
+/// resident set in bytes (from `wait4`: this run's own). A child's peak
+/// starts at what it was forked with, so the test process first gives the
+/// heap it freed (written frames) back to the system.
+pub fn eyetone_rss(args: &[&str]) -> (Option<i32>, String, u64) {
+    use std::io::Read as _;
+    // SAFETY: malloc_trim only releases free heap pages.
+    unsafe { libc::malloc_trim(0) };
+    // Reaped by wait4 below, which also gives its resource usage.
+    #[allow(clippy::zombie_processes)]
+    let mut child = Command::new(env!("CARGO_BIN_EXE_eyetone"))
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start eyetone");
+    let mut err = String::new();
+    child.stderr.take().expect("stderr").read_to_string(&mut err).expect("read stderr");
+    let mut status = 0i32;
+    // SAFETY: a zeroed rusage is valid; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    assert!(pid > 0, "wait4");
+    let code = libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status));
+    (code, err, usage.ru_maxrss as u64 * 1024)
+}
+
+/// The peak resident set of one successful `eyetone` run with `args`, bytes.
+pub fn eyetone_peak_rss(args: &[&str]) -> u64 {
+    let (code, err, peak) = eyetone_rss(args);
+    assert_eq!(code, Some(0), "eyetone {args:?}: {err}");
+    peak
+}
+
+/// The memory eyetone estimates a run with `args` needs, bytes: what it
+/// says when it refuses it under `--memory-limit 1`.
+pub fn eyetone_estimate(args: &[&str]) -> u64 {
+    let mut args = args.to_vec();
+    args.extend(["--memory-limit", "1"]);
+    let out = eyetone(&args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let at =
+        err.find("needs about ").unwrap_or_else(|| panic!("no estimate in {err}")) + "needs about ".len();
+    let words: Vec<&str> = err[at..].split_whitespace().take(2).collect();
+    let n: f64 = words[0].parse().unwrap_or_else(|_| panic!("{err}"));
+    let unit = match words[1] {
+        "KB" => 1u64 << 10,
+        "MB" => 1 << 20,
+        "GB" => 1 << 30,
+        u => panic!("unit {u} in {err}"),
+    };
+    (n * unit as f64) as u64
+}
+
 /// Runs the `eyetone` binary with `args`.
 pub fn eyetone(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_eyetone")).args(args).output().expect("run eyetone")

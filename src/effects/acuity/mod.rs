@@ -11,12 +11,16 @@
 //! frame is planned.
 
 mod rates;
+mod taps;
 
 pub use rates::{cell_rates, copy_perimeter, resolvable_cpd, PCOND_RATE_FACTOR};
 
 use super::cells::CellUpsampler;
 use crate::buffers::Buffers;
 use crate::rows::Rows;
+#[cfg(test)]
+use taps::sample_row;
+use taps::{blend_by, blend_high, blend_level1, col_tap, upsample_level1, Tap};
 
 /// One pyramid level, planar RGB.
 struct Level {
@@ -67,10 +71,11 @@ pub struct Blur {
     /// which saves a pass over the frame and a quarter frame of memory.
     banded: bool,
     top: usize,
-    /// Where each level is tapped for each full-resolution column (a row's
-    /// tap is made as the row is: a level of taps a frame tall would cost
-    /// more than the frame on a tall, thin one).
-    col_taps: Vec<Vec<Tap>>,
+    /// Where each level is tapped for each full-resolution column, tabled
+    /// when the table costs no more than the frame's planes (12 bytes a
+    /// pixel: as many rows as levels); `None` on a wide strip, where each
+    /// tap is made where it is used ([`Blur::col_tap`]).
+    col_taps: Option<Vec<Vec<Tap>>>,
     up: CellUpsampler,
     rate: Vec<f32>,
 }
@@ -124,19 +129,10 @@ impl Blur {
             let next = halve(&last.px, last.w, last.h, pool, rows);
             levels.push(next);
         }
-        // Where each level is tapped for a full-resolution column and row.
-        let taps = |len: usize, level_len: fn(&Level) -> usize| -> Vec<Vec<Tap>> {
-            levels
-                .iter()
-                .enumerate()
-                .map(|(e, l)| {
-                    (0..len)
-                        .map(|i| Tap::new((i as f32 + 0.5) / (1usize << e) as f32 - 0.5, level_len(l)))
-                        .collect()
-                })
-                .collect()
-        };
-        let col_taps = taps(width, |l| l.w);
+        let col_taps = (levels.len() <= height).then(|| {
+            let tap = |e: usize, x: usize| col_tap(e, x, levels[e].w);
+            (0..levels.len()).map(|e| (0..width).map(|x| tap(e, x)).collect()).collect()
+        });
         Some(Blur {
             width,
             top: levels.len() - 1,
@@ -149,6 +145,15 @@ impl Blur {
     }
 
     /// Working rows for [`Blur::row`], one per thread.
+    /// Where level `e` is tapped for full-resolution column `x`.
+    #[inline(always)]
+    fn col_tap(&self, e: usize, x: usize) -> Tap {
+        match &self.col_taps {
+            Some(table) => table[e][x],
+            None => col_tap(e, x, self.levels[e].w),
+        }
+    }
+
     pub fn scratch(&self) -> BlurScratch<'_> {
         BlurScratch {
             blur: self,
@@ -209,9 +214,10 @@ impl Blur {
             d.clear();
             d.extend(rate.iter().map(|&r| (2.0 - r).clamp(0.0, 1.0)));
             let [or, og, ob] = out;
-            blend_level1(or, pr, &rows[1][0], &self.col_taps[1], d);
-            blend_level1(og, pg, &rows[1][1], &self.col_taps[1], d);
-            blend_level1(ob, pb, &rows[1][2], &self.col_taps[1], d);
+            let tap = |x| self.col_tap(1, x);
+            blend_level1(or, pr, &rows[1][0], tap, d);
+            blend_level1(og, pg, &rows[1][1], tap, d);
+            blend_level1(ob, pb, &rows[1][2], tap, d);
             return;
         }
         // Level 1 at every column, when a run blends it (e = 1 or 2): its
@@ -220,7 +226,7 @@ impl Blur {
         if e_max > 0 && e_min <= 2 {
             for (u, src) in up1.iter_mut().zip(&rows[1]) {
                 u.resize(w, 0.0);
-                upsample_level1(src, &self.col_taps[1], u);
+                upsample_level1(src, |x| self.col_tap(1, x), u);
             }
         }
 
@@ -308,7 +314,6 @@ impl Blur {
             // which the clamp makes 0 for r ≥ 2^e on the top level.
             let s = 2.0 / (1usize << e) as f32;
             let weight = |r: f32| (2.0 - r * s).clamp(0.0, 1.0);
-            let mix = |lo: f32, hi: f32, r: f32| blend_by(weight(r), lo, hi);
             let rate = &rate_row[span.clone()];
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself. The
@@ -326,87 +331,29 @@ impl Blur {
                 blend(ob, &pb[span.clone()], &up1[2][span]);
                 continue;
             }
-            let hi_taps = &self.col_taps[e][span.clone()];
-            for (k, o) in [or, og, ob].into_iter().enumerate() {
-                let hi_row = &rows[e][k][..];
-                // The high level, tapped, into `o`; then blended with the low one.
-                for (o, &t) in o.iter_mut().zip(hi_taps) {
-                    *o = sample_row(hi_row, t);
+            let o = [or, og, ob];
+            match &self.col_taps {
+                Some(table) => {
+                    let (hi, lo) = (&table[e][span.clone()], &table[e - 1][span.clone()]);
+                    blend_high(
+                        o,
+                        (rows, up1, span.start),
+                        e,
+                        rate,
+                        || hi.iter().copied(),
+                        || lo.iter().copied(),
+                    )
                 }
-                if e == 2 {
-                    let lo = &up1[k][span.clone()];
-                    for ((o, &lo), &r) in o.iter_mut().zip(lo).zip(rate) {
-                        *o = mix(lo, *o, r);
-                    }
-                } else {
-                    let (lo_row, lo_taps) = (&rows[e - 1][k][..], &self.col_taps[e - 1][span.clone()]);
-                    for ((o, &tl), &r) in o.iter_mut().zip(lo_taps).zip(rate) {
-                        *o = mix(sample_row(lo_row, tl), *o, r);
-                    }
+                None => {
+                    let (x0, x1) = (span.start, span.end);
+                    let tapped = |e: usize| {
+                        let n = self.levels[e].w;
+                        move || (x0..x1).map(move |x| col_tap(e, x, n))
+                    };
+                    blend_high(o, (rows, up1, span.start), e, rate, tapped(e), tapped(e - 1))
                 }
             }
         }
-    }
-}
-
-/// `lo` weighted `d`, `hi` weighted `1 − d`.
-#[inline(always)]
-fn blend_by(d: f32, lo: f32, hi: f32) -> f32 {
-    d * lo + (1.0 - d) * hi
-}
-
-/// Level 1's row `src` tapped at every full-resolution column (`taps`, the
-/// level's column taps), clamped at 0 as [`sample_row`]. Inside the row the
-/// taps alternate `(i − 1, i, ¾)` and `(i, i + 1, ¼)`, so that part needs no
-/// tap table; the borders, which extrapolate, take the table.
-#[inline(always)] // into the AVX2 render too (src/simd.rs)
-fn upsample_level1(src: &[f32], taps: &[Tap], out: &mut [f32]) {
-    let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
-    for x in (0..interior.start).chain(interior.end..w) {
-        out[x] = sample_row(src, taps[x]);
-    }
-    for (o, s) in out[interior].chunks_exact_mut(2).zip(src.windows(3)) {
-        o.copy_from_slice(&level1_pair(s[0], s[1], s[2]));
-    }
-}
-
-/// The columns of a full-resolution row whose level-1 taps need no table:
-/// pairs `(2i, 2i + 1)` for `1 ≤ i ≤ n − 2` (`n` level-1 samples, `w` columns).
-/// Empty (at the row's end) for a row narrower than 2.
-fn level1_interior(n: usize, w: usize) -> std::ops::Range<usize> {
-    let first = 2.min(w);
-    first..(2 * n.saturating_sub(1)).max(first).min(w)
-}
-
-/// Level 1 tapped at columns `2i` and `2i + 1` from its samples `i − 1, i,
-/// i + 1`: weights ¾ and ¼, clamped at 0 as [`sample_row`].
-#[inline(always)]
-fn level1_pair(s0: f32, s1: f32, s2: f32) -> [f32; 2] {
-    [(s0 + (s1 - s0) * 0.75).max(0.0), (s1 + (s2 - s1) * 0.25).max(0.0)]
-}
-
-/// `out = blend_by(d, lo, level 1 tapped)` at every column: what
-/// [`upsample_level1`] then the level-1 blend of [`Blur::row`] give (the
-/// same operations in the same order, so the same bits), in one pass.
-#[inline(always)] // into the AVX2 render too (src/simd.rs)
-fn blend_level1(out: &mut [f32], lo: &[f32], src: &[f32], taps: &[Tap], d: &[f32]) {
-    let (interior, w) = (level1_interior(src.len(), out.len()), out.len());
-    for x in (0..interior.start).chain(interior.end..w) {
-        out[x] = blend_by(d[x], lo[x], sample_row(src, taps[x]));
-    }
-    if interior.is_empty() {
-        return; // fewer than 3 level-1 samples: all border
-    }
-    // Indexed, with every slice cut to length first, so the loop has no
-    // bounds checks and vectorises.
-    let m = interior.len() / 2;
-    let at = interior.start;
-    let (o, lo, d) = (&mut out[at..][..2 * m], &lo[at..][..2 * m], &d[at..][..2 * m]);
-    let (s0, s1, s2) = (&src[..m], &src[1..][..m], &src[2..][..m]);
-    for i in 0..m {
-        let [hi0, hi1] = level1_pair(s0[i], s1[i], s2[i]);
-        o[2 * i] = blend_by(d[2 * i], lo[2 * i], hi0);
-        o[2 * i + 1] = blend_by(d[2 * i + 1], lo[2 * i + 1], hi1);
     }
 }
 
@@ -468,33 +415,6 @@ pub struct BlurScratch<'b> {
 #[inline(always)]
 fn level_of(r: f32, top: usize) -> usize {
     ((((r.min(f32::MAX).to_bits() >> 23) as usize) - 127) + 1).min(top)
-}
-
-/// Where a level is tapped along one axis: the two samples and the weight of
-/// the second, extrapolating at the borders.
-#[derive(Debug, Clone, Copy)]
-struct Tap {
-    i0: u32,
-    i1: u32,
-    t: f32,
-}
-
-impl Tap {
-    fn new(f: f32, n: usize) -> Tap {
-        if n < 2 {
-            return Tap { i0: 0, i1: 0, t: 0.0 };
-        }
-        let i = (f.floor().max(0.0) as usize).min(n - 2);
-        Tap { i0: i as u32, i1: i as u32 + 1, t: f - i as f32 }
-    }
-}
-
-/// Horizontal tap of one channel of a vertically interpolated level row at a
-/// full-resolution column, clamping negatives to 0 (pcond).
-#[inline(always)]
-fn sample_row(row: &[f32], cx: Tap) -> f32 {
-    let (a, b) = (row[cx.i0 as usize], row[cx.i1 as usize]);
-    (a + (b - a) * cx.t).max(0.0)
 }
 
 #[cfg(test)]
@@ -561,7 +481,7 @@ mod tests {
             let src: Vec<f32> = (0..n).map(|i| ((i * 7919) % 13) as f32 - 3.0).collect();
             let taps: Vec<Tap> = (0..width).map(|x| Tap::new((x as f32 + 0.5) / 2.0 - 0.5, n)).collect();
             let mut out = vec![f32::NAN; width];
-            upsample_level1(&src, &taps, &mut out);
+            upsample_level1(&src, |x| taps[x], &mut out);
             for (x, (&o, &t)) in out.iter().zip(&taps).enumerate() {
                 assert_eq!(o.to_bits(), sample_row(&src, t).to_bits(), "width {width} x {x}");
             }
@@ -569,7 +489,7 @@ mod tests {
             let lo: Vec<f32> = (0..width).map(|x| (x % 5) as f32 * 0.3).collect();
             let d: Vec<f32> = (0..width).map(|x| (x % 7) as f32 / 6.0).collect();
             let mut fused = vec![f32::NAN; width];
-            blend_level1(&mut fused, &lo, &src, &taps, &d);
+            blend_level1(&mut fused, &lo, &src, |x| taps[x], &d);
             for x in 0..width {
                 let want = blend_by(d[x], lo[x], sample_row(&src, taps[x]));
                 assert_eq!(fused[x].to_bits(), want.to_bits(), "blend, width {width} x {x}");

@@ -28,7 +28,7 @@ pub(crate) fn probe(file: &DecodeJob<'_>) -> Result<crate::input::FrameInfo> {
 
 /// Reads and checks an OpenEXR file's header.
 pub(super) fn header(file: &DecodeJob<'_>) -> Result<Header> {
-    let DecodeJob { bytes, path, number, opts, .. } = *file;
+    let DecodeJob { bytes, path, number, opts, file_len, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let mut cursor = std::io::Cursor::new(bytes);
     let meta = exr::meta::MetaData::read_from_buffered(&mut cursor, false)
@@ -71,9 +71,16 @@ pub(super) fn header(file: &DecodeJob<'_>) -> Result<Header> {
     if dw == 0 || dh == 0 {
         return Err(err("display window is empty".into()));
     }
-    // The data window's planes are allocated too (then placed in the display window's).
-    crate::input::check_budget(path, number, (dw, dh), opts)?;
-    crate::input::check_budget(path, number, (data_size.x(), data_size.y()), opts)?;
+    // The data window's planes are allocated too (then placed in the display
+    // window's, when it is not the same).
+    let data_pixels = data_size.x() * data_size.y();
+    let extra_pixels = if (data_size.x(), data_size.y()) == (dw, dh) { 0 } else { data_pixels };
+    let alpha = header
+        .channels
+        .list
+        .iter()
+        .any(|c| split_channel(&c.name.to_string()) == (cand.prefix.as_str(), "A"));
+    crate::input::check_budget((path, number), (dw, dh), extra_pixels, (file_len, alpha), opts)?;
     // Every chunk has an 8-byte offset and at least an 8-byte leader: a
     // file too short for them declares more than it holds (checked before
     // anything frame-sized is allocated).

@@ -30,7 +30,7 @@ use blocks::{luminance_chroma_to_rgb, read_blocks, ArrivalStart};
 
 /// Decodes an OpenEXR file.
 pub(super) fn read(file: &DecodeJob<'_>) -> Result<Pixels> {
-    let DecodeJob { bytes, path, number, opts, pool, early } = *file;
+    let DecodeJob { bytes, path, number, opts, pool, early, .. } = *file;
     let err = |reason: String| Error::decode(path, number, reason);
     let Header { meta, cand, size: (dw, dh), colour, fps, white_luminance, headers_end } = header(file)?;
     check_chunk_sizes(bytes, headers_end, &meta).map_err(err)?;
