@@ -58,8 +58,9 @@ fn a_memory_limit_is_said_in_the_units_given() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
+    // 24 MiB of program, 4 frames of 160 x 90 with their files, 2 threads' rows.
     assert!(
-        e.contains("a run of 160 x 90 frames needs about 24 MB (4 frame(s) in flight on 2 thread(s))"),
+        e.contains("a run of 160 x 90 frames needs about 25 MB (4 frame(s) in flight on 2 thread(s))"),
         "{e}"
     );
     assert!(e.contains("over the memory limit of 1 MB; raise --memory-limit MB, or run fewer frames"), "{e}");
