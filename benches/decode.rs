@@ -2,8 +2,10 @@
 //! the PyPI `OpenEXR` module, `scripts/openexr-decode.py`; skipped with a
 //! message when Python or the module is missing), the `exr` crate's image
 //! reader, and eyetone's decode stage (`decode_frame_streamed`: blocks to
-//! f32 planes, luminance rows to a sink). ZIP and PIZ, smooth and noisy
-//! 1080p half-float frames. Prints a Markdown table of median ms per frame.
+//! f32 planes, luminance rows to a sink). ZIP and PIZ, 1080p half-float
+//! frames from smooth to as noisy as 83 % of their raw size. Prints a
+//! Markdown table of median ms per frame; exits 1 where eyetone is slower
+//! than the C++ library.
 //!
 //! `cargo bench --bench decode` (`EYETONE_BENCH_FRAMES`, default 6 files a
 //! case; `EYETONE_BENCH_ROUNDS`, default 5).
@@ -39,14 +41,18 @@ fn main() {
     let rounds: usize = std::env::var("EYETONE_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
     // One thread for every decoder.
     rayon::ThreadPoolBuilder::new().num_threads(1).build_global().ok();
-    println!("| content | codec | OpenEXR C++ | exr crate | eyetone | eyetone / C++ | eyetone / exr crate |");
-    println!("|---|---|---|---|---|---|---|");
-    for (content, noise) in [("smooth", 0.0), ("noisy", 0.1)] {
+    println!("| content | codec | size / raw | OpenEXR C++ | exr crate | eyetone | eyetone / C++ | eyetone / exr crate |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut slower = Vec::new();
+    // Render noise from none to as noisy as a path tracer's first samples
+    // (relative, peak to peak): the noisier, the longer the Huffman codes.
+    for (content, noise) in [("smooth", 0.0), ("noisy", 0.1), ("noisier", 0.5), ("noisiest", 2.0)] {
         for (cname, comp) in [("ZIP", Compression::ZIP16), ("PIZ", Compression::PIZ)] {
             let dir = tempfile::tempdir().unwrap();
             common::make_frames_with_noise(dir.path(), 1920, 1080, n, comp, noise);
             let files: Vec<PathBuf> = (1..=n).map(|i| dir.path().join(format!("f.{i:04}.exr"))).collect();
             let bytes: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+            let size = bytes.iter().map(Vec::len).sum::<usize>() as f64 / (n * 1920 * 1080 * 6) as f64;
             let planes = Recycler::new(8);
             let (mut ours, mut theirs) = (Vec::new(), Vec::new());
             for _ in 0..rounds {
@@ -82,16 +88,26 @@ fn main() {
             let (ours, theirs) = (median(&mut ours), median(&mut theirs));
             let cpp = openexr_cpp(&files, rounds);
             let (cpp_cell, ratio) = match &cpp {
-                Ok(ms) => (format!("{ms:.1}"), format!("{:.2}", ours / ms)),
+                Ok(ms) => {
+                    if ours > *ms {
+                        slower.push(format!("{content} {cname}: {:.2} x C++", ours / ms));
+                    }
+                    (format!("{ms:.1}"), format!("{:.2}", ours / ms))
+                }
                 Err(why) => {
                     eprintln!("OpenEXR C++ skipped: {why}");
                     ("skipped".into(), String::new())
                 }
             };
             println!(
-                "| {content} | {cname} | {cpp_cell} | {theirs:.1} | {ours:.1} | {ratio} | {:.2} |",
+                "| {content} | {cname} | {:.0} % | {cpp_cell} | {theirs:.1} | {ours:.1} | {ratio} | {:.2} |",
+                100.0 * size,
                 ours / theirs
             );
         }
+    }
+    if !slower.is_empty() {
+        eprintln!("eyetone decodes slower than OpenEXR's C++: {}", slower.join("; "));
+        std::process::exit(1);
     }
 }

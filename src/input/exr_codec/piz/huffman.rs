@@ -17,6 +17,10 @@ pub(super) const LONG_ZEROCODE_RUN: u64 = 63;
 
 pub(super) const SHORTEST_LONG_RUN: u64 = 2 + LONG_ZEROCODE_RUN - SHORT_ZEROCODE_RUN;
 
+/// Bits of a second-level table: codes up to `TABLE_BITS + SUB_BITS` long
+/// are found in two lookups, longer ones by a search over the lengths.
+pub(super) const SUB_BITS: u32 = 10;
+
 /// The longest code this decoder reads (the bit buffer's guarantee).
 pub(super) const MAX_CODE_BITS: u64 = 56;
 
@@ -148,7 +152,45 @@ pub(super) fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
             slot[l] += 1;
         }
     }
+    build_second_level(s);
     Ok(())
+}
+
+/// The second-level tables of the longer codes (`s.long_lengths`,
+/// `s.long_syms`): per 12-bit prefix, a table of the bits after it, as many
+/// as its longest code needs (at most [`SUB_BITS`]).
+fn build_second_level(s: &mut PizScratch) {
+    let tb = TABLE_BITS as u64;
+    let mut longest = [0u8; 1 << TABLE_BITS];
+    for &(l, first, count, _) in &s.long_lengths {
+        for code in first..first + count {
+            let p = (code >> (l - tb)) as usize;
+            longest[p] = longest[p].max(l as u8);
+        }
+    }
+    s.subs.clear();
+    for (p, &l) in longest.iter().enumerate() {
+        s.sub[p] = 0;
+        if l > 0 {
+            let bits = (l as u32 - TABLE_BITS).min(SUB_BITS);
+            s.sub[p] = (s.subs.len() as u32) << 5 | bits;
+            s.subs.resize(s.subs.len() + (1 << bits), 0);
+        }
+    }
+    for &(l, first, count, at) in &s.long_lengths {
+        let extra = (l - tb) as u32;
+        for (k, code) in (first..first + count).enumerate() {
+            let p = (code >> extra) as usize;
+            let (offset, bits) = ((s.sub[p] >> 5) as usize, s.sub[p] & 31);
+            if extra > bits {
+                continue; // past the second level: searched for
+            }
+            let suffix = (code & ((1 << extra) - 1)) as usize;
+            let from = offset + (suffix << (bits - extra));
+            let entry = (l as u32) << 24 | s.long_syms[at + k];
+            s.subs[from..from + (1 << (bits - extra))].fill(entry);
+        }
+    }
 }
 
 /// One block's Huffman symbols being decoded into `out`: `n_bits` bits
@@ -177,6 +219,8 @@ pub(super) struct Code<'a> {
     pub(super) table: &'a [u8; TABLE_BYTES],
     pub(super) long: &'a [u32],
     pub(super) lengths: &'a [(u64, u64, u64, usize)],
+    pub(super) sub: &'a [u32; 1 << TABLE_BITS],
+    pub(super) subs: &'a [u32],
     pub(super) rlc: u32,
 }
 
@@ -212,6 +256,7 @@ impl Stream<'_> {
                 c.r.refill();
             }
             code.shorts(&mut c, out);
+            code.mixed(&mut c, out);
             if c.produced < out.len() {
                 code.one(&mut c, out)?;
             }
@@ -282,7 +327,10 @@ impl Stream<'_> {
             // bits left over: a damaged stream) takes no symbol more.
             for k in 0..N {
                 if c[k].produced < n[k] && (!full[k] || !c[k].can_take_four(n[k])) {
-                    code[k].one(&mut c[k], out[k]).map_err(|e| (k, e))?;
+                    code[k].mixed(&mut c[k], out[k]);
+                    if c[k].produced < n[k] {
+                        code[k].one(&mut c[k], out[k]).map_err(|e| (k, e))?;
+                    }
                 }
             }
         }
@@ -350,6 +398,75 @@ impl Code<'_> {
         k == 4
     }
 
+    /// The symbol and length of the longer code at the top of `buf`, whose
+    /// first bits are direct-table entry `i`: from its second-level table,
+    /// else by a search over the lengths; `None` for no code.
+    #[inline(always)]
+    pub(super) fn long_code(&self, i: usize, buf: u64) -> Option<(u32, u64)> {
+        let sub = self.sub[i];
+        let bits = sub & 31;
+        if bits > 0 {
+            let j = ((buf << TABLE_BITS) >> (64 - bits)) as usize;
+            let e = *self.subs.get((sub >> 5) as usize + j)?;
+            if e != 0 {
+                return Some((e & 0xff_ffff, (e >> 24) as u64));
+            }
+        }
+        self.lengths.iter().find_map(|&(l, first, count, at)| {
+            let k = (buf >> (64 - l)).wrapping_sub(first);
+            (k < count).then(|| (self.long[at + k as usize], l))
+        })
+    }
+
+    /// Codes short and longer (those the second level holds), refilling as
+    /// it goes, up to eight short codes in a row (the fast loops' again), a
+    /// run, a code past the second level, or the end of the stream or of
+    /// `out`: a noisy block's codes are often longer than the direct
+    /// table's, and [`Code::one`] takes each alone.
+    #[inline(always)]
+    pub(super) fn mixed(&self, c: &mut Cursor<'_>, out: &mut [u16]) {
+        const MAX: u64 = (TABLE_BITS + SUB_BITS) as u64;
+        let mut shorts = 0;
+        loop {
+            c.r.refill();
+            if c.r.have < MAX {
+                return;
+            }
+            // Two codes of at most MAX bits a refill (2 × 22 ≤ 57). Eight
+            // short codes in a row: the fast loops take them faster.
+            for _ in 0..2 {
+                if c.produced >= out.len() || shorts == 8 {
+                    return;
+                }
+                let i = (c.r.buf >> (64 - TABLE_BITS)) as usize;
+                let l = self.table[i] as u32;
+                let (sym, len) = if l == LONG as u32 {
+                    let sub = self.sub[i];
+                    let bits = sub & 31;
+                    if bits == 0 {
+                        return;
+                    }
+                    let j = ((c.r.buf << TABLE_BITS) >> (64 - bits)) as usize;
+                    let Some(&e) = self.subs.get((sub >> 5) as usize + j) else { return };
+                    if e == 0 || e & 0xff_ffff == self.rlc {
+                        return; // past the second level, or the run-length code
+                    }
+                    shorts = 0;
+                    (e as u16, e >> 24)
+                } else if l & RUN != 0 {
+                    return;
+                } else {
+                    shorts += 1;
+                    (self.sym(i), l)
+                };
+                c.r.buf <<= len;
+                c.r.have -= len as u64;
+                out[c.produced] = sym;
+                c.produced += 1;
+            }
+        }
+    }
+
     /// Short codes, as many as the buffer holds.
     #[inline(always)]
     pub(super) fn shorts(&self, c: &mut Cursor<'_>, out: &mut [u16]) {
@@ -378,13 +495,7 @@ impl Code<'_> {
         } else if l != LONG as u32 {
             (self.sym(i) as u32, l as u64)
         } else {
-            self.lengths
-                .iter()
-                .find_map(|&(l, first, count, at)| {
-                    let k = (r.buf >> (64 - l)).wrapping_sub(first);
-                    (k < count).then(|| (self.long[at + k as usize], l))
-                })
-                .ok_or("invalid code")?
+            self.long_code(i, r.buf).ok_or("invalid code")?
         };
         if len > r.have {
             return Err("stream cut short");

@@ -15,7 +15,7 @@ mod wavelet;
 use wavelet::wavelet_decode;
 
 mod huffman;
-use huffman::{huffman_code, Bits, Code, Cursor, Stream, TABLE_BYTES};
+use huffman::{huffman_code, Bits, Code, Cursor, Stream, TABLE_BITS, TABLE_BYTES};
 
 type Result<T> = std::result::Result<T, &'static str>;
 
@@ -37,6 +37,12 @@ pub(crate) struct PizScratch {
     long_syms: Vec<u32>,
     /// Per longer length: (length, first code, count, index into `long_syms`).
     long_lengths: Vec<(u64, u64, u64, usize)>,
+    /// Per direct-table entry of a longer code: where its second-level
+    /// table starts in `subs` and its bits (`offset << 5 | bits`).
+    sub: Box<[u32; 1 << TABLE_BITS]>,
+    /// The second-level tables: per entry `length << 24 | symbol`, 0 for a
+    /// code longer than the table reaches (found by `long_lengths`).
+    subs: Vec<u32>,
 }
 
 impl Default for PizScratch {
@@ -51,6 +57,8 @@ impl Default for PizScratch {
             table: Box::new([0; TABLE_BYTES]),
             long_syms: Vec::new(),
             long_lengths: Vec::new(),
+            sub: Box::new([0; 1 << TABLE_BITS]),
+            subs: Vec::new(),
         }
     }
 }
@@ -121,7 +129,14 @@ impl<'i> Prepared<'i> {
         Stream {
             at: Cursor { r: Bits { data: self.stream, pos: 0, buf: 0, have: 0 }, produced: 0 },
             out: &mut s.values[..],
-            code: Code { table: &s.table, long: &s.long_syms, lengths: &s.long_lengths, rlc: self.rlc },
+            code: Code {
+                table: &s.table,
+                long: &s.long_syms,
+                lengths: &s.long_lengths,
+                sub: &s.sub,
+                subs: &s.subs,
+                rlc: self.rlc,
+            },
             n_bits: self.n_bits,
         }
     }
@@ -250,6 +265,12 @@ mod tests {
                 (v(), v(), v())
             })
             .collect();
+        piz_blocks(w, h, &px)
+    }
+
+    /// The PIZ blocks (32 lines each) of `px`, `w × h`, as the `exr` crate
+    /// compresses them.
+    fn piz_blocks(w: usize, h: usize, px: &[(f16, f16, f16)]) -> Vec<Vec<u8>> {
         let enc = Encoding {
             compression: Compression::PIZ,
             blocks: Blocks::ScanLines,
@@ -376,5 +397,81 @@ mod tests {
             }
         }
         assert!(mixed > 0);
+    }
+
+    #[test]
+    fn second_level_codes_are_the_searched_ones() {
+        // One code of each length 1 to 29 and two of 30: every length past
+        // the direct table's, some past the second level's reach.
+        let coded = (0..30u32).map(|k| (k, k as u8 + 1)).chain([(30, 30)]).collect();
+        let mut s = PizScratch { coded, ..Default::default() };
+        huffman::build_decoder(&mut s, 30).unwrap();
+        let code = Code {
+            table: &s.table,
+            long: &s.long_syms,
+            lengths: &s.long_lengths,
+            sub: &s.sub,
+            subs: &s.subs,
+            rlc: 30,
+        };
+        let mut found = 0;
+        for &(l, first, count, at) in &s.long_lengths {
+            for k in 0..count {
+                // The code at the top, garbage after it.
+                let buf = ((first + k) << (64 - l)) | (0x5a5a_5a5a_5a5a_5a5a >> l);
+                let i = (buf >> (64 - TABLE_BITS)) as usize;
+                assert_eq!(code.long_code(i, buf), Some((s.long_syms[at + k as usize], l)), "length {l}");
+                found += 1;
+            }
+        }
+        assert_eq!(found, 30 - TABLE_BITS as usize + 1);
+        // Codes up to TABLE_BITS + SUB_BITS long are in the second level.
+        let in_subs =
+            s.subs.iter().filter(|&&e| e != 0).map(|&e| e >> 24).collect::<std::collections::BTreeSet<_>>();
+        assert_eq!(in_subs, (TABLE_BITS + 1..=TABLE_BITS + huffman::SUB_BITS).collect());
+    }
+
+    #[test]
+    fn noisy_blocks_decode_to_their_halves() {
+        // Render noise from none to random exponent bits: the noisier, the
+        // more codes are longer than the direct table's (up to the second
+        // level's reach, and past it). Decoded here, not through a reader
+        // that could fall back on the `exr` crate's decoder.
+        let mut next = crate::testing::xorshift(11);
+        let (w, h) = (257, 64);
+        let mut longest = 0;
+        for noise_bits in [0u32, 6, 10, 11, 12] {
+            let px: Vec<(f16, f16, f16)> = (0..w * h)
+                .map(|i| {
+                    let base = f16::from_f32(1.0 + (i % w) as f32 / w as f32).to_bits();
+                    let mut v = || f16::from_bits(base ^ (next() as u16 & ((1u16 << noise_bits) - 1)));
+                    (v(), v(), v())
+                })
+                .collect();
+            for (b, block) in piz_blocks(w, h, &px).iter().enumerate() {
+                if block.len() >= w * 32 * 6 {
+                    continue; // stored as is: PIZ did not make it smaller
+                }
+                let mut s = PizScratch::default();
+                let got = match decompress(block, &[1, 1, 1], (w, 32), &mut s)
+                    .unwrap_or_else(|e| panic!("noise {noise_bits} block {b}: {e}"))
+                {
+                    Values::Indexed(v, values) => {
+                        v.iter().map(|&i| values[i as usize].to_bits()).collect::<Vec<_>>()
+                    }
+                    Values::Words(_) => panic!("half channels come indexed"),
+                };
+                // Channel by channel (B, G, R), each all its lines.
+                let want: Vec<u32> = (0..3)
+                    .flat_map(|c| {
+                        (b * 32..b * 32 + 32).flat_map(move |y| (0..w).map(move |x| (c, y * w + x)))
+                    })
+                    .map(|(c, i)| [px[i].2, px[i].1, px[i].0][c].to_f32().to_bits())
+                    .collect();
+                assert!(got == want, "noise of {noise_bits} bits, block {b}");
+                longest = longest.max(s.long_lengths.last().map_or(0, |l| l.0));
+            }
+        }
+        assert!(longest > TABLE_BITS as u64 + 2, "codes of up to {longest} bits");
     }
 }
