@@ -33,8 +33,8 @@ impl Default for RunMemory {
 
 /// A run's fixed cost: the program, its libraries, stacks and allocator.
 const RUN_BASE_BYTES: u64 = 24 << 20;
-/// A frame's luminance and analysis planes and its PNG, a pixel, beside its
-/// f32 planes (4 bytes a channel) and its codes.
+/// A frame's luminance and analysis planes, a pixel, beside its f32 planes
+/// (4 bytes a channel), its codes and its PNG.
 const FRAME_BYTES_A_PIXEL: u64 = 2;
 /// A worker's row buffers a column of the frame (decoding, blurring and
 /// rendering a row): what makes a wide strip dear.
@@ -42,15 +42,18 @@ const ROW_BYTES_A_COLUMN: u64 = 52;
 
 /// Bytes a run of `width × height` frames of `channels` (3, or 4 with alpha
 /// kept) read from files of `file_bytes` takes at its peak, at most
-/// (`benches/memory.rs` holds it to measured peaks):
+/// (`benches/memory_estimate.rs` holds it to measured peaks):
 ///
-/// `24 MiB + frames_in_flight · ((2 + (4 + code_bytes) · channels) · pixels + file_bytes)
-///  + threads · (52 · width + acuity's pyramid)`,
+/// `24 MiB + N · ((2 + (4 + b) · c) · pixels + file_bytes + png)`
+/// `+ threads · (52 · width + acuity's pyramid)`,
 ///
-/// acuity's pyramid being 12 bytes a pixel of every level, each halving
-/// both sides down to one pixel (a third of the frame when square, all of it
-/// on a strip). `extra_pixels`: planes held beside the frame's (a data
-/// window decoded before it is placed in the display window).
+/// with `N` frames in flight, `b` bytes a code, and a PNG as large as its codes or half the file it came from, whichever
+/// is smaller (noise in, noise out: a noisy 4K PIZ frame's PNG is 39 % of
+/// its file, a noisy 1080p ZIP frame's 50 %). Acuity's pyramid is 12 bytes a pixel of
+/// every level, each halving both sides down to one pixel (a third of the
+/// frame when square, all of it on a strip). `extra_pixels`: planes held
+/// beside the frame's (a data window decoded before it is placed in the
+/// display window).
 pub fn run_bytes(
     (width, height): (u64, u64),
     extra_pixels: u64,
@@ -59,8 +62,10 @@ pub fn run_bytes(
     run: &RunMemory,
 ) -> u64 {
     let pixels = width.saturating_mul(height).saturating_add(extra_pixels);
-    let pixel_bytes = FRAME_BYTES_A_PIXEL + (4 + u64::from(run.code_bytes)) * u64::from(channels);
-    let per_frame = pixels.saturating_mul(pixel_bytes).saturating_add(file_bytes);
+    let (c, b) = (u64::from(channels), u64::from(run.code_bytes));
+    let pixel_bytes = FRAME_BYTES_A_PIXEL + (4 + b) * c;
+    let png_bytes = pixels.saturating_mul(b * c).min(file_bytes / 2);
+    let per_frame = pixels.saturating_mul(pixel_bytes).saturating_add(file_bytes).saturating_add(png_bytes);
     let pyramid = if run.acuity { pyramid_bytes(width, height) } else { 0 };
     let per_thread = width.saturating_mul(ROW_BYTES_A_COLUMN).saturating_add(pyramid);
     RUN_BASE_BYTES
