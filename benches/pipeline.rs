@@ -8,7 +8,9 @@
 //! has the pipeline's I/O: the same decoder, recycled buffers.
 //!
 //! `cargo bench --bench pipeline` (set `EYETONE_BENCH_FRAMES`, default 24;
-//! `EYETONE_BENCH_SIZES`, default `1920x1080`; `EYETONE_BENCH_ONLY=ZIP,Balanced`
+//! `EYETONE_BENCH_SIZES`, default `1920x1080`; `EYETONE_BENCH_NOISE`, the
+//! frames' render noise, default 0.1 (`benches/decode.rs`'s sweep goes to
+//! 2.0); `EYETONE_BENCH_ONLY=ZIP,Balanced`
 //! keeps only the inputs and runs whose names contain one of the words, and
 //! skips the error columns and the plot: for a quick look at one change;
 //! `EYETONE_BENCH_ROUNDS`, default 3: rounds of the floor and every run,
@@ -211,6 +213,7 @@ fn main() {
         return;
     }
     let n: usize = std::env::var("EYETONE_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(24);
+    let noise: f32 = std::env::var("EYETONE_BENCH_NOISE").ok().and_then(|v| v.parse().ok()).unwrap_or(0.1);
     let rounds: usize =
         std::env::var("EYETONE_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
     let sizes = std::env::var("EYETONE_BENCH_SIZES").unwrap_or_else(|_| "1920x1080".into());
@@ -236,7 +239,7 @@ fn main() {
                 continue;
             }
             let dir = tempfile::tempdir().unwrap();
-            common::make_frames(dir.path(), w, h, n, comp);
+            common::make_frames_with_noise(dir.path(), w, h, n, comp, noise);
             let input = dir.path().join("f.%04d.exr").to_string_lossy().to_string();
             if let Some(keep) = std::env::var_os("EYETONE_BENCH_KEEP") {
                 // A copy of the frames for other tools (scripts/count-instructions.sh).
