@@ -5,9 +5,10 @@
 //! and the projection.
 //!
 //! The projection shares the workers' CPU time a frame (decode, analyse,
-//! render, encode, measured with a worker per core) among N cores, and
-//! bounds it by the pipeline's serial threads: the planner and the writer
-//! each take their stage's time a frame, and the run can go no faster than
+//! render, encode and the PNG's write, measured with a worker per core)
+//! among N cores, and bounds it by the pipeline's serial threads: the
+//! planner and the writer (renames in order, the resume journal) each take
+//! their stage's time a frame, and the run can go no faster than
 //! the slower of them (Amdahl with the serial part pipelined). Memory
 //! bandwidth and contention, which grow the per-stage times with the
 //! workers (2 against 1 here), are not in it. It also gives the
@@ -30,11 +31,11 @@ use std::time::Instant;
 const BYTES_A_PIXEL: f64 = 40.0;
 
 /// Each stage's median ms a frame in a run's report.
-fn stage_ms(report: &std::path::Path) -> [f64; 6] {
+fn stage_ms(report: &std::path::Path) -> [f64; 7] {
     let text = std::fs::read_to_string(report).expect("report");
     let json: serde_json::Value = serde_json::from_str(&text).expect("report JSON");
     let frames = json["frames"].as_array().expect("frames");
-    let names = ["decode_ms", "analyse_ms", "plan_ms", "render_ms", "encode_ms", "write_ms"];
+    let names = ["decode_ms", "analyse_ms", "plan_ms", "render_ms", "encode_ms", "write_ms", "commit_ms"];
     names.map(|name| {
         let mut v: Vec<f64> = frames.iter().filter_map(|f| f["times"][name].as_f64()).collect();
         if v.is_empty() {
@@ -78,7 +79,7 @@ fn main() {
                 let ms = 1e3 * wall / frames as f64;
                 let s = stage_ms(&report);
                 measured.push(format!(
-                    "| {w}x{h} | {cname} | {threads} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} |",
+                    "| {w}x{h} | {cname} | {threads} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} |",
                     1e3 / ms,
                     ms,
                     s[0],
@@ -86,7 +87,8 @@ fn main() {
                     s[2],
                     s[3],
                     s[4],
-                    s[5]
+                    s[5],
+                    s[6]
                 ));
                 ms_a_frame.push((ms, s));
             }
@@ -98,11 +100,13 @@ fn main() {
                 eprintln!("{w}x{h} {cname}: one core, no projection");
                 continue;
             };
-            // The workers' CPU time a frame: decode, analyse, render, encode.
-            let work = s[0] + s[1] + s[3] + s[4];
-            // The planner and the writer are threads of their own: a frame
-            // cannot leave faster than the slower of them takes it.
-            let (cap, by) = if s[2] >= s[5] { (s[2], "planner") } else { (s[5], "writer") };
+            // The workers' CPU time a frame: decode, analyse, render,
+            // encode, and writing the PNG beside its place.
+            let work = s[0] + s[1] + s[3] + s[4] + (s[5] - s[6]).max(0.0);
+            // The planner and the writer (the renames in order, the resume
+            // journal) are threads of their own: a frame cannot leave
+            // faster than the slower of them takes it.
+            let (cap, by) = if s[2] >= s[6] { (s[2], "planner") } else { (s[6], "writer") };
             let bytes = BYTES_A_PIXEL * (w * h) as f64 + file_bytes;
             let mut row = format!("| {w}x{h} | {cname} | {work:.1} | {cap:.2} ({by}) |");
             for cores in [8.0, 16.0, 64.0] {
@@ -114,8 +118,8 @@ fn main() {
             projected.push(row);
         }
     }
-    println!("| size | codec | threads | frames/s | ms a frame | decode | analyse | plan | render | encode | write |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| size | codec | threads | frames/s | ms a frame | decode | analyse | plan | render | encode | write | of it, the writer's |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &measured {
         println!("{row}");
     }

@@ -30,8 +30,13 @@ pub struct StageTimes {
     pub render_ms: f64,
     /// PNG encoding.
     pub encode_ms: f64,
-    /// Writing the file.
+    /// Writing the file (by a worker, beside its place) and renaming it
+    /// into place (by the writer, in order).
     pub write_ms: f64,
+    /// The writer's own time on the frame, in order: the rename, the
+    /// resume journal and checkpoint. The run's serial part.
+    #[serde(default)]
+    pub commit_ms: f64,
     /// The input file was byte-identical to the frame before's: decoding and
     /// statistics were skipped and the frame before's were used.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]

@@ -8,7 +8,7 @@ pub use crate::quantise::{
 };
 use serde::{Deserialize, Serialize};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 mod literal_deflate;
 pub mod lock;
@@ -215,29 +215,62 @@ pub fn prepare_folder(path: &Path) -> Result<()> {
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
 /// flushed, then renamed over the destination.
 pub fn write_atomic(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).map_err(|source| Error::CreateFolder { path: dir.clone(), source })?;
-    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+    Temporary::write(path, bytes, frame)?.commit()
+}
+
+/// A file written beside where it goes (`.NAME.PID.tmp` in its folder) and
+/// not yet renamed into place: removed when dropped uncommitted, so a run
+/// that stops leaves no half-written frame and no litter. Workers write
+/// frames this way side by side; the writer renames them in order.
+pub(crate) struct Temporary {
+    /// The temporary file, until it is committed.
+    tmp: Option<PathBuf>,
+    path: PathBuf,
+    frame: Option<i64>,
+}
+
+impl Temporary {
+    /// Writes `bytes` for `path` (frame `frame`, for errors).
+    pub(crate) fn write(path: &Path, bytes: &[u8], frame: Option<i64>) -> Result<Temporary> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&dir).map_err(|source| Error::CreateFolder { path: dir.clone(), source })?;
+        let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let written = Temporary { tmp: Some(tmp.clone()), path: path.to_path_buf(), frame };
         // No fsync: the rename makes a killed run leave only whole files;
         // surviving a power cut would cost an fsync per frame.
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
+        let result = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
+        result.map_err(|e| written.failed(e))?;
+        Ok(written)
+    }
+
+    /// Renames the file into place.
+    pub(crate) fn commit(mut self) -> Result<()> {
+        let tmp = self.tmp.take().expect("a temporary is committed once");
+        std::fs::rename(&tmp, &self.path).map_err(|e| {
+            self.tmp = Some(tmp);
+            self.failed(e)
+        })
+    }
+
+    fn failed(&self, e: std::io::Error) -> Error {
         Error::Png {
-            path: path.to_path_buf(),
-            frame: FrameLabel(frame),
+            path: self.path.clone(),
+            frame: FrameLabel(self.frame),
             reason: format!("cannot write: {e}"),
         }
-    })
+    }
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        if let Some(tmp) = self.tmp.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, Frame, ReadOptions, RunMemory, Sequence, SequenceFrame};
 use crate::output::BitDepth;
-use crate::output::{encode_codes_into, write_atomic, EncodeOptions};
+use crate::output::{encode_codes_into, EncodeOptions, Temporary};
 use crate::plan::FramePlan;
 use crate::render::{render_codes_into, CodesTarget, Rows};
 use crate::report::{absolute, FrameColour, FrameReport, StageTimes};
@@ -58,7 +58,9 @@ struct Planned {
 
 struct Encoded {
     index: usize,
-    bytes: Vec<u8>,
+    /// The PNG, written beside its place by the worker; the writer renames
+    /// it in order (removed if the run stops first).
+    png: Temporary,
     report: FrameReport,
 }
 
@@ -211,12 +213,25 @@ impl Worker<'_> {
         match encoded {
             Ok(bytes) => {
                 times.encode_ms = ms(t);
+                // Written here, side by side with the other workers: only
+                // the renames are the writer's, in order.
+                let t = Instant::now();
+                let png = guarded("write", sf, || Temporary::write(&path, &bytes, sf.number));
+                self.pools.pngs.give(bytes);
+                let png = match png {
+                    Ok(png) => png,
+                    Err(e) => {
+                        self.failure.set(p.index, e);
+                        return false;
+                    }
+                };
+                times.write_ms = ms(t);
                 let mut report =
                     FrameReport::new(&p.stats, &p.plan, &absolute(&sf.path), &absolute(&path), times);
                 report.file_nits_per_unit = file_nits_per_unit;
                 report.alpha_ignored = alpha_ignored;
                 report.colour = Some(colour);
-                enc_tx.send(Encoded { index: p.index, bytes, report }).is_ok()
+                enc_tx.send(Encoded { index: p.index, png, report }).is_ok()
             }
             Err(reason) => {
                 let frame = crate::error::FrameLabel(sf.number);
@@ -363,7 +378,7 @@ pub fn stream(
         drop((dec_tx, read_rx, plan_rx, enc_tx));
         let writer = scope.spawn(move || {
             let sink = Sink { progress, written };
-            write_frames(seq, out, failure, &pools.pngs, sink, permit_tx, enc_rx)
+            write_frames(seq, out, failure, sink, permit_tx, enc_rx)
         });
         plan_frames(seq, failure, &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
@@ -471,13 +486,12 @@ struct Sink<'a> {
     written: &'a WrittenFn<'a>,
 }
 
-/// The writer: puts encoded frames back in order, writes each atomically,
+/// The writer: puts written frames back in order, renames each into place,
 /// returns its permit and reports progress; gives the frames' reports.
 fn write_frames(
     seq: &Sequence,
     out: &OutputPattern,
     failure: &Failure,
-    pngs: &Recycler<u8>,
     sink: Sink<'_>,
     permit_tx: Sender<()>,
     enc_rx: Receiver<Encoded>,
@@ -491,17 +505,17 @@ fn write_frames(
             let sf = &seq.frames[e.index];
             let path = out.path(sf.number);
             let t = Instant::now();
-            if let Err(err) = guarded("write", sf, || write_atomic(&path, &e.bytes, sf.number)) {
+            if let Err(err) = e.png.commit() {
                 failure.set(e.index, err);
                 return done;
             }
-            e.report.times.write_ms = ms(t);
-            pngs.give(std::mem::take(&mut e.bytes));
+            e.report.times.write_ms += ms(t);
             sink.progress.frame_written(sf.number, &path);
             if let Err(err) = (sink.written)(e.index, &e.report) {
                 failure.set(e.index, err);
                 return done;
             }
+            e.report.times.commit_ms = ms(t);
             done.push(e.report);
             next_write += 1;
             let _ = permit_tx.send(());
