@@ -14,7 +14,7 @@ pub const MAX_PIXELS: usize = 1 << 28;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunMemory {
     /// Frames decoded, rendered or encoded at once: each holds its planes,
-    /// its file's bytes and its codes.
+    /// its file's bytes, its codes and its PNG.
     pub frames_in_flight: usize,
     /// Worker threads: each holds a frame's rows of working space, and
     /// acuity's pyramid while it renders.
@@ -47,11 +47,12 @@ const ROW_BYTES_A_COLUMN: u64 = 52;
 /// `24 MiB + N · ((2 + (4 + b) · c) · pixels + file_bytes + png)`
 /// `+ threads · (52 · width + acuity's pyramid)`,
 ///
-/// with `N` frames in flight, `b` bytes a code, and a PNG as large as its codes or half the file it came from, whichever
-/// is smaller (noise in, noise out: a noisy 4K PIZ frame's PNG is 39 % of
-/// its file, a noisy 1080p ZIP frame's 50 %). Acuity's pyramid is 12 bytes a pixel of
-/// every level, each halving both sides down to one pixel (a third of the
-/// frame when square, all of it on a strip). `extra_pixels`: planes held
+/// with `N` frames in flight, `b` bytes a code, and a PNG as large as its
+/// codes or half the file it came from, whichever is smaller (noise in,
+/// noise out: a noisy 4K PIZ frame's PNG is 39 % of its file, a noisy 1080p
+/// ZIP frame's 50 %). Acuity's pyramid is 12 bytes a pixel of every level,
+/// each halving both sides down to one pixel (a third of the frame when
+/// square, all of it on a strip). `extra_pixels`: planes held
 /// beside the frame's (a data window decoded before it is placed in the
 /// display window).
 pub fn run_bytes(

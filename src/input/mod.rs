@@ -61,6 +61,11 @@ pub struct ReadOptions {
 }
 
 impl ReadOptions {
+    /// These options, checked against what a run of `run` holds.
+    pub fn for_run(&self, run: RunMemory) -> ReadOptions {
+        ReadOptions { run_memory: run, ..self.clone() }
+    }
+
     /// The colour a frame is read in: the option's space, the file's, or
     /// the format's `standard`.
     pub(crate) fn colour(&self, file: crate::colour::FileSpace, standard: Chromaticities) -> InputColour {

@@ -11,7 +11,6 @@ use crate::config::EffectMode;
 use crate::error::{Error, FrameLabel, Result, SequenceError};
 use crate::input::sequence::OutputPattern;
 use crate::input::{decode_frame_streamed, Frame, ReadOptions, RunMemory, Sequence, SequenceFrame};
-use crate::output::BitDepth;
 use crate::output::{encode_codes_into, EncodeOptions, Temporary};
 use crate::plan::FramePlan;
 use crate::render::{render_codes_into, CodesTarget, Rows};
@@ -276,10 +275,7 @@ pub fn run_memory(
         // memory than more (docs/bench.md).
         frames_in_flight: (threads + 2).min(frames.max(1)),
         threads,
-        code_bytes: match encode.bit_depth {
-            BitDepth::Eight => 1,
-            BitDepth::Sixteen => 2,
-        },
+        code_bytes: encode.bit_depth.bytes() as u8,
         acuity: config.effects.acuity != EffectMode::Off,
     }
 }
@@ -294,7 +290,7 @@ pub fn analyse_frames(
     let threads = rayon::current_num_threads();
     let planes = Recycler::new(3 * threads);
     let run = RunMemory { frames_in_flight: threads, threads, code_bytes: 0, acuity: false };
-    let read = &ReadOptions { run_memory: run, ..config.read.clone() };
+    let read = &config.read.for_run(run);
     frames
         .par_iter()
         .map(|f| {
@@ -347,8 +343,7 @@ pub fn stream(
 ) -> Result<Vec<FrameReport>> {
     let n = seq.frames.len();
     let memory = run_memory(n, threads, config, &encode);
-    let threads = memory.threads;
-    let in_flight = threads + 2;
+    let (threads, in_flight) = (memory.threads, memory.frames_in_flight);
     // With a worker per core the frames are the parallelism; with fewer
     // (`--threads` below the core count) each frame's rows are shared out.
     let rows = if threads >= rayon::current_num_threads() { Rows::Sequential } else { Rows::Parallel };
@@ -364,7 +359,7 @@ pub fn stream(
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let pools = Pools::new(in_flight, threads);
-    let read = ReadOptions { run_memory: memory, ..config.read.clone() };
+    let read = config.read.for_run(memory);
     let worker = Worker { seq, out, read, encode, size, rows, analyser, failure: &failure, pools: &pools };
     let mut reports: Vec<FrameReport> = Vec::new();
     std::thread::scope(|scope| {

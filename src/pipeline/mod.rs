@@ -24,7 +24,7 @@ pub use engine::{analyse_frames, run_memory, stream, PlanFn, WrittenFn};
 use crate::config::Config;
 use crate::error::Result;
 use crate::input::sequence::OutputPattern;
-use crate::input::{probe_frame, FrameRange, ReadOptions, Sequence, SequenceFrame};
+use crate::input::{probe_frame, FrameRange, Sequence, SequenceFrame};
 use crate::input::{Calibration, CalibrationSource};
 use crate::output::lock::{remove_stale_temporaries, OutputLock};
 use crate::output::EncodeOptions;
@@ -88,7 +88,7 @@ pub fn map(job: &MapJob, progress: &dyn Progress) -> Result<Report> {
     // The header is enough to set up: every frame, the first included, is
     // decoded once, in parallel, by the pipeline.
     let memory = run_memory(seq.frames.len(), job.threads, config, &job.encode);
-    let read = ReadOptions { run_memory: memory, ..config.read.clone() };
+    let read = config.read.for_run(memory);
     let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &read)?;
     // The first frame's calibration holds for the whole sequence.
     let calibration = first.calibration;

@@ -20,7 +20,7 @@ use crate::buffers::Buffers;
 use crate::rows::Rows;
 #[cfg(test)]
 use taps::sample_row;
-use taps::{blend_by, blend_high, blend_level1, col_tap, upsample_level1, Tap};
+use taps::{blend_by, blend_high, blend_level1, col_tap, lower_weight, upsample_level1, Tap};
 
 /// One pyramid level, planar RGB.
 struct Level {
@@ -144,7 +144,6 @@ impl Blur {
         })
     }
 
-    /// Working rows for [`Blur::row`], one per thread.
     /// Where level `e` is tapped for full-resolution column `x`.
     #[inline(always)]
     fn col_tap(&self, e: usize, x: usize) -> Tap {
@@ -154,6 +153,7 @@ impl Blur {
         }
     }
 
+    /// Working rows for [`Blur::row`], one per thread.
     pub fn scratch(&self) -> BlurScratch<'_> {
         BlurScratch {
             blur: self,
@@ -309,11 +309,7 @@ impl Blur {
                 ob.copy_from_slice(&pb[span]);
                 continue;
             }
-            // Level e with 2^(e−1) ≤ r < 2^e; level e−1 weighs
-            // d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale, exact),
-            // which the clamp makes 0 for r ≥ 2^e on the top level.
-            let s = 2.0 / (1usize << e) as f32;
-            let weight = |r: f32| (2.0 - r * s).clamp(0.0, 1.0);
+            let weight = |r: f32| lower_weight(e, r);
             let rate = &rate_row[span.clone()];
             if e == 1 {
                 // Level 0 sampled at a pixel centre is the pixel itself. The

@@ -49,8 +49,7 @@ pub(super) fn blend_high<H: Iterator<Item = Tap>, L: Iterator<Item = Tap>>(
     hi: impl Fn() -> H,
     lo: impl Fn() -> L,
 ) {
-    let s = 2.0 / (1usize << e) as f32;
-    let mix = |lo: f32, hi: f32, r: f32| blend_by((2.0 - r * s).clamp(0.0, 1.0), lo, hi);
+    let mix = |lo: f32, hi: f32, r: f32| blend_by(lower_weight(e, r), lo, hi);
     for (k, o) in out.into_iter().enumerate() {
         let hi_row = &rows[e][k][..];
         for (o, t) in o.iter_mut().zip(hi()) {
@@ -68,6 +67,14 @@ pub(super) fn blend_high<H: Iterator<Item = Tap>, L: Iterator<Item = Tap>>(
             }
         }
     }
+}
+
+/// The weight of level e − 1 at rate `r` in level e's run (2^(e−1) ≤ r <
+/// 2^e): d = (2^e − r)/2^(e−1) = 2 − r·2^(1−e) (a power-of-two scale,
+/// exact), which the clamp makes 0 for r ≥ 2^e on the top level.
+#[inline(always)]
+pub(super) fn lower_weight(e: usize, r: f32) -> f32 {
+    (2.0 - r * (2.0 / (1usize << e) as f32)).clamp(0.0, 1.0)
 }
 
 /// `lo` weighted `d`, `hi` weighted `1 − d`.

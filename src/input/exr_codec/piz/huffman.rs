@@ -403,19 +403,28 @@ impl Code<'_> {
     /// else by a search over the lengths; `None` for no code.
     #[inline(always)]
     pub(super) fn long_code(&self, i: usize, buf: u64) -> Option<(u32, u64)> {
-        let sub = self.sub[i];
-        let bits = sub & 31;
-        if bits > 0 {
-            let j = ((buf << TABLE_BITS) >> (64 - bits)) as usize;
-            let e = *self.subs.get((sub >> 5) as usize + j)?;
-            if e != 0 {
-                return Some((e & 0xff_ffff, (e >> 24) as u64));
-            }
+        let e = self.second_level(i, buf);
+        if e != 0 {
+            return Some((e & 0xff_ffff, (e >> 24) as u64));
         }
         self.lengths.iter().find_map(|&(l, first, count, at)| {
             let k = (buf >> (64 - l)).wrapping_sub(first);
             (k < count).then(|| (self.long[at + k as usize], l))
         })
+    }
+
+    /// The second-level entry (`length << 24 | symbol`) of the longer code
+    /// at the top of `buf`, whose first bits are direct-table entry `i`; 0
+    /// where the second level does not reach (or holds no code).
+    #[inline(always)]
+    pub(super) fn second_level(&self, i: usize, buf: u64) -> u32 {
+        let sub = self.sub[i];
+        let bits = sub & 31;
+        if bits == 0 {
+            return 0;
+        }
+        let j = ((buf << TABLE_BITS) >> (64 - bits)) as usize;
+        self.subs.get((sub >> 5) as usize + j).copied().unwrap_or(0)
     }
 
     /// Codes short and longer (those the second level holds), refilling as
@@ -441,13 +450,7 @@ impl Code<'_> {
                 let i = (c.r.buf >> (64 - TABLE_BITS)) as usize;
                 let l = self.table[i] as u32;
                 let (sym, len) = if l == LONG as u32 {
-                    let sub = self.sub[i];
-                    let bits = sub & 31;
-                    if bits == 0 {
-                        return;
-                    }
-                    let j = ((c.r.buf << TABLE_BITS) >> (64 - bits)) as usize;
-                    let Some(&e) = self.subs.get((sub >> 5) as usize + j) else { return };
+                    let e = self.second_level(i, c.r.buf);
                     if e == 0 || e & 0xff_ffff == self.rlc {
                         return; // past the second level, or the run-length code
                     }
