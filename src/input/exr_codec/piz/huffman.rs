@@ -7,8 +7,11 @@ use super::*;
 /// Symbols of the Huffman code (every u16 and the run-length code).
 pub(super) const ENC_SIZE: usize = (1 << 16) + 1;
 
-/// Bits of the direct decoding table.
-pub(super) const TABLE_BITS: u32 = 12;
+/// Bits of the direct decoding table: 14 holds nine in ten codes of a
+/// block as noisy as 83 % of its raw size (12 held six in ten), and four
+/// such codes fit one refill of the bit buffer (56 bits).
+pub(super) const TABLE_BITS: u32 = 14;
+const _: () = assert!(4 * TABLE_BITS <= 56 && 2 * (TABLE_BITS + SUB_BITS) <= 56);
 
 /// Code lengths at which the packed table says "a run of zeros".
 pub(super) const SHORT_ZEROCODE_RUN: u64 = 59;
@@ -19,7 +22,7 @@ pub(super) const SHORTEST_LONG_RUN: u64 = 2 + LONG_ZEROCODE_RUN - SHORT_ZEROCODE
 
 /// Bits of a second-level table: codes up to `TABLE_BITS + SUB_BITS` long
 /// are found in two lookups, longer ones by a search over the lengths.
-pub(super) const SUB_BITS: u32 = 10;
+pub(super) const SUB_BITS: u32 = 8;
 
 /// The longest code this decoder reads (the bit buffer's guarantee).
 pub(super) const MAX_CODE_BITS: u64 = 56;
@@ -157,7 +160,7 @@ pub(super) fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
 }
 
 /// The second-level tables of the longer codes (`s.long_lengths`,
-/// `s.long_syms`): per 12-bit prefix, a table of the bits after it, as many
+/// `s.long_syms`): per direct-table prefix, a table of the bits after it, as many
 /// as its longest code needs (at most [`SUB_BITS`]).
 fn build_second_level(s: &mut PizScratch) {
     let tb = TABLE_BITS as u64;
@@ -342,7 +345,7 @@ impl Stream<'_> {
 }
 
 impl Cursor<'_> {
-    /// Whether the buffer holds four short codes (57 bits ≥ 4 × 12) and
+    /// Whether the buffer holds four short codes (a refill's 56 bits ≥ 4 × 14) and
     /// an output of `len` values has room for them.
     #[inline(always)]
     pub(super) fn can_take_four(&self, len: usize) -> bool {
@@ -441,7 +444,7 @@ impl Code<'_> {
             if c.r.have < MAX {
                 return;
             }
-            // Two codes of at most MAX bits a refill (2 × 22 ≤ 57). Eight
+            // Two codes of at most MAX bits a refill (2 × 22 ≤ 56). Eight
             // short codes in a row: the fast loops take them faster.
             for _ in 0..2 {
                 if c.produced >= out.len() || shorts == 8 {
@@ -538,7 +541,7 @@ pub(super) struct Bits<'a> {
 }
 
 impl Bits<'_> {
-    /// Tops the buffer up to at least 57 bits (fewer at the stream's end,
+    /// Tops the buffer up to at least 56 bits (fewer at the stream's end,
     /// where zeros follow).
     #[inline(always)]
     pub(super) fn refill(&mut self) {

@@ -326,7 +326,7 @@ mod tests {
 
     #[test]
     fn streams_decoded_together_decode_as_each_alone_does_even_when_one_is_damaged() {
-        let (w, h) = (211, 90); // blocks of 32, 32 and 26 rows
+        let (w, h) = (411, 90); // blocks of 32, 32 and 26 rows
         let mut inputs = blocks(w, h, 7);
         assert_eq!(inputs.len(), 3);
         let heights = [32, 32, 26];
@@ -438,9 +438,9 @@ mod tests {
         // level's reach, and past it). Decoded here, not through a reader
         // that could fall back on the `exr` crate's decoder.
         let mut next = crate::testing::xorshift(11);
-        let (w, h) = (257, 64);
+        let (w, h) = (1931, 64);
         let mut longest = 0;
-        for noise_bits in [0u32, 6, 10, 11, 12] {
+        for noise_bits in [0u32, 6, 10, 12, 13, 14] {
             let px: Vec<(f16, f16, f16)> = (0..w * h)
                 .map(|i| {
                     let base = f16::from_f32(1.0 + (i % w) as f32 / w as f32).to_bits();
