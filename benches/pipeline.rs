@@ -282,17 +282,28 @@ fn main() {
             let mut run_fps = vec![Vec::new(); runs.len()];
             let mut other_fps = vec![Vec::new(); runs.len()];
             let mut reports = vec![None; runs.len()];
+            // Each run's PNGs are removed once it is timed, so that every
+            // run writes into the page cache's recycled pages: this VM backs
+            // memory never touched lazily, and a 6 MB PNG written into such
+            // pages took 13 ms against 1 ms into reused ones (docs/bench.md).
+            let done = |dir: &Path| drop(std::fs::remove_dir_all(dir));
             for round in 0..rounds {
-                floor_fps.push(floor_process(&input, &out.path().join(format!("floor{round}")), n));
-                ffmpeg_fps.extend(ffmpeg_process(&input, &out.path().join(format!("ffmpeg{round}")), n));
+                let dir = out.path().join(format!("floor{round}"));
+                floor_fps.push(floor_process(&input, &dir, n));
+                done(&dir);
+                let dir = out.path().join(format!("ffmpeg{round}"));
+                ffmpeg_fps.extend(ffmpeg_process(&input, &dir, n));
+                done(&dir);
                 for (k, (_, effects, quality)) in runs.iter().enumerate() {
                     let dir = out.path().join(format!("run{round}.{k}"));
                     let (fps, report) = run_map(this, &input, &dir, (*effects, *quality), n);
+                    done(&dir);
                     run_fps[k].push(fps);
                     reports[k] = Some(report);
                     if let Some(b) = &other {
                         let dir = out.path().join(format!("other{round}.{k}"));
                         other_fps[k].push(run_map(b, &input, &dir, (*effects, *quality), n).0);
+                        done(&dir);
                     }
                 }
             }

@@ -294,7 +294,9 @@ pub fn render(
         Ok(sf.plan.clone())
     };
     let mut reports =
-        stream(&seq, &out, config, encode, threads, (None, (w, h)), &mut plan_fn, progress, &|_, _| Ok(()))?;
+        stream(&seq, &out, config, encode, threads, (None, (w, h)), &mut plan_fn, progress, &|_, _| {
+            Ok(None)
+        })?;
     for r in &mut reports {
         let sf = plans[&r.frame];
         r.log_mean_cd_m2 = sf.fingerprint_cd_m2;

@@ -204,8 +204,11 @@ impl<'a> Saver<'a> {
     }
 
     /// Streamed frame `i` was written: its report goes to the journal, the
-    /// plan's state after it to the checkpoint.
-    pub(crate) fn frame_written(&self, i: usize, report: &FrameReport) -> Result<()> {
+    /// plan's state after it to the checkpoint. Gives the checkpoint it
+    /// replaced, still open: closing it frees its blocks, which costs a
+    /// millisecond on a file system that discards them, so the pipeline
+    /// leaves that to its workers.
+    pub(crate) fn frame_written(&self, i: usize, report: &FrameReport) -> Result<Option<std::fs::File>> {
         let bad =
             |path: &Path, e: serde_json::Error| Error::StateFile { path: path.into(), reason: e.to_string() };
         let mut line = serde_json::to_vec(report).map_err(|e| bad(&self.files.journal, e))?;
@@ -218,10 +221,10 @@ impl<'a> Saver<'a> {
             m.retain(|&k, _| k > i);
             s
         });
-        let Some(state) = state else { return Ok(()) };
+        let Some(state) = state else { return Ok(None) };
         let c = Checkpoint { written: self.offset + i + 1, state, ..self.head.clone() };
         let bytes = serde_json::to_vec(&c).map_err(|e| bad(&self.files.checkpoint, e))?;
-        crate::output::write_atomic(&self.files.checkpoint, &bytes, report.frame)
+        crate::output::Temporary::write(&self.files.checkpoint, &bytes, report.frame)?.commit()
     }
 }
 

@@ -130,6 +130,10 @@ struct Pools {
     pngs: Recycler<u8>,
     /// The acuity pyramid: three planes a level, up to a dozen levels, per worker.
     pyramid: Recycler<f32>,
+    /// Files the writer's renames replaced, still open: closed by the
+    /// workers, so that freeing their pages is not the writer's serial work
+    /// ([`Temporary::commit`]).
+    replaced: Mutex<Vec<std::fs::File>>,
 }
 
 impl Pools {
@@ -140,6 +144,7 @@ impl Pools {
             codes: Recycler::new(in_flight),
             pngs: Recycler::new(in_flight),
             pyramid: Recycler::new(36 * threads),
+            replaced: Mutex::new(Vec::new()),
         }
     }
 }
@@ -186,6 +191,8 @@ impl Worker<'_> {
     }
 
     fn render_frame(&self, p: Planned, enc_tx: &crossbeam_channel::Sender<Encoded>) -> bool {
+        let replaced = self.pools.replaced.lock().map(|mut r| std::mem::take(&mut *r)).unwrap_or_default();
+        drop(replaced);
         let (size, encode) = (self.size, self.encode);
         let mut times = p.times;
         let t = Instant::now();
@@ -309,8 +316,9 @@ pub fn analyse_frames(
 pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send + 'a;
 
 /// The writer's hook: streamed frame `i` and its report, once its PNG is on
-/// disk (in frame order).
-pub type WrittenFn<'a> = dyn Fn(usize, &FrameReport) -> Result<()> + Sync + 'a;
+/// disk (in frame order); gives the file its own writing replaced, if any,
+/// still open, for the workers to close (see [`Temporary::commit`]).
+pub type WrittenFn<'a> = dyn Fn(usize, &FrameReport) -> Result<Option<std::fs::File>> + Sync + 'a;
 
 /// Returns a frame's planes to `pool` when the last holder lets go (the
 /// planner keeps the last frame for a held frame that may follow);
@@ -373,7 +381,7 @@ pub fn stream(
         drop((dec_tx, read_rx, plan_rx, enc_tx));
         let writer = scope.spawn(move || {
             let sink = Sink { progress, written };
-            write_frames(seq, out, failure, sink, permit_tx, enc_rx)
+            write_frames(seq, (out, &pools.replaced), failure, sink, permit_tx, enc_rx)
         });
         plan_frames(seq, failure, &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
@@ -485,7 +493,7 @@ struct Sink<'a> {
 /// returns its permit and reports progress; gives the frames' reports.
 fn write_frames(
     seq: &Sequence,
-    out: &OutputPattern,
+    (out, replaced): (&OutputPattern, &Mutex<Vec<std::fs::File>>),
     failure: &Failure,
     sink: Sink<'_>,
     permit_tx: Sender<()>,
@@ -500,15 +508,24 @@ fn write_frames(
             let sf = &seq.frames[e.index];
             let path = out.path(sf.number);
             let t = Instant::now();
-            if let Err(err) = e.png.commit() {
-                failure.set(e.index, err);
-                return done;
-            }
+            let old_png = match e.png.commit() {
+                Ok(old) => old,
+                Err(err) => {
+                    failure.set(e.index, err);
+                    return done;
+                }
+            };
             e.report.times.write_ms += ms(t);
             sink.progress.frame_written(sf.number, &path);
-            if let Err(err) = (sink.written)(e.index, &e.report) {
-                failure.set(e.index, err);
-                return done;
+            let old_state = match (sink.written)(e.index, &e.report) {
+                Ok(old) => old,
+                Err(err) => {
+                    failure.set(e.index, err);
+                    return done;
+                }
+            };
+            if let Ok(mut r) = replaced.lock() {
+                r.extend(old_png.into_iter().chain(old_state));
             }
             e.report.times.commit_ms = ms(t);
             done.push(e.report);
