@@ -284,8 +284,8 @@ fn main() {
             let mut reports = vec![None; runs.len()];
             // Each run's PNGs are removed once it is timed, so that every
             // run writes into the page cache's recycled pages: this VM backs
-            // memory never touched lazily, and a 6 MB PNG written into such
-            // pages took 13 ms against 1 ms into reused ones (docs/bench.md).
+            // memory never touched lazily, which made writing a PNG into
+            // fresh pages several times slower (docs/bench.md).
             let done = |dir: &Path| drop(std::fs::remove_dir_all(dir));
             for round in 0..rounds {
                 let dir = out.path().join(format!("floor{round}"));

@@ -205,9 +205,9 @@ impl<'a> Saver<'a> {
 
     /// Streamed frame `i` was written: its report goes to the journal, the
     /// plan's state after it to the checkpoint. Gives the checkpoint it
-    /// replaced, still open: closing it frees its blocks, which costs a
-    /// millisecond on a file system that discards them, so the pipeline
-    /// leaves that to its workers.
+    /// replaced, still open: closing it frees its blocks, slow on a file
+    /// system that discards them, so the pipeline leaves that to its
+    /// workers.
     pub(crate) fn frame_written(&self, i: usize, report: &FrameReport) -> Result<Option<std::fs::File>> {
         let bad =
             |path: &Path, e: serde_json::Error| Error::StateFile { path: path.into(), reason: e.to_string() };

@@ -253,10 +253,10 @@ impl Temporary {
     }
 
     /// Renames the file into place; gives the file it replaced, still open.
-    /// The kernel frees a replaced file's pages when its last link and
-    /// handle go, so whoever drops the handle pays for that (a 6 MB PNG's,
-    /// 1.3 ms): the writer, which renames frames one at a time, leaves it to
-    /// the workers.
+    /// The kernel frees a replaced file's blocks when its last link and
+    /// handle go, so whoever drops the handle pays for that (synchronous on
+    /// a file system that discards freed blocks; docs/bench.md): the
+    /// writer, which renames frames one at a time, leaves it to the workers.
     pub(crate) fn commit(mut self) -> Result<Option<std::fs::File>> {
         let tmp = self.tmp.take().expect("a temporary is committed once");
         match std::fs::rename(&tmp, &self.path) {

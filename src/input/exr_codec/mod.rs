@@ -12,7 +12,7 @@ pub(crate) mod convert;
 mod piz;
 mod zip;
 
-use exr::block::chunk::{Chunk, CompressedBlock};
+use exr::block::chunk::{Chunk, CompressedBlock, CompressedScanLineBlock, CompressedTileBlock};
 use exr::compression::Compression;
 use exr::math::Vec2;
 use exr::meta::attribute::SampleType;
@@ -101,6 +101,31 @@ pub(crate) fn words_per_sample(header: &Header) -> Vec<usize> {
     header.channels.list.iter().map(|c| if c.sample_type == SampleType::F16 { 1 } else { 2 }).collect()
 }
 
+/// A flat chunk of a file: the block it holds (as the `exr` crate names
+/// it, without its bytes) and its compressed bytes.
+pub(crate) struct RawChunk<'a> {
+    pub(crate) block: CompressedBlock,
+    pub(crate) data: &'a [u8],
+}
+
+impl RawChunk<'_> {
+    /// The chunk as the `exr` crate reads it, of part `part` (its bytes copied).
+    pub(crate) fn to_chunk(&self, part: usize) -> Chunk {
+        let compressed_block = match &self.block {
+            CompressedBlock::ScanLine(b) => CompressedBlock::ScanLine(CompressedScanLineBlock {
+                y_coordinate: b.y_coordinate,
+                compressed_pixels_le: self.data.to_vec(),
+            }),
+            CompressedBlock::Tile(t) => CompressedBlock::Tile(CompressedTileBlock {
+                coordinates: t.coordinates,
+                compressed_pixels_le: self.data.to_vec(),
+            }),
+            deep => deep.clone(),
+        };
+        Chunk { layer_index: part, compressed_block }
+    }
+}
+
 /// Whether this module decodes `header`'s blocks (else the `exr` crate does).
 pub(crate) fn handles(header: &Header) -> bool {
     cfg!(target_endian = "little")
@@ -122,7 +147,7 @@ pub(crate) fn handles(header: &Header) -> bool {
 pub(crate) fn decompress<'a>(
     header: &Header,
     u16s: &[usize],
-    chunk: &'a Chunk,
+    chunk: &RawChunk<'a>,
     s: &'a mut BlockScratch,
 ) -> std::result::Result<Block<'a>, &'static str> {
     let Located { position, size, data, stored } = locate(header, chunk)?;
@@ -157,7 +182,7 @@ pub(crate) const PIZ_AT_ONCE: usize = 3;
 pub(crate) fn decompress_many<'a>(
     header: &Header,
     u16s: &[usize],
-    chunks: [&'a Chunk; PIZ_AT_ONCE],
+    chunks: [&RawChunk<'a>; PIZ_AT_ONCE],
     s: &'a mut BlockScratch,
 ) -> Option<[std::result::Result<Block<'a>, &'static str>; PIZ_AT_ONCE]> {
     if header.compression != Compression::PIZ {
@@ -188,17 +213,16 @@ struct Located<'a> {
     stored: bool,
 }
 
-fn locate<'a>(header: &Header, chunk: &'a Chunk) -> std::result::Result<Located<'a>, &'static str> {
-    let indices = header.get_block_data_indices(&chunk.compressed_block).map_err(|_| "block index")?;
+fn locate<'a>(header: &Header, chunk: &RawChunk<'a>) -> std::result::Result<Located<'a>, &'static str> {
+    if !matches!(chunk.block, CompressedBlock::ScanLine(_) | CompressedBlock::Tile(_)) {
+        return Err("deep block");
+    }
+    let indices = header.get_block_data_indices(&chunk.block).map_err(|_| "block index")?;
     let bounds = header.get_absolute_block_pixel_coordinates(indices).map_err(|_| "block bounds")?;
     bounds.validate(Some(header.layer_size)).map_err(|_| "block bounds")?;
     let position = bounds.position.to_usize("block position").map_err(|_| "block position")?;
     let size = bounds.size;
-    let data = match &chunk.compressed_block {
-        CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
-        CompressedBlock::Tile(t) => &t.compressed_pixels_le,
-        _ => return Err("deep block"),
-    };
+    let data = chunk.data;
     let stored = data.len() == size.area() * header.channels.bytes_per_pixel;
     Ok(Located { position, size, data, stored })
 }

@@ -11,13 +11,13 @@ use super::*;
 /// luminance/chroma, or uint samples. Blocks of other parts and of smaller
 /// mip levels are skipped unread.
 pub(super) fn read_blocks(
-    bytes: &[u8],
+    file: ExrBytes<'_>,
     cand: &Candidate,
-    header: &exr::meta::header::Header,
     pool: Buffers<'_, f32>,
     want_alpha: bool,
     early: Option<ArrivalStart<'_>>,
 ) -> Option<std::result::Result<Planes, String>> {
+    let header = &file.meta.headers[cand.part];
     let colour: &[&str] = match cand.kind {
         Kind::Rgb => &["R", "G", "B"],
         Kind::Lum => &["Y"],
@@ -55,7 +55,7 @@ pub(super) fn read_blocks(
     let early = early
         .filter(|e| scanlines && colour.len() == 3 && e.rows.start(w, h, e.colour, e.nits_per_unit))
         .map(|e| e.rows);
-    let decoded = decode_blocks(bytes, cand.part, header, &target, (&mut planes, &mut written), early);
+    let decoded = decode_blocks(file, cand.part, &target, (&mut planes, &mut written), early);
     if let Err(e) = decoded {
         for p in planes {
             pool.give(p);
@@ -78,25 +78,30 @@ pub(super) fn read_blocks(
     Some(Ok((rgb, alpha)))
 }
 
+/// An OpenEXR file's bytes, its headers, and where its offset tables start.
+#[derive(Clone, Copy)]
+pub(super) struct ExrBytes<'a> {
+    pub(super) bytes: &'a [u8],
+    pub(super) meta: &'a exr::meta::MetaData,
+    pub(super) headers_end: usize,
+}
+
 /// Decodes part `part`'s full-resolution blocks into `planes` (channel `i`
 /// of the part goes to plane `target[i].0`, half if `target[i].1`), marking
 /// in `written` (plane-major, one flag a row) the scanline rows it wrote.
 /// Returns how many chunks eyetone's decoders took and how many the `exr`
 /// crate's.
 pub(super) fn decode_blocks(
-    bytes: &[u8],
+    file: ExrBytes<'_>,
     part: usize,
-    header: &exr::meta::header::Header,
     target: &[Option<(usize, bool)>],
     (planes, written): (&mut [Vec<f32>], &mut [bool]),
     early: Option<&dyn crate::input::RowsOnArrival>,
 ) -> std::result::Result<(usize, usize), String> {
+    let header = &file.meta.headers[part];
     let (w, h) = (header.layer_size.x(), header.layer_size.y());
     let scanlines = matches!(header.blocks, exr::meta::BlockDescription::ScanLines);
-    use exr::block::reader::ChunksReader as _;
-    let mut chunks = exr::block::read(std::io::Cursor::new(bytes), false)
-        .and_then(|r| r.filter_chunks(false, |_, _, block| block.layer == part && block.level == Vec2(0, 0)))
-        .map_err(|e| e.to_string())?;
+    let chunks = super::chunks::part_chunks(file.bytes, file.headers_end, file.meta, part)?;
     let mut put = PlaneWriter { target, planes, written, size: (w, h), scanlines, early, calibrated: 0 };
     // Ours where it reads the block exactly, else the `exr` crate's.
     let fast = crate::input::exr_codec::handles(header);
@@ -106,47 +111,39 @@ pub(super) fn decode_blocks(
     thread_local! {
         static SCRATCH: std::cell::RefCell<crate::input::exr_codec::BlockScratch> = Default::default();
     }
-    use crate::input::exr_codec::PIZ_AT_ONCE;
+    use crate::input::exr_codec::{decompress, decompress_many, PIZ_AT_ONCE};
     let groups = fast && header.compression == exr::compression::Compression::PIZ;
+    let mut theirs_of = |put: &mut PlaneWriter<'_>, chunk: &crate::input::exr_codec::RawChunk<'_>| {
+        theirs += 1;
+        put.by_the_exr_crate(chunk.to_chunk(part), file.meta, &header.channels)
+    };
     SCRATCH.with_borrow_mut(|scratch| {
-        let mut group: Vec<exr::block::chunk::Chunk> = Vec::with_capacity(PIZ_AT_ONCE);
-        loop {
-            // PIZ blocks several at a time (their Huffman streams overlap).
-            group.clear();
-            for chunk in chunks.by_ref().take(if groups { PIZ_AT_ONCE } else { 1 }) {
-                group.push(chunk.map_err(|e| e.to_string())?);
-            }
-            if group.is_empty() {
-                break;
-            }
-            if let Ok(many) = <&[_; PIZ_AT_ONCE]>::try_from(&group[..]) {
+        // PIZ blocks several at a time (their Huffman streams overlap).
+        for group in chunks.chunks(if groups { PIZ_AT_ONCE } else { 1 }) {
+            if let Ok(many) = <&[_; PIZ_AT_ONCE]>::try_from(group) {
                 let many = many.each_ref();
-                if let Some(blocks) = crate::input::exr_codec::decompress_many(header, &u16s, many, scratch) {
+                if let Some(blocks) = decompress_many(header, &u16s, many, scratch) {
                     for (block, chunk) in blocks.into_iter().zip(many) {
                         match block {
                             Ok(b) => {
                                 put.block(&b, &u16s)?;
                                 ours += 1;
                             }
-                            Err(_) => {
-                                put.by_the_exr_crate(chunk.clone(), chunks.meta_data(), &header.channels)?;
-                                theirs += 1;
-                            }
+                            Err(_) => theirs_of(&mut put, chunk)?,
                         }
                     }
                     continue;
                 }
             }
-            for chunk in group.drain(..) {
+            for chunk in group {
                 if fast {
-                    if let Ok(b) = crate::input::exr_codec::decompress(header, &u16s, &chunk, scratch) {
+                    if let Ok(b) = decompress(header, &u16s, chunk, scratch) {
                         put.block(&b, &u16s)?;
                         ours += 1;
                         continue;
                     }
                 }
-                put.by_the_exr_crate(chunk, chunks.meta_data(), &header.channels)?;
-                theirs += 1;
+                theirs_of(&mut put, chunk)?;
             }
         }
         Ok::<(), String>(())

@@ -26,7 +26,9 @@ mod guards;
 use guards::{check_chunk_sizes, check_dwa_chunks};
 
 mod blocks;
-use blocks::{luminance_chroma_to_rgb, read_blocks, ArrivalStart};
+use blocks::{luminance_chroma_to_rgb, read_blocks, ArrivalStart, ExrBytes};
+
+mod chunks;
 
 /// Decodes an OpenEXR file.
 pub(super) fn read(file: &DecodeJob<'_>) -> Result<Pixels> {
@@ -52,13 +54,14 @@ pub(super) fn read(file: &DecodeJob<'_>) -> Result<Pixels> {
         colour: &colour,
         nits_per_unit: calibration.nits_per_unit,
     });
-    let (data, alpha, size, origin) = match read_blocks(bytes, &cand, header, pool, want_alpha, early) {
-        Some(planes) => {
-            let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
-            (rgb, alpha, header.layer_size, header.own_attributes.layer_position)
-        }
-        None => read_image(bytes, &cand, &colour.primaries, pool, want_alpha).map_err(err)?,
-    };
+    let (data, alpha, size, origin) =
+        match read_blocks(ExrBytes { bytes, meta: &meta, headers_end }, &cand, pool, want_alpha, early) {
+            Some(planes) => {
+                let (rgb, alpha) = planes.map_err(|e| err(format!("cannot decode pixels: {e}")))?;
+                (rgb, alpha, header.layer_size, header.own_attributes.layer_position)
+            }
+            None => read_image(bytes, &cand, &colour.primaries, pool, want_alpha).map_err(err)?,
+        };
     // Place the data window inside the display window (usually they coincide
     // and the planes are taken as they are).
     let ox = origin.x() as i64 - display.position.x() as i64;

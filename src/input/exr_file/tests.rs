@@ -5,20 +5,26 @@ use super::*;
 use crate::input::ReadOptions;
 use std::path::Path;
 
+/// A file's headers and where they end (its offset tables start).
+fn meta_of(bytes: &[u8]) -> Option<(exr::meta::MetaData, usize)> {
+    let mut cursor = std::io::Cursor::new(bytes);
+    let meta = exr::meta::MetaData::read_from_buffered(&mut cursor, false).ok()?;
+    Some((meta, cursor.position() as usize))
+}
+
 /// Both decoders on one file: the block decoder must give the image
 /// reader's planes bit for bit, or fail where it fails (a decoder panic,
 /// which `decode_frame` catches, counts as failing). `None` when the file
 /// is not one the block decoder takes.
 fn compare(bytes: &[u8]) -> Option<bool> {
     use std::panic::{catch_unwind, AssertUnwindSafe};
-    let meta = catch_unwind(|| exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false))
-        .ok()?
-        .ok()?;
+    let (meta, headers_end) = catch_unwind(|| meta_of(bytes)).ok()??;
     let cand = choose(&candidates(&meta), None)?;
     let header = &meta.headers[cand.part];
     let pool = Buffers::FRESH;
     let panicked = || "decoder panicked".to_string();
-    let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(bytes, &cand, header, pool, true, None)))
+    let file = ExrBytes { bytes, meta: &meta, headers_end };
+    let fast = catch_unwind(AssertUnwindSafe(|| read_blocks(file, &cand, pool, true, None)))
         .unwrap_or_else(|_| Some(Err(panicked())))?;
     let general =
         catch_unwind(AssertUnwindSafe(|| read_image(bytes, &cand, &Chromaticities::REC709, pool, true)))
@@ -179,9 +185,10 @@ fn recycled_planes_never_leak_old_pixels() {
     let first = bytes[table..table + 8].to_vec();
     bytes[table + 8..table + 16].copy_from_slice(&first);
     let decode = |pool: Buffers<'_, f32>| {
-        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false).unwrap();
+        let (meta, headers_end) = meta_of(&bytes).unwrap();
         let cand = choose(&candidates(&meta), None).unwrap();
-        read_blocks(&bytes, &cand, &meta.headers[cand.part], pool, true, None).unwrap().unwrap().0
+        let file = ExrBytes { bytes: &bytes, meta: &meta, headers_end };
+        read_blocks(file, &cand, pool, true, None).unwrap().unwrap().0
     };
     let dirty = crate::buffers::Recycler::new(8);
     for _ in 0..8 {
@@ -251,7 +258,7 @@ fn block_decoder_equals_the_image_reader_on_the_corpus() {
 /// Chunks of `bytes`' chosen part decoded by eyetone's decoders and by
 /// the `exr` crate's (None: not a file of the block decoder).
 fn decoders_taken(bytes: &[u8]) -> Option<(usize, usize, exr::compression::Compression)> {
-    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).ok()?;
+    let (meta, headers_end) = meta_of(bytes)?;
     let cand = choose(&candidates(&meta), None)?;
     let header = &meta.headers[cand.part];
     let n = header.channels.list.len();
@@ -260,7 +267,8 @@ fn decoders_taken(bytes: &[u8]) -> Option<(usize, usize, exr::compression::Compr
         (0..n).map(|i| Some((i, header.channels.list[i].sample_type == SampleType::F16))).collect();
     let mut planes = vec![vec![0.0f32; w * h]; n];
     let mut written = vec![false; n * h];
-    let got = decode_blocks(bytes, cand.part, header, &target, (&mut planes, &mut written), None).ok()?;
+    let file = ExrBytes { bytes, meta: &meta, headers_end };
+    let got = decode_blocks(file, cand.part, &target, (&mut planes, &mut written), None).ok()?;
     Some((got.0, got.1, header.compression))
 }
 
