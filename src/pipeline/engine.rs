@@ -19,7 +19,7 @@ use crate::stats::{Analyser, FrameStats};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::BTreeMap;
 use std::io::Read as _;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -367,12 +367,14 @@ pub fn stream(
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let pools = Pools::new(in_flight, threads);
+    let kinds = ReadKinds((0..n).map(|_| AtomicU8::new(0)).collect());
     let read = config.read.for_run(memory);
     let worker = Worker { seq, out, read, encode, size, rows, analyser, failure: &failure, pools: &pools };
     let mut reports: Vec<FrameReport> = Vec::new();
     std::thread::scope(|scope| {
         let (worker, failure, pools) = (&worker, &failure, &pools);
-        scope.spawn(move || read_files(seq, failure, progress, &pools.files, permit_rx, read_tx));
+        let kinds = &kinds;
+        scope.spawn(move || read_files(seq, (failure, kinds), progress, &pools.files, permit_rx, read_tx));
         for _ in 0..threads {
             let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
             let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
@@ -383,7 +385,7 @@ pub fn stream(
             let sink = Sink { progress, written };
             write_frames(seq, (out, &pools.replaced), failure, sink, permit_tx, enc_rx)
         });
-        plan_frames(seq, failure, &pools.planes, dec_rx, plan_tx, plan);
+        plan_frames(seq, (failure, kinds), &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
     });
 
@@ -401,7 +403,7 @@ pub fn stream(
 /// for a permit before each, so no more frames are in flight than permits.
 fn read_files(
     seq: &Sequence,
-    failure: &Failure,
+    (failure, kinds): (&Failure, &ReadKinds),
     progress: &dyn Progress,
     files: &Recycler<u8>,
     permit_rx: Receiver<()>,
@@ -427,7 +429,9 @@ fn read_files(
         if let Err(e) = std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
             return failure.set(index, Error::io(path, e));
         }
-        let work = if last.as_ref().is_some_and(|l| **l == bytes) {
+        let repeat = last.as_ref().is_some_and(|l| **l == bytes);
+        kinds.read(index, repeat);
+        let work = if repeat {
             files.give(bytes);
             Fetched::Repeat { index }
         } else {
@@ -480,6 +484,22 @@ fn work(
         if !go_on {
             break;
         }
+    }
+}
+
+/// What the reader found each frame to be, for the planner, which holds the
+/// last decoded frame's planes for a repeat of it: 0 not read yet, 1
+/// decoded, 2 a repeat.
+struct ReadKinds(Vec<AtomicU8>);
+
+impl ReadKinds {
+    fn read(&self, index: usize, repeat: bool) {
+        self.0[index].store(if repeat { 2 } else { 1 }, Ordering::Release);
+    }
+
+    /// Frame `index` was read and is not a repeat (past the end: none follows).
+    fn decoded(&self, index: usize) -> bool {
+        self.0.get(index).is_none_or(|k| k.load(Ordering::Acquire) == 1)
     }
 }
 
@@ -544,7 +564,7 @@ fn write_frames(
 /// and statistics (with its own number).
 fn plan_frames(
     seq: &Sequence,
-    failure: &Failure,
+    (failure, kinds): (&Failure, &ReadKinds),
     planes: &Recycler<f32>,
     dec_rx: Receiver<Analysed>,
     plan_tx: Sender<Planned>,
@@ -581,6 +601,13 @@ fn plan_frames(
             times.plan_ms = ms(t);
             if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
                 recycle(old, planes);
+            }
+            // Held only for a repeat of it: a frame after it read and not
+            // a repeat lets its planes go back once it is rendered.
+            if kinds.decoded(next_plan + 1) {
+                if let Some((old, _)) = last.take() {
+                    recycle(old, planes);
+                }
             }
             if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
                 return;
