@@ -23,6 +23,9 @@ use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+mod serial;
+use serial::{plan_frames, read_files, write_frames, ReadKinds, Sink};
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -317,7 +320,7 @@ pub type PlanFn<'a> = dyn FnMut(usize, &FrameStats) -> Result<FramePlan> + Send 
 
 /// The writer's hook: streamed frame `i` and its report, once its PNG is on
 /// disk (in frame order); gives the file its own writing replaced, if any,
-/// still open, for the workers to close (see [`Temporary::commit`]).
+/// still open, for the workers to close (its blocks are freed then).
 pub type WrittenFn<'a> = dyn Fn(usize, &FrameReport) -> Result<Option<std::fs::File>> + Sync + 'a;
 
 /// Returns a frame's planes to `pool` when the last holder lets go (the
@@ -367,7 +370,7 @@ pub fn stream(
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
     let (enc_tx, enc_rx) = bounded::<Encoded>(in_flight);
     let pools = Pools::new(in_flight, threads);
-    let kinds = ReadKinds((0..n).map(|_| AtomicU8::new(0)).collect());
+    let kinds = ReadKinds::new(n);
     let read = config.read.for_run(memory);
     let worker = Worker { seq, out, read, encode, size, rows, analyser, failure: &failure, pools: &pools };
     let mut reports: Vec<FrameReport> = Vec::new();
@@ -396,55 +399,6 @@ pub fn stream(
         return Err(SequenceError::Incomplete { written: reports.len(), total: n }.into());
     }
     Ok(reports)
-}
-
-/// The reader: one file at a time, in order, each compared with the one
-/// before (a byte-identical file is a held frame: not decoded again). Waits
-/// for a permit before each, so no more frames are in flight than permits.
-fn read_files(
-    seq: &Sequence,
-    (failure, kinds): (&Failure, &ReadKinds),
-    progress: &dyn Progress,
-    files: &Recycler<u8>,
-    permit_rx: Receiver<()>,
-    read_tx: Sender<Fetched>,
-) {
-    let mut last: Option<Arc<Vec<u8>>> = None;
-    for index in 0..seq.frames.len() {
-        loop {
-            match permit_rx.recv_timeout(Duration::from_millis(50)) {
-                Ok(()) => break,
-                Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
-                Err(_) => return,
-            }
-        }
-        if failure.cancelled() {
-            return;
-        }
-        if progress.cancelled() {
-            return failure.set(index, Error::Cancelled);
-        }
-        let path = &seq.frames[index].path;
-        let mut bytes = files.take();
-        if let Err(e) = std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)) {
-            return failure.set(index, Error::io(path, e));
-        }
-        let repeat = last.as_ref().is_some_and(|l| **l == bytes);
-        kinds.read(index, repeat);
-        let work = if repeat {
-            files.give(bytes);
-            Fetched::Repeat { index }
-        } else {
-            let bytes = Arc::new(bytes);
-            if let Some(old) = last.replace(bytes.clone()).and_then(Arc::into_inner) {
-                files.give(old);
-            }
-            Fetched::Bytes { index, bytes }
-        };
-        if read_tx.send(work).is_err() {
-            return;
-        }
-    }
 }
 
 /// A worker: takes the next job, a planned frame to render and encode
@@ -483,139 +437,6 @@ fn work(
         };
         if !go_on {
             break;
-        }
-    }
-}
-
-/// What the reader found each frame to be, for the planner, which holds the
-/// last decoded frame's planes for a repeat of it: 0 not read yet, 1
-/// decoded, 2 a repeat.
-struct ReadKinds(Vec<AtomicU8>);
-
-impl ReadKinds {
-    fn read(&self, index: usize, repeat: bool) {
-        self.0[index].store(if repeat { 2 } else { 1 }, Ordering::Release);
-    }
-
-    /// Frame `index` was read and is not a repeat (past the end: none follows).
-    fn decoded(&self, index: usize) -> bool {
-        self.0.get(index).is_none_or(|k| k.load(Ordering::Acquire) == 1)
-    }
-}
-
-/// Who hears of each frame written: the progress bar and the writer's hook.
-struct Sink<'a> {
-    progress: &'a dyn Progress,
-    written: &'a WrittenFn<'a>,
-}
-
-/// The writer: puts written frames back in order, renames each into place,
-/// returns its permit and reports progress; gives the frames' reports.
-fn write_frames(
-    seq: &Sequence,
-    (out, replaced): (&OutputPattern, &Mutex<Vec<std::fs::File>>),
-    failure: &Failure,
-    sink: Sink<'_>,
-    permit_tx: Sender<()>,
-    enc_rx: Receiver<Encoded>,
-) -> Vec<FrameReport> {
-    let mut pending: BTreeMap<usize, Encoded> = BTreeMap::new();
-    let mut next_write = 0usize;
-    let mut done = Vec::with_capacity(seq.frames.len());
-    for e in enc_rx.iter() {
-        pending.insert(e.index, e);
-        while let Some(mut e) = pending.remove(&next_write) {
-            let sf = &seq.frames[e.index];
-            let path = out.path(sf.number);
-            let t = Instant::now();
-            let old_png = match e.png.commit() {
-                Ok(old) => old,
-                Err(err) => {
-                    failure.set(e.index, err);
-                    return done;
-                }
-            };
-            e.report.times.write_ms += ms(t);
-            sink.progress.frame_written(sf.number, &path);
-            let old_state = match (sink.written)(e.index, &e.report) {
-                Ok(old) => old,
-                Err(err) => {
-                    failure.set(e.index, err);
-                    return done;
-                }
-            };
-            if let Ok(mut r) = replaced.lock() {
-                r.extend(old_png.into_iter().chain(old_state));
-            }
-            e.report.times.commit_ms = ms(t);
-            done.push(e.report);
-            next_write += 1;
-            let _ = permit_tx.send(());
-        }
-        if failure.cancelled() {
-            break;
-        }
-    }
-    done
-}
-
-/// The planner, on the calling thread: puts decoded frames back in order
-/// and plans each. A repeated frame takes the frame before's decoded planes
-/// and statistics (with its own number).
-fn plan_frames(
-    seq: &Sequence,
-    (failure, kinds): (&Failure, &ReadKinds),
-    planes: &Recycler<f32>,
-    dec_rx: Receiver<Analysed>,
-    plan_tx: Sender<Planned>,
-    plan: &mut PlanFn<'_>,
-) {
-    let mut pending: BTreeMap<usize, Analysed> = BTreeMap::new();
-    let mut next_plan = 0usize;
-    let mut last: Option<(Arc<Frame>, FrameStats)> = None;
-    for d in dec_rx.iter() {
-        pending.insert(d.index(), d);
-        while let Some(d) = pending.remove(&next_plan) {
-            let (frame, stats, times) = match d {
-                Analysed::Frame { frame, stats, times, .. } => (frame, *stats, times),
-                Analysed::Repeat { index } => {
-                    let Some((frame, prev)) = &last else {
-                        let e = Error::Stage {
-                            path: seq.frames[index].path.clone(),
-                            frame: FrameLabel(seq.frames[index].number),
-                            stage: "plan",
-                            reason: "a repeated frame came before any decoded one".into(),
-                        };
-                        return failure.set(index, e);
-                    };
-                    let stats = FrameStats { number: seq.frames[index].number, ..prev.clone() };
-                    (frame.clone(), stats, StageTimes { repeat: true, ..Default::default() })
-                }
-            };
-            let t = Instant::now();
-            let plan = match guarded("plan", &seq.frames[next_plan], || plan(next_plan, &stats)) {
-                Ok(p) => p,
-                Err(e) => return failure.set(next_plan, e),
-            };
-            let mut times = times;
-            times.plan_ms = ms(t);
-            if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
-                recycle(old, planes);
-            }
-            // Held only for a repeat of it: a frame after it read and not
-            // a repeat lets its planes go back once it is rendered.
-            if kinds.decoded(next_plan + 1) {
-                if let Some((old, _)) = last.take() {
-                    recycle(old, planes);
-                }
-            }
-            if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
-                return;
-            }
-            next_plan += 1;
-        }
-        if failure.cancelled() {
-            return;
         }
     }
 }
