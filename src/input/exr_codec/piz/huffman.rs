@@ -119,6 +119,10 @@ pub(super) fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     }
     // Longer codes: a range per length, the first length whose range holds
     // the stream's next bits is the code's (the code is prefix-free).
+    let weight = |l: usize| count[l] as f64 * (-(l as f64)).exp2();
+    let all: f64 = (1..=58).map(weight).sum();
+    let long: f64 = (TABLE_BITS as usize + 1..=58).map(weight).sum();
+    s.long_share = if all > 0.0 { long / all } else { 0.0 };
     s.long_lengths.clear();
     let mut slot = [0usize; 59];
     let mut start = 0;

@@ -43,6 +43,9 @@ pub(crate) struct PizScratch {
     /// The second-level tables: per entry `length << 24 | symbol`, 0 for a
     /// code longer than the table reaches (found by `long_lengths`).
     subs: Vec<u32>,
+    /// The share of the block's codes longer than the direct table's
+    /// (each code weighed by how often it is met, `2^-length`).
+    long_share: f64,
 }
 
 impl Default for PizScratch {
@@ -59,6 +62,7 @@ impl Default for PizScratch {
             long_lengths: Vec::new(),
             sub: Box::new([0; 1 << TABLE_BITS]),
             subs: Vec::new(),
+            long_share: 0.0,
         }
     }
 }
@@ -77,9 +81,16 @@ pub(crate) fn decompress<'a>(
     Ok(finish(u16s, size, block.max_value, s))
 }
 
+/// Above this share of long codes in any of them, blocks' streams are
+/// decoded one after another, not interleaved: each long code takes its
+/// stream out of the shared four-code loop, and with three streams one of
+/// them nearly always has (docs/bench.md).
+const LONG_SHARE_TO_INTERLEAVE: f64 = 0.02;
+
 /// `N` blocks as [`decompress`] decodes each, their Huffman streams in
 /// one loop: a stream's symbols wait on each other (each code's length
 /// says where the next starts), independent streams overlap in the CPU.
+/// Noisy blocks (many long codes) are decoded one after another.
 pub(crate) fn decompress_many<'a, const N: usize>(
     inputs: [&[u8]; N],
     u16s: &[usize],
@@ -88,7 +99,8 @@ pub(crate) fn decompress_many<'a, const N: usize>(
 ) -> [Result<Values<'a>>; N] {
     let prepared: Vec<Result<Prepared<'_>>> =
         s.iter_mut().zip(inputs).zip(sizes).map(|((s, input), size)| prepare(input, u16s, size, s)).collect();
-    let decoded: [Result<()>; N] = if prepared.iter().all(|p| p.is_ok()) {
+    let together = s.iter().all(|s| s.long_share <= LONG_SHARE_TO_INTERLEAVE);
+    let decoded: [Result<()>; N] = if together && prepared.iter().all(|p| p.is_ok()) {
         let streams: Vec<Stream<'_>> =
             s.iter_mut().zip(&prepared).filter_map(|(s, p)| Some(p.as_ref().ok()?.stream(s))).collect();
         match <[Stream<'_>; N]>::try_from(streams) {
@@ -369,6 +381,8 @@ mod tests {
         let mut s = PizScratch::default();
         let block = prepare(&inputs[0], &[1, 1, 1], (w, 32), &mut s).unwrap();
         assert!(!s.long_lengths.is_empty(), "codes longer than {TABLE_BITS} bits");
+        // Few long codes: these blocks take the interleaved loop.
+        assert!(s.long_share <= LONG_SHARE_TO_INTERLEAVE, "long codes {}", s.long_share);
         let rlc = block.rlc;
         assert!(s.coded.iter().any(|&(sym, _)| sym == rlc), "a run-length code");
         // Every pair and every triple, through the same scratch memory.
@@ -440,6 +454,7 @@ mod tests {
         let mut next = crate::testing::xorshift(11);
         let (w, h) = (1931, 64);
         let mut longest = 0;
+        let (mut alone, mut shares) = (Vec::new(), Vec::new());
         for noise_bits in [0u32, 6, 10, 12, 13, 14] {
             let px: Vec<(f16, f16, f16)> = (0..w * h)
                 .map(|i| {
@@ -470,8 +485,31 @@ mod tests {
                     .collect();
                 assert!(got == want, "noise of {noise_bits} bits, block {b}");
                 longest = longest.max(s.long_lengths.last().map_or(0, |l| l.0));
+                let share = s.long_share;
+                alone.push((got, share));
+            }
+            // The two blocks together, interleaved or (noisy) one by one.
+            let blocks = piz_blocks(w, h, &px);
+            let mut s: [PizScratch; 2] = Default::default();
+            let [s0, s1] = &mut s;
+            if let [a, b] = &blocks[..] {
+                if a.len() < w * 32 * 6 && b.len() < w * 32 * 6 {
+                    let both = decompress_many([a, b], &[1, 1, 1], [(w, 32), (w, 32)], [s0, s1]);
+                    let halves = both.map(|r| match r.unwrap() {
+                        Values::Indexed(v, values) => {
+                            v.iter().map(|&i| values[i as usize].to_bits()).collect::<Vec<u32>>()
+                        }
+                        Values::Words(_) => panic!("half channels come indexed"),
+                    });
+                    let n = alone.len();
+                    assert!(halves[0] == alone[n - 2].0 && halves[1] == alone[n - 1].0, "noise {noise_bits}");
+                    shares.push(alone[n - 2].1.max(alone[n - 1].1));
+                }
             }
         }
         assert!(longest > TABLE_BITS as u64 + 2, "codes of up to {longest} bits");
+        // Both ways of decoding blocks together ran.
+        assert!(shares.iter().any(|&s| s <= LONG_SHARE_TO_INTERLEAVE), "{shares:?}");
+        assert!(shares.iter().any(|&s| s > LONG_SHARE_TO_INTERLEAVE), "{shares:?}");
     }
 }
