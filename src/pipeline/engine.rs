@@ -1,7 +1,8 @@
 //! The thread engine under `map` and the farm's `render`: a reader, one
 //! pool of workers for decoding and rendering, the planner on the calling
 //! thread and an in-order writer, joined by bounded channels, with a fixed
-//! pool of permits (one per frame in flight) that keeps memory flat.
+//! pool of permits (one per frame in flight) and a smaller one for the
+//! frames read ahead of the planner (one a worker), which keep memory flat.
 
 use super::fault::{fault, guarded};
 use super::Progress;
@@ -365,6 +366,13 @@ pub fn stream(
     for _ in 0..in_flight {
         let _ = permit_tx.send(());
     }
+    // Frames read but not yet planned: one a worker. More let the workers
+    // decode past a slow frame, each holding its planes while it waits.
+    let ahead = threads.min(in_flight);
+    let (ahead_tx, ahead_rx) = bounded::<()>(ahead);
+    for _ in 0..ahead {
+        let _ = ahead_tx.send(());
+    }
     let (read_tx, read_rx) = bounded::<Fetched>(in_flight);
     let (dec_tx, dec_rx) = bounded::<Analysed>(in_flight);
     let (plan_tx, plan_rx) = bounded::<Planned>(in_flight);
@@ -377,7 +385,9 @@ pub fn stream(
     std::thread::scope(|scope| {
         let (worker, failure, pools) = (&worker, &failure, &pools);
         let kinds = &kinds;
-        scope.spawn(move || read_files(seq, (failure, kinds), progress, &pools.files, permit_rx, read_tx));
+        scope.spawn(move || {
+            read_files(seq, (failure, kinds), progress, &pools.files, (permit_rx, ahead_rx), read_tx)
+        });
         for _ in 0..threads {
             let (read_rx, plan_rx) = (read_rx.clone(), plan_rx.clone());
             let (dec_tx, enc_tx) = (dec_tx.clone(), enc_tx.clone());
@@ -388,7 +398,7 @@ pub fn stream(
             let sink = Sink { progress, written };
             write_frames(seq, (out, &pools.replaced), failure, sink, permit_tx, enc_rx)
         });
-        plan_frames(seq, (failure, kinds), &pools.planes, dec_rx, plan_tx, plan);
+        plan_frames(seq, (failure, kinds, ahead_tx), &pools.planes, dec_rx, plan_tx, plan);
         reports = writer.join().unwrap_or_default();
     });
 

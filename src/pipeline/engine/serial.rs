@@ -13,17 +13,22 @@ pub(super) fn read_files(
     (failure, kinds): (&Failure, &ReadKinds),
     progress: &dyn Progress,
     files: &Recycler<u8>,
-    permit_rx: Receiver<()>,
+    (permit_rx, ahead_rx): (Receiver<()>, Receiver<()>),
     read_tx: Sender<Fetched>,
 ) {
     let mut last: Option<Arc<Vec<u8>>> = None;
+    // A permit for the frame in flight, a place among those read ahead of
+    // the planner.
+    let wait = |rx: &Receiver<()>| loop {
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(()) => return true,
+            Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
+            Err(_) => return false,
+        }
+    };
     for index in 0..seq.frames.len() {
-        loop {
-            match permit_rx.recv_timeout(Duration::from_millis(50)) {
-                Ok(()) => break,
-                Err(RecvTimeoutError::Timeout) if !failure.cancelled() => continue,
-                Err(_) => return,
-            }
+        if !wait(&permit_rx) || !wait(&ahead_rx) {
+            return;
         }
         if failure.cancelled() {
             return;
@@ -136,7 +141,7 @@ pub(super) fn write_frames(
 /// and statistics (with its own number).
 pub(super) fn plan_frames(
     seq: &Sequence,
-    (failure, kinds): (&Failure, &ReadKinds),
+    (failure, kinds, ahead_tx): (&Failure, &ReadKinds, Sender<()>),
     planes: &Recycler<f32>,
     dec_rx: Receiver<Analysed>,
     plan_tx: Sender<Planned>,
@@ -184,6 +189,7 @@ pub(super) fn plan_frames(
             if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
                 return;
             }
+            let _ = ahead_tx.send(());
             next_plan += 1;
         }
         if failure.cancelled() {
