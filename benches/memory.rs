@@ -1,6 +1,9 @@
 //! Peak memory and run time of `eyetone map` (the binary, one process per
 //! run, default options) against sequence length and resolution. Peak memory
 //! is the child's maximum resident set from `wait4`. Prints a Markdown table.
+//! Then noisy 4K PIZ frames (render noise 2.0, about 82 % of raw): three
+//! runs of 24 frames and one of 240 (the 24 ten times over); exits 1 unless
+//! the long run peaks within 10 % of the short runs' median.
 //!
 //! `cargo bench --bench memory` (`EYETONE_BENCH_LONG`, default 500 frames).
 
@@ -55,5 +58,42 @@ fn main() {
                 len as f64 / s
             );
         }
+    }
+    flat_over_length();
+}
+
+/// The 4K noisy PIZ check: a run of 240 frames peaks within 10 % of a run of 24.
+fn flat_over_length() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    common::make_frames_with_noise(dir.path(), 3840, 2160, 24, Compression::PIZ, 2.0);
+    // 240 frames: the 24 in order, ten times (consecutive frames differ, so
+    // none is a repeat).
+    let long = dir.path().join("long");
+    std::fs::create_dir(&long).expect("folder");
+    for i in 0..240 {
+        let from = dir.path().join(format!("f.{:04}.exr", i % 24 + 1));
+        std::os::unix::fs::symlink(from, long.join(format!("f.{:04}.exr", i + 1))).expect("link");
+    }
+    let map = |input: &std::path::Path| {
+        let out = tempfile::tempdir().expect("tempdir");
+        let output = out.path().join("m.%04d.png").to_string_lossy().to_string();
+        run(&["map", &input.join("f.%04d.exr").to_string_lossy(), "-o", &output, "-q"])
+    };
+    let mut short: Vec<f64> = (0..3).map(|_| map(dir.path()).1).collect();
+    let (s, long_rss) = map(&long);
+    let median = common::median(&mut short);
+    println!("\n| 3840x2160 noisy PIZ | frames | peak RSS MiB |");
+    println!("|---|---|---|");
+    println!(
+        "| three runs | 24 | {} (median {median:.0}) |",
+        short.iter().map(|r| format!("{r:.0}")).collect::<Vec<_>>().join(", ")
+    );
+    println!("| one run, {s:.0} s | 240 | {long_rss:.0} ({:+.1} %) |", 100.0 * (long_rss / median - 1.0));
+    if long_rss > 1.10 * median {
+        eprintln!(
+            "the 240-frame run peaks {:.0} % over the 24-frame runs' median",
+            100.0 * (long_rss / median - 1.0)
+        );
+        std::process::exit(1);
     }
 }
