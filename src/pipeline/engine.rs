@@ -450,3 +450,63 @@ fn work(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::{probe_frame, Sequence};
+    use crate::plan::Planner;
+    use std::sync::atomic::AtomicUsize;
+
+    /// Counts the frames the reader is about to read (it asks before each).
+    struct Reads(AtomicUsize);
+
+    impl Progress for Reads {
+        fn cancelled(&self) -> bool {
+            self.0.fetch_add(1, Ordering::SeqCst);
+            false
+        }
+    }
+
+    #[test]
+    fn the_reader_stays_a_frame_a_worker_ahead_of_the_planner() {
+        let input = concat!(env!("CARGO_MANIFEST_DIR"), "/sequences/noisy-static/frame.%04d.exr");
+        let seq = Sequence::discover(input, None, false).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let out =
+            OutputPattern::parse(&dir.path().join("f.%04d.png").to_string_lossy(), seq.frames.len()).unwrap();
+        let config = Config::default();
+        let first = probe_frame(&seq.frames[0].path, seq.frames[0].number, &config.read).unwrap();
+        let analyser = Analyser::new(first.width, first.height, config.fov_deg);
+        let mut planner = Planner::new(&config, analyser.view.clone());
+        let (reads, before_first_plan) = (Reads(AtomicUsize::new(0)), AtomicUsize::new(0));
+        let threads = 2;
+        let mut plan = |i: usize, stats: &FrameStats| {
+            if i == 0 {
+                // Time for the reader to read all it may before a frame is planned.
+                std::thread::sleep(Duration::from_millis(300));
+                before_first_plan.store(reads.0.load(Ordering::SeqCst), Ordering::SeqCst);
+            }
+            Ok(planner.plan(stats, 1.0 / 24.0))
+        };
+        let size = (first.width, first.height);
+        let encode = EncodeOptions::default();
+        let reports = stream(
+            &seq,
+            &out,
+            &config,
+            encode,
+            Some(threads),
+            (Some(&analyser), size),
+            &mut plan,
+            &reads,
+            &|_, _| Ok(None),
+        )
+        .unwrap();
+        assert_eq!(reports.len(), seq.frames.len());
+        // Four frames may be in flight (two more than the workers), but only
+        // one a worker read before the planner has taken the first.
+        let read = before_first_plan.load(Ordering::SeqCst);
+        assert!(read >= 1 && read <= threads, "{read} frames read before the first was planned");
+    }
+}
