@@ -269,7 +269,7 @@ pub(crate) struct CommonArgs {
     /// EXR layer to read (part name, view or channel prefix; default: the first RGB layer).
     #[arg(long)]
     pub(crate) layer: Option<String>,
-    /// Memory for the run, MB: a frame is refused from its header, before anything is allocated, when a run of frames like it would need more (the frames in flight, two more than --threads, each with its planes, codes, PNG and file; each thread's rows and acuity's pyramid; the formula is in the README). Default: half of the machine's memory.
+    /// Memory for the run, MB: a frame is refused from its header, before anything is allocated, when a run of frames like it would need more (the frames in flight, two more than --threads, each with its planes and file; each thread's frame's codes and PNG, its rows and acuity's pyramid; the formula is in the README). Default: half of the machine's memory.
     #[arg(long, value_name = "MB")]
     pub(crate) memory_limit: Option<u64>,
     /// An input's alpha: keep writes RGBA PNGs with straight alpha (the colour un-premultiplied); drop writes the premultiplied colour, as over black, in RGB.

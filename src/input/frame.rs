@@ -44,10 +44,12 @@ const ROW_BYTES_A_COLUMN: u64 = 52;
 /// kept) read from files of `file_bytes` takes at its peak, at most
 /// (`benches/memory_estimate.rs` holds it to measured peaks):
 ///
-/// `24 MiB + N · ((2 + (4 + b) · c) · pixels + file_bytes + png)`
+/// `24 MiB + N · ((2 + 4 · c) · pixels + file_bytes)`
+/// `+ min(threads, N) · (b · c · pixels + png)`
 /// `+ threads · (52 · width + acuity's pyramid)`,
 ///
-/// with `N` frames in flight, `b` bytes a code, and a PNG as large as its
+/// with `N` frames in flight (each with its planes and file), codes and a
+/// PNG only on the frames the workers hold, `b` bytes a code, and a PNG as large as its
 /// codes or half the file it came from, whichever is smaller (noise in,
 /// noise out: a noisy 4K PIZ frame's PNG is 39 % of its file, a noisy 1080p
 /// ZIP frame's 50 %). Acuity's pyramid is 12 bytes a pixel of every level,
@@ -64,13 +66,17 @@ pub fn run_bytes(
 ) -> u64 {
     let pixels = width.saturating_mul(height).saturating_add(extra_pixels);
     let (c, b) = (u64::from(channels), u64::from(run.code_bytes));
-    let pixel_bytes = FRAME_BYTES_A_PIXEL + (4 + b) * c;
-    let png_bytes = pixels.saturating_mul(b * c).min(file_bytes / 2);
-    let per_frame = pixels.saturating_mul(pixel_bytes).saturating_add(file_bytes).saturating_add(png_bytes);
+    let pixel_bytes = FRAME_BYTES_A_PIXEL + 4 * c;
+    let code_bytes = pixels.saturating_mul(b * c);
+    let png_bytes = code_bytes.min(file_bytes / 2);
+    let per_frame = pixels.saturating_mul(pixel_bytes).saturating_add(file_bytes);
+    let per_worker_frame = code_bytes.saturating_add(png_bytes);
     let pyramid = if run.acuity { pyramid_bytes(width, height) } else { 0 };
     let per_thread = width.saturating_mul(ROW_BYTES_A_COLUMN).saturating_add(pyramid);
+    let worked = run.threads.min(run.frames_in_flight) as u64;
     RUN_BASE_BYTES
         .saturating_add(per_frame.saturating_mul(run.frames_in_flight as u64))
+        .saturating_add(per_worker_frame.saturating_mul(worked))
         .saturating_add(per_thread.saturating_mul(run.threads as u64))
 }
 
