@@ -103,11 +103,15 @@ pub(super) fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     for &(_, l) in &s.coded {
         count[l as usize] += 1;
     }
-    // Kraft: more codes than the lengths allow would overlap.
-    let room: u128 = (1..=58).map(|l| (count[l] as u128) << (58 - l)).sum();
+    // Kraft: more codes than the lengths allow would overlap. A length's
+    // room is also how often its codes are met (2^-length each).
+    let room_of = |l: usize| (count[l] as u128) << (58 - l);
+    let room: u128 = (1..=58).map(room_of).sum();
     if room > 1u128 << 58 {
         return Err("code lengths over-subscribed");
     }
+    let long_room: u128 = (TABLE_BITS as usize + 1..=58).map(room_of).sum();
+    s.long_share = if room > 0 { long_room as f64 / room as f64 } else { 0.0 };
     if (MAX_CODE_BITS as usize + 1..=58).any(|l| count[l] > 0) {
         return Err("code too long");
     }
@@ -119,10 +123,6 @@ pub(super) fn build_decoder(s: &mut PizScratch, i_max: usize) -> Result<()> {
     }
     // Longer codes: a range per length, the first length whose range holds
     // the stream's next bits is the code's (the code is prefix-free).
-    let weight = |l: usize| count[l] as f64 * (-(l as f64)).exp2();
-    let all: f64 = (1..=58).map(weight).sum();
-    let long: f64 = (TABLE_BITS as usize + 1..=58).map(weight).sum();
-    s.long_share = if all > 0.0 { long / all } else { 0.0 };
     s.long_lengths.clear();
     let mut slot = [0usize; 59];
     let mut start = 0;
