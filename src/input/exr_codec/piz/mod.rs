@@ -280,6 +280,14 @@ mod tests {
         piz_blocks(w, h, &px)
     }
 
+    /// The bits of a decoded half block's values.
+    fn halves(v: Values<'_>) -> Vec<u32> {
+        match v {
+            Values::Indexed(v, values) => v.iter().map(|&i| values[i as usize].to_bits()).collect(),
+            Values::Words(_) => panic!("half channels come indexed"),
+        }
+    }
+
     /// The PIZ blocks (32 lines each) of `px`, `w × h`, as the `exr` crate
     /// compresses them.
     fn piz_blocks(w: usize, h: usize, px: &[(f16, f16, f16)]) -> Vec<Vec<u8>> {
@@ -362,13 +370,6 @@ mod tests {
         longer.extend([0x5a; 8]);
         inputs.extend([flipped, cut, longer]);
         let heights = [heights[0], heights[1], heights[2], heights[0], heights[1], heights[2]];
-        // The halves' bits.
-        let halves = |v: Values<'_>| -> Vec<u32> {
-            match v {
-                Values::Indexed(v, values) => v.iter().map(|&i| values[i as usize].to_bits()).collect(),
-                Values::Words(_) => panic!("half channels come indexed"),
-            }
-        };
         let alone: Vec<super::Result<Vec<u32>>> = inputs
             .iter()
             .zip(heights)
@@ -463,19 +464,16 @@ mod tests {
                     (v(), v(), v())
                 })
                 .collect();
-            for (b, block) in piz_blocks(w, h, &px).iter().enumerate() {
+            let blocks = piz_blocks(w, h, &px);
+            for (b, block) in blocks.iter().enumerate() {
                 if block.len() >= w * 32 * 6 {
                     continue; // stored as is: PIZ did not make it smaller
                 }
                 let mut s = PizScratch::default();
-                let got = match decompress(block, &[1, 1, 1], (w, 32), &mut s)
-                    .unwrap_or_else(|e| panic!("noise {noise_bits} block {b}: {e}"))
-                {
-                    Values::Indexed(v, values) => {
-                        v.iter().map(|&i| values[i as usize].to_bits()).collect::<Vec<_>>()
-                    }
-                    Values::Words(_) => panic!("half channels come indexed"),
-                };
+                let got = halves(
+                    decompress(block, &[1, 1, 1], (w, 32), &mut s)
+                        .unwrap_or_else(|e| panic!("noise {noise_bits} block {b}: {e}")),
+                );
                 // Channel by channel (B, G, R), each all its lines.
                 let want: Vec<u32> = (0..3)
                     .flat_map(|c| {
@@ -489,20 +487,14 @@ mod tests {
                 alone.push((got, share));
             }
             // The two blocks together, interleaved or (noisy) one by one.
-            let blocks = piz_blocks(w, h, &px);
             let mut s: [PizScratch; 2] = Default::default();
             let [s0, s1] = &mut s;
             if let [a, b] = &blocks[..] {
                 if a.len() < w * 32 * 6 && b.len() < w * 32 * 6 {
                     let both = decompress_many([a, b], &[1, 1, 1], [(w, 32), (w, 32)], [s0, s1]);
-                    let halves = both.map(|r| match r.unwrap() {
-                        Values::Indexed(v, values) => {
-                            v.iter().map(|&i| values[i as usize].to_bits()).collect::<Vec<u32>>()
-                        }
-                        Values::Words(_) => panic!("half channels come indexed"),
-                    });
+                    let both = both.map(|r| halves(r.unwrap()));
                     let n = alone.len();
-                    assert!(halves[0] == alone[n - 2].0 && halves[1] == alone[n - 1].0, "noise {noise_bits}");
+                    assert!(both[0] == alone[n - 2].0 && both[1] == alone[n - 1].0, "noise {noise_bits}");
                     shares.push(alone[n - 2].1.max(alone[n - 1].1));
                 }
             }
