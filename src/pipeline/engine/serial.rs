@@ -60,8 +60,8 @@ pub(super) fn read_files(
 }
 
 /// What the reader found each frame to be, for the planner, which holds the
-/// last decoded frame's planes for a repeat of it: 0 not read yet, 1
-/// decoded, 2 a repeat.
+/// last decoded frame's planes for a repeat of it: 0 not read yet, 1 a
+/// frame to decode, 2 a repeat of the one before.
 pub(super) struct ReadKinds(Vec<AtomicU8>);
 
 impl ReadKinds {
@@ -176,20 +176,18 @@ pub(super) fn plan_frames(
             };
             let mut times = times;
             times.plan_ms = ms(t);
-            if let Some((old, _)) = last.replace((frame.clone(), stats.clone())) {
+            // The frame is planned: the reader may read one more, and may
+            // so have found the next frame before it is looked at here.
+            let _ = ahead_tx.send(());
+            // Held only for a repeat of it: when the frame after it was read
+            // and is not one, its planes go back once it is rendered.
+            let held = (!kinds.decoded(next_plan + 1)).then(|| (frame.clone(), stats.clone()));
+            if let Some((old, _)) = std::mem::replace(&mut last, held) {
                 recycle(old, planes);
-            }
-            // Held only for a repeat of it: a frame after it read and not
-            // a repeat lets its planes go back once it is rendered.
-            if kinds.decoded(next_plan + 1) {
-                if let Some((old, _)) = last.take() {
-                    recycle(old, planes);
-                }
             }
             if plan_tx.send(Planned { index: next_plan, frame, stats, plan, times }).is_err() {
                 return;
             }
-            let _ = ahead_tx.send(());
             next_plan += 1;
         }
         if failure.cancelled() {
