@@ -13,11 +13,12 @@ pub const MAX_PIXELS: usize = 1 << 28;
 /// output (16-bit codes with alpha) and with acuity's pyramid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunMemory {
-    /// Frames decoded, rendered or encoded at once: each holds its planes,
-    /// its file's bytes, its codes and its PNG.
+    /// Frames decoded, rendered or encoded at once: each holds its planes
+    /// and its file's bytes.
     pub frames_in_flight: usize,
-    /// Worker threads: each holds a frame's rows of working space, and
-    /// acuity's pyramid while it renders.
+    /// Worker threads: each holds a frame's rows of working space, acuity's
+    /// pyramid while it renders, and the codes and PNG of the frame it
+    /// renders and encodes.
     pub threads: usize,
     /// Bytes an output code takes: 1 (8-bit PNG) or 2 (16-bit).
     pub code_bytes: u8,
@@ -34,7 +35,7 @@ impl Default for RunMemory {
 /// A run's fixed cost: the program, its libraries, stacks and allocator.
 const RUN_BASE_BYTES: u64 = 24 << 20;
 /// A frame's luminance and analysis planes, a pixel, beside its f32 planes
-/// (4 bytes a channel), its codes and its PNG.
+/// (4 bytes a channel).
 const FRAME_BYTES_A_PIXEL: u64 = 2;
 /// A worker's row buffers a column of the frame (decoding, blurring and
 /// rendering a row): what makes a wide strip dear.
@@ -272,5 +273,29 @@ impl Frame {
             content_hash: 0,
             file_nits_per_unit: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_estimate_is_the_readme_formula() {
+        // 1000 x 500 RGB frames, 8-bit codes, 1 MB files, 2 threads, 4 in
+        // flight, acuity off: 24 MiB + N·((2 + 4c)·px + F)
+        // + min(T, N)·(b·c·px + G) + T·52·W, G = min(codes, F/2).
+        let (w, h, f) = (1000u64, 500u64, 1_000_000u64);
+        let px = w * h;
+        let run = |n, t| RunMemory { frames_in_flight: n, threads: t, code_bytes: 1, acuity: false };
+        let codes = 3 * px;
+        let want = (24 << 20) + 4 * (14 * px + f) + 2 * (codes + codes.min(f / 2)) + 2 * 52 * w;
+        assert_eq!(run_bytes((w, h), 0, f, 3, &run(4, 2)), want);
+        // A frame more in flight adds its planes and file only: codes and
+        // PNGs are the workers'.
+        assert_eq!(run_bytes((w, h), 0, f, 3, &run(5, 2)) - want, 14 * px + f);
+        // Fewer frames than threads: codes for the frames there are.
+        let one = run_bytes((w, h), 0, f, 3, &run(1, 2));
+        assert_eq!(one, (24 << 20) + (14 * px + f) + (codes + codes.min(f / 2)) + 2 * 52 * w);
     }
 }

@@ -228,7 +228,7 @@ pub(crate) struct Temporary {
     path: PathBuf,
     frame: Option<i64>,
     /// The file at `path` when this one was written, held open so that the
-    /// rename over it does not free its pages ([`Temporary::commit`]).
+    /// rename over it does not free its blocks ([`Temporary::commit`]).
     replaced: Option<std::fs::File>,
 }
 
@@ -309,7 +309,7 @@ mod tests {
         // Nothing there: nothing replaced.
         assert!(Temporary::write(&path, b"first", Some(1)).unwrap().commit().unwrap().is_none());
         // Written over: the old file comes back, readable after the rename
-        // (its pages not yet freed), and the new one is in its place.
+        // (its blocks not yet freed), and the new one is in its place.
         let new = Temporary::write(&path, b"second", Some(1)).unwrap();
         let old = new.commit().unwrap();
         if cfg!(unix) {

@@ -135,7 +135,7 @@ struct Pools {
     /// The acuity pyramid: three planes a level, up to a dozen levels, per worker.
     pyramid: Recycler<f32>,
     /// Files the writer's renames replaced, still open: closed by the
-    /// workers, so that freeing their pages is not the writer's serial work
+    /// workers, so that freeing their blocks is not the writer's serial work
     /// ([`Temporary::commit`]).
     replaced: Mutex<Vec<std::fs::File>>,
 }
